@@ -1,0 +1,25 @@
+# Wall Hard: task 'wall_hard' of the SeGMan paper's Table I.
+# Geometry from the authors' scene file src/config/wall-hard/wall-hard.g (commit 9df9be4); schema in README.md, 'Scene files'.
+name: wall_hard
+title: Wall Hard
+bounds: {x_min: -1.95, x_max: 1.95, y_min: -1.95, y_max: 1.95}
+agent: {x: 1.6, y: -1.6, radius: 0.2}
+goal_object: obj
+goal:
+  x: -0.9
+  y: -1.6
+  size: [0.2, 0.2]
+relocatable: [obj1, obj2, obj3, obj4]
+walls:
+- {id: outwall_right, x: 0.0, y: -2.0, size: [4.1, 0.1]}
+- {id: outwall_back, x: 2.0, y: 0.0, size: [0.1, 4.1]}
+- {id: outwall_left, x: 0.0, y: 2.0, size: [4.1, 0.1]}
+- {id: outwall_front, x: -2.0, y: 0.0, size: [0.1, 4.1]}
+- {id: wall2_h, x: -0.05, y: -1.2, size: [2.5, 0.1]}
+- {id: wall8_h, x: -1.45, y: 1.0, size: [1.0, 0.1]}
+objects:
+- {id: obj, x: -1.2, y: 1.3, size: [0.3, 0.3]}
+- {id: obj1, x: 1.4, y: -1.0, size: [0.7, 0.1]}
+- {id: obj2, x: 1.5, y: -0.85, size: [0.7, 0.1]}
+- {id: obj3, x: 1.1, y: -1.6, size: [0.1, 0.5]}
+- {id: obj4, x: 0.0, y: -1.6, size: [0.2, 0.2]}

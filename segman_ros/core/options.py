@@ -1,0 +1,122 @@
+"""Planner options: the one source of every planner parameter's default, range and description.
+
+``config/segman.yaml`` mirrors these defaults (a test fails if they disagree) and the ROS node
+declares one parameter per field from the metadata here. Defaults follow the SeGMan paper and the
+authors' code (see README.md, "Parameters"); where the code has a defect we say so in the field's
+description.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+from .errors import InvalidOverrideError
+
+
+def _opt(default: Any, description: str, lo: float | None = None, hi: float | None = None,
+         read_only: bool = False):
+    return dataclasses.field(default=default, metadata={
+        "description": description, "min": lo, "max": hi, "read_only": read_only})
+
+
+@dataclasses.dataclass(frozen=True)
+class PlannerOptions:
+    # --- request defaults
+    seed: int = _opt(0, "Seed of a request that gives none (seed < 0); same seed, same plan.", 0, 2**31 - 1)
+    time_limit: float = _opt(60.0, "Planning time of a request that gives none (time_limit <= 0), s.", 0.1, 3600.0)
+
+    # --- phase I: hybrid manipulation with adaptive subgoal selection (Alg. 1)
+    max_outer_iterations: int = _opt(20, "Outer iterations of phase I (pick, object path, subgoals).", 1, 1000)
+    subgoal_threshold: int = _opt(3, "Alg. 1 theta: consecutive feasible subgoals before the step doubles.", 1, 100)
+    subgoal_attempts: int = _opt(3, "Optimizer attempts per subgoal (the last from a random start).", 1, 20)
+    pick_attempts: int = _opt(10, "Contact configurations tried for one pick before giving up.", 1, 200)
+    rrt_step_sizes: tuple[float, ...] = _opt(
+        (0.03, 0.02, 0.01),
+        "RRT range per object-path level (m); the authors' third level is 0.0, which never plans.", 0.001, 1.0)
+    rrt_step_divisors: tuple[float, ...] = _opt(
+        (1.0, 2.0, 6.0), "A failed Bi-RRT call is retried with its step divided by each of these.", 1.0, 100.0)
+    rrt_time_limit: float = _opt(2.0, "Time for one Bi-RRT call, s.", 0.01, 60.0)
+    rrt_clearance: float = _opt(0.002, "Extra clearance kept by RRT paths (discrete checks graze by 0.24 mm), m.", 0.0, 0.1)
+    path_resolution: float = _opt(0.05, "Spacing of waypoints after interpolating an RRT path, m.", 0.005, 1.0)
+    resample_factor: int = _opt(2, "A path whose subgoals keep failing is resampled this many times finer.", 2, 10)
+
+    # --- trajectory optimizer (KOMO-style, CasADi + IPOPT)
+    optimizer_step_length: float = _opt(0.05, "Longest move of the agent per optimizer time step, m.", 0.005, 1.0)
+    optimizer_max_steps: int = _opt(60, "Most time steps in one optimizer problem.", 5, 500)
+    optimizer_max_iterations: int = _opt(200, "IPOPT iteration limit per solve.", 10, 10000)
+    optimizer_tolerance: float = _opt(1e-6, "IPOPT constraint violation tolerance.", 1e-10, 1e-2)
+    collision_margin: float = _opt(0.005, "Clearance the optimizer keeps from walls and other objects, m.", 0.0, 0.1)
+    position_weight: float = _opt(10.0, "Weight of the soft positionDiff cost (obstacle relocation).", 0.0, 1e6)
+
+    # --- phase II: guided forward search for obstacle removal
+    subsets_per_batch: int = _opt(2, "y: subsets that must pass preliminary elimination before the search starts.", 1, 100)
+    depth_threshold: int = _opt(3, "Tree depth after which y more subsets are added (the authors' code never adds).", 1, 100)
+    max_subset_size: int = _opt(4, "Largest obstacle subset considered.", 1, 20)
+    cluster_margin: float = _opt(0.5, "Growth of the obstacles' bounding box that clips paths for clustering, m.", 0.0, 10.0)
+    dtw_threshold: float = _opt(0.25, "Normalised DTW distance below which two subsets' paths are linked.", 0.0, 10.0)
+    alpha: float = _opt(0.3, "Exploration factor alpha of the node score (eq. 2).", 0.0, 100.0)
+    gamma: float = _opt(0.8, "Discount gamma of the node score (eq. 2).", 0.0, 1.0)
+    max_expansions: int = _opt(50, "Most node expansions of the forward search.", 1, 10000)
+    children_kept: int = _opt(3, "Best children kept per expansion.", 1, 100)
+    log_window: float = _opt(3.0, "Side of the local occupancy grid window, m.", 0.2, 20.0)
+    log_cell: float = _opt(0.1, "Cell size of the local occupancy grid, m.", 0.01, 1.0)
+    placement_samples: int = _opt(8, "Candidate placements tried per object and expansion.", 1, 1000)
+
+    # --- plan checking
+    check_resolution: float = _opt(0.005, "Step of the plan checker's walk along the trajectory, m.", 0.0005, 0.1)
+    check_tolerance: float = _opt(0.001, "Penetration the plan checker tolerates, m.", 0.0, 0.05)
+
+    def replace(self, **changes: Any) -> "PlannerOptions":
+        return dataclasses.replace(self, **changes)
+
+    def with_overrides(self, overrides: dict[str, str]) -> "PlannerOptions":
+        """Apply ``key: text`` overrides (as in a request); raise ``InvalidOverrideError``."""
+        changes = {}
+        for key, text in overrides.items():
+            changes[key] = parse_option(key, text)
+        return self.replace(**changes)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+FIELDS = {f.name: f for f in dataclasses.fields(PlannerOptions)}
+
+
+def parse_option(key: str, value: Any) -> Any:
+    """Convert and range-check one option value given as text or a native value."""
+    if key not in FIELDS:
+        raise InvalidOverrideError(f"unknown planner option '{key}' (known: {', '.join(sorted(FIELDS))})")
+    field = FIELDS[key]
+    default = field.default
+    try:
+        if isinstance(default, tuple):
+            items = value
+            if isinstance(value, str):
+                items = [v for v in value.strip().strip("[]").split(",") if v.strip()]
+            parsed: Any = tuple(float(v) for v in items)
+            if not parsed:
+                raise ValueError("empty list")
+            numbers = parsed
+        elif isinstance(default, bool):
+            parsed = value if isinstance(value, bool) else str(value).strip().lower() in ("1", "true", "yes", "on")
+            numbers = ()
+        elif isinstance(default, int):
+            if isinstance(value, float) and not value.is_integer():
+                raise ValueError("not an integer")
+            parsed = int(str(value).strip()) if isinstance(value, str) else int(value)
+            numbers = (parsed,)
+        else:
+            parsed = float(value)
+            numbers = (parsed,)
+    except (TypeError, ValueError) as exc:
+        raise InvalidOverrideError(f"option '{key}': cannot read {value!r} as "
+                                   f"{type(default).__name__} ({exc})") from None
+    lo, hi = field.metadata["min"], field.metadata["max"]
+    for n in numbers:
+        if not math.isfinite(n):
+            raise InvalidOverrideError(f"option '{key}': {n} is not finite")
+        if (lo is not None and n < lo) or (hi is not None and n > hi):
+            raise InvalidOverrideError(f"option '{key}': {n} is outside [{lo}, {hi}]")
+    return parsed
