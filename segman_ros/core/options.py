@@ -120,3 +120,20 @@ def parse_option(key: str, value: Any) -> Any:
         if (lo is not None and n < lo) or (hi is not None and n > hi):
             raise InvalidOverrideError(f"option '{key}': {n} is outside [{lo}, {hi}]")
     return parsed
+
+
+@dataclasses.dataclass(frozen=True)
+class NodeOptions:
+    """Parameters of the ROS node itself (the planner's are PlannerOptions)."""
+
+    joint_names: tuple[str, ...] = _opt(("agent_x", "agent_y"), "Names of the agent's two prismatic joints in the published trajectory.", read_only=True)
+    max_velocity: float = _opt(0.5, "Agent speed limit used to time the trajectory, m/s.", 0.01, 10.0)
+    max_acceleration: float = _opt(1.0, "Agent acceleration limit used to time the trajectory, m/s^2.", 0.01, 100.0)
+    frame_id: str = _opt("map", "Frame of the published trajectory and markers.", read_only=True)
+    record: bool = _opt(True, "Record each plan to an MCAP bag under bag_dir.")
+    bag_dir: str = _opt("bags", "Directory of the recorded bags (relative: to the working directory).")
+    queue_size: int = _opt(0, "Requests that may wait while a plan runs; beyond that BUSY.", 0, 64)
+    worker_start_timeout: float = _opt(20.0, "Time allowed for a planning worker process to start, s.", 1.0, 600.0)
+
+
+NODE_FIELDS = {f.name: f for f in dataclasses.fields(NodeOptions)}

@@ -1,0 +1,1 @@
+"""The thin rclpy layer over the core: node, message conversions, bag recording."""

@@ -1,0 +1,62 @@
+"""config/segman.yaml and the options dataclasses agree; overrides are parsed and range-checked."""
+import dataclasses
+
+import pytest
+import yaml
+
+from segman_ros.core.errors import ErrorCode, InvalidOverrideError
+from segman_ros.core.options import NodeOptions, PlannerOptions, parse_option
+
+from conftest import ROOT
+
+
+def _yaml_params() -> dict:
+    data = yaml.safe_load((ROOT / "config" / "segman.yaml").read_text())
+    return data["segman_planner"]["ros__parameters"]
+
+
+def test_yaml_and_dataclasses_agree():
+    params = _yaml_params()
+    expected = {}
+    for cls in (NodeOptions, PlannerOptions):
+        for f in dataclasses.fields(cls):
+            expected[f.name] = list(f.default) if isinstance(f.default, tuple) else f.default
+    assert set(params) == set(expected), "run tools/write_config.py"
+    for name, value in expected.items():
+        assert params[name] == value, f"{name}: yaml {params[name]!r} != dataclass {value!r}"
+        assert type(params[name]) is type(value), f"{name}: type differs (ROS parameter types are strict)"
+
+
+def test_every_field_is_documented_with_a_range():
+    for cls in (NodeOptions, PlannerOptions):
+        for f in dataclasses.fields(cls):
+            assert f.metadata["description"].strip(), f.name
+            if isinstance(f.default, (int, float)) and not isinstance(f.default, bool):
+                assert f.metadata["min"] is not None and f.metadata["max"] is not None, f.name
+                assert f.metadata["min"] <= f.default <= f.metadata["max"], f.name
+
+
+def test_reference_values_are_the_defaults():
+    o = PlannerOptions()
+    assert (o.subgoal_threshold, o.dtw_threshold, o.max_expansions, o.children_kept,
+            o.subsets_per_batch, o.max_outer_iterations) == (3, 0.25, 50, 3, 2, 20)
+
+
+def test_overrides_parse_and_apply():
+    o = PlannerOptions().with_overrides({"subgoal_threshold": "4", "alpha": "0.5",
+                                         "rrt_step_sizes": "[0.05, 0.01]"})
+    assert o.subgoal_threshold == 4 and o.alpha == 0.5 and o.rrt_step_sizes == (0.05, 0.01)
+
+
+@pytest.mark.parametrize("key,value,words", [
+    ("no_such_option", "1", "unknown planner option"),
+    ("subgoal_threshold", "three", "cannot read"),
+    ("subgoal_threshold", "0", "outside"),
+    ("alpha", "nan", "not finite"),
+    ("rrt_step_sizes", "[]", "cannot read"),
+    ("gamma", "1.5", "outside"),
+])
+def test_bad_overrides(key, value, words):
+    with pytest.raises(InvalidOverrideError) as info:
+        parse_option(key, value)
+    assert words in str(info.value) and info.value.code == ErrorCode.INVALID_OVERRIDE

@@ -1,0 +1,212 @@
+"""The scene model: the built-in scenes load, and every kind of bad input gives its typed error."""
+import copy
+import math
+
+import pytest
+import yaml
+
+from segman_ros.core import scene as sc
+from segman_ros.core.errors import (ErrorCode, GoalInvalidError, SceneError,
+                                    StartInCollisionError, UnknownObjectError)
+
+PAPER_TASKS = ["maze_easy", "maze_hard", "wall_easy", "wall", "o_room", "corner", "pcg_1", "pcg_2",
+               "two_blocks", "four_blocks", "wall_hard", "slot", "multi_block", "pcg_1_hard", "lock"]
+
+
+def base() -> dict:
+    return {
+        "name": "tiny",
+        "bounds": {"x_min": -1.0, "x_max": 1.0, "y_min": -1.0, "y_max": 1.0},
+        "agent": {"x": -0.5, "y": 0.0, "radius": 0.1},
+        "goal_object": "obj",
+        "goal": {"x": 0.6, "y": 0.6, "size": [0.2, 0.2]},
+        "walls": [{"id": "w", "x": 0.0, "y": -0.6, "size": [0.2, 0.4]}],
+        "objects": [{"id": "obj", "x": 0.5, "y": 0.0, "size": [0.2, 0.2]},
+                    {"id": "o1", "x": 0.0, "y": 0.5, "size": [0.2, 0.2]}],
+    }
+
+
+def test_all_fifteen_tasks_load():
+    assert sorted(sc.builtin_scene_names()) == sorted(PAPER_TASKS)
+    for name in PAPER_TASKS:
+        scene = sc.load_builtin_scene(name)
+        assert scene.name == name
+        assert scene.goal_object == "obj"
+        assert scene.object("obj").boxes
+
+
+def test_lock_composite_moves_as_one_body():
+    lock = sc.load_builtin_scene("lock")
+    obj1 = lock.object("obj1")
+    assert len(obj1.boxes) == 3
+    boxes = obj1.world_boxes()
+    assert boxes[1][:2] == pytest.approx((1.1, -0.3))
+    moved = obj1.world_boxes(sc.Pose2D(0.0, 0.0))
+    assert moved[1][:2] == pytest.approx((0.6, 0.7))  # the part keeps its offset
+
+
+def test_quirks_of_the_source_scenes():
+    assert sc.load_builtin_scene("maze_hard").object("obj").boxes[0].size_x == pytest.approx(0.4)
+    assert "obj2" not in [o.id for o in sc.load_builtin_scene("multi_block").objects]
+    assert sc.load_builtin_scene("pcg_2").relocatable == ("obj1",)  # obj2 of the test script does not exist
+    assert sc.load_builtin_scene("pcg_1_hard").agent.radius == pytest.approx(0.15)
+
+
+def test_dump_and_load_round_trip():
+    for name in ("lock", "maze_hard", "slot"):
+        scene = sc.load_builtin_scene(name)
+        again = sc.scene_from_yaml(sc.dump_scene(scene))
+        assert again == scene
+
+
+def test_yaw_is_degrees_in_files_radians_inside():
+    d = base()
+    d["walls"][0]["yaw_deg"] = 90.0
+    scene = sc.scene_from_dict(d)
+    assert scene.walls[0].pose.yaw == pytest.approx(math.pi / 2)
+
+
+def _error(mutate, exc_type=SceneError):
+    d = base()
+    mutate(d)
+    with pytest.raises(exc_type) as info:
+        sc.scene_from_dict(d)
+    return info.value
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), -float("inf")])
+def test_non_finite_numbers(value):
+    err = _error(lambda d: d["objects"][1].__setitem__("x", value))
+    assert err.field == "objects[1].x" and "finite" in err.reason
+    assert err.code == ErrorCode.INVALID_SCENE
+
+
+@pytest.mark.parametrize("size", [[0.0, 0.2], [0.2, -0.1]])
+def test_zero_or_negative_sizes(size):
+    err = _error(lambda d: d["walls"][0].__setitem__("size", size))
+    assert err.field.startswith("walls[0].size[") and "positive" in err.reason
+
+
+def test_zero_radius():
+    err = _error(lambda d: d["agent"].__setitem__("radius", 0))
+    assert err.field == "agent.radius"
+
+
+@pytest.mark.parametrize("path,field", [(("agent", "radius"), "agent.radius"),
+                                        (("bounds", "x_min"), "bounds.x_min"),
+                                        (("goal",), "goal"),
+                                        (("goal_object",), "goal_object")])
+def test_missing_fields(path, field):
+    def drop(d):
+        node = d
+        for key in path[:-1]:
+            node = node[key]
+        del node[path[-1]]
+    err = _error(drop)
+    assert err.field == field and err.reason == "missing"
+
+
+def test_missing_size_of_a_body():
+    err = _error(lambda d: d["objects"][1].pop("size"))
+    assert err.field == "objects[1].size"
+
+
+def test_wrong_types():
+    assert _error(lambda d: d["agent"].__setitem__("x", "left")).field == "agent.x"
+    assert _error(lambda d: d.__setitem__("walls", {"id": "w"})).field == "walls"
+    assert _error(lambda d: d["goal"].__setitem__("size", [0.2])).field == "goal.size"
+
+
+def test_duplicate_ids():
+    err = _error(lambda d: d["objects"][1].__setitem__("id", "w"))
+    assert err.field == "objects[1].id" and "duplicate" in err.reason and "walls[0]" in err.reason
+
+
+def test_empty_id():
+    assert _error(lambda d: d["objects"][1].__setitem__("id", " ")).field == "objects[1].id"
+
+
+def test_unknown_goal_object():
+    err = _error(lambda d: d.__setitem__("goal_object", "nope"), UnknownObjectError)
+    assert err.field == "goal_object" and err.code == ErrorCode.UNKNOWN_OBJECT
+
+
+def test_unknown_relocatable():
+    err = _error(lambda d: d.__setitem__("relocatable", ["ghost"]), UnknownObjectError)
+    assert err.field == "relocatable[0]"
+
+
+def test_agent_overlapping_a_wall():
+    err = _error(lambda d: d["agent"].update(x=0.0, y=-0.35), StartInCollisionError)
+    assert err.field == "agent" and "'w'" in err.reason and err.code == ErrorCode.START_IN_COLLISION
+
+
+def test_agent_outside_bounds():
+    err = _error(lambda d: d["agent"].update(x=0.95), StartInCollisionError)
+    assert err.field == "agent" and "bounds" in err.reason
+
+
+def test_goal_object_overlapping_a_wall():
+    err = _error(lambda d: d["objects"][0].update(x=0.05, y=-0.35), StartInCollisionError)
+    assert err.field == "goal_object" and "'w'" in err.reason
+
+
+def test_goal_object_outside_bounds():
+    err = _error(lambda d: d["objects"][0].update(x=0.95), StartInCollisionError)
+    assert err.field == "goal_object" and "bounds" in err.reason
+
+
+def test_goal_outside_bounds():
+    err = _error(lambda d: d["goal"].update(x=1.5), GoalInvalidError)
+    assert err.field == "goal" and err.code == ErrorCode.GOAL_INVALID
+
+
+def test_rotated_wall_overlap_is_detected():
+    # A wall rotated by 45 degrees reaches the agent only through its corner.
+    def mutate(d):
+        d["walls"][0].update(x=-0.5, y=0.22, size=[0.2, 0.2], yaw_deg=45.0)
+    _error(mutate, StartInCollisionError)
+    d = base()
+    d["walls"][0].update(x=-0.5, y=0.22, size=[0.2, 0.2], yaw_deg=0.0)
+    sc.scene_from_dict(d)  # unrotated: face at y=0.12, clear of the disc (r=0.1); rotated: corner at y=0.079
+
+
+def test_not_yaml_and_not_a_mapping():
+    with pytest.raises(SceneError) as info:
+        sc.scene_from_yaml("a: [1, 2")
+    assert info.value.field == "file"
+    with pytest.raises(SceneError):
+        sc.scene_from_yaml("- 1\n- 2\n")
+
+
+def test_unreadable_file(tmp_path):
+    with pytest.raises(SceneError) as info:
+        sc.load_scene(tmp_path / "missing.yaml")
+    assert info.value.field == "file"
+
+
+def test_unknown_builtin_name_lists_known():
+    with pytest.raises(SceneError) as info:
+        sc.load_builtin_scene("maze_medium")
+    assert "maze_easy" in info.value.reason
+    with pytest.raises(SceneError):
+        sc.load_builtin_scene("../etc/passwd")
+
+
+def test_with_goal_validates():
+    scene = sc.scene_from_dict(base())
+    with pytest.raises(GoalInvalidError):
+        scene.with_goal(goal=sc.GoalRegion(5.0, 0.0, 0.2, 0.2))
+    with pytest.raises(UnknownObjectError):
+        scene.with_goal(goal_object="nothing")
+    other = scene.with_goal(goal_object="o1")
+    assert other.goal_object == "o1" and "o1" not in other.relocatable
+
+
+def test_file_on_disk(tmp_path):
+    path = tmp_path / "mine.yaml"
+    d = copy.deepcopy(base())
+    del d["name"]
+    path.write_text(yaml.safe_dump(d))
+    scene = sc.resolve_scene(str(path))
+    assert scene.name == "mine" and scene.relocatable == ("o1",)
