@@ -42,5 +42,6 @@ segman_planner:
     log_window: 3.0  # Side of the local occupancy grid window, m.
     log_cell: 0.1  # Cell size of the local occupancy grid, m.
     placement_samples: 8  # Candidate placements tried per object and expansion.
+    reference_node_score: false  # Node score of the authors' code (per-subset weight x gamma per expansion) instead of eq. 2.
     check_resolution: 0.005  # Step of the plan checker's walk along the trajectory, m.
     check_tolerance: 0.001  # Penetration the plan checker tolerates, m.
