@@ -15,8 +15,8 @@ Pipeline per subset path:
 Distance (one definition throughout): ``D(a, b) = sqrt(min over warpings of sum |a_i - b_j|^2)``,
 i.e. DTW with squared Euclidean point cost, square-rooted. That is exactly what dtaidistance's C
 ``dtw_ndim.distance`` returns; ``dtw_numpy`` computes the same number (tests check they agree).
-benchmarks/bench_dtw.py measures both; the C library is used when it loads (about 20-30 us a
-pair against about 0.5-1.2 ms for the numpy DP), the numpy DP otherwise.
+benchmarks/bench_dtw.py measures both; the C library is used when it loads (21 us a pair against
+680 us for the numpy DP on 50-point paths), the numpy DP otherwise.
 
 Normalisation: ``d(a, b) = D(a, b) / sqrt(n_points) / mean(len(a), len(b))``. ``D / sqrt(n)`` is
 a root-mean-square separation in metres (two parallel copies of one path offset by ``delta``
