@@ -3,12 +3,16 @@ from __future__ import annotations
 
 import math
 
+from geometry_msgs.msg import Point
 from geometry_msgs.msg import Pose2D as Pose2DMsg
+from segman_msgs.action import PlanManipulation as PlanAction
 from segman_msgs.msg import Agent as AgentMsg
 from segman_msgs.msg import Body as BodyMsg
 from segman_msgs.msg import Bounds as BoundsMsg
 from segman_msgs.msg import Box as BoxMsg
 from segman_msgs.msg import Scene as SceneMsg
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker
 
 from ..core.errors import SceneError
 from ..core.scene import (Agent, Body, Bounds, Box, GoalRegion, Pose2D, Scene,
@@ -60,6 +64,73 @@ def goal_from_msg(msg: BoxMsg) -> GoalRegion:
     if msg.pose.theta and math.isfinite(msg.pose.theta) and abs(math.remainder(msg.pose.theta, math.pi / 2)) > 1e-9:
         raise SceneError("goal.pose.theta", "the goal region is axis-aligned; theta must be a multiple of 90 degrees")
     return GoalRegion(msg.pose.x, msg.pose.y, msg.size_x, msg.size_y)
+
+
+def copy_fields(src, dst):
+    """Copy the fields two generated message types share (an action goal into a service request)."""
+    for name in dst.get_fields_and_field_types():
+        if hasattr(src, name):
+            setattr(dst, name, getattr(src, name))
+    return dst
+
+
+def feedback_msg(info: dict, elapsed: float) -> PlanAction.Feedback:
+    return PlanAction.Feedback(phase=str(info.get("phase", "")), elapsed=float(elapsed),
+                               pick_and_places=int(info.get("pick_and_places", 0)),
+                               nodes_expanded=int(info.get("nodes_expanded", 0)))
+
+
+# ----------------------------------------------------------------------------- markers
+
+_RGBA = {"wall": (0.8, 0.2, 0.2, 1.0), "object": (0.6, 0.6, 0.6, 1.0), "goal_object": (0.2, 0.4, 0.9, 1.0),
+         "goal": (0.2, 0.8, 0.2, 0.5), "agent": (0.95, 0.8, 0.1, 1.0), "agent_path": (0.95, 0.6, 0.1, 1.0),
+         "object_path": (0.1, 0.7, 0.9, 1.0), "relocation_path": (0.3, 0.9, 0.8, 1.0)}
+_HEIGHT = {"wall": 0.6, "object": 0.2, "goal_object": 0.2, "goal": 0.01, "agent": 0.2}
+
+
+def _color(kind: str) -> ColorRGBA:
+    r, g, b, a = _RGBA[kind]
+    return ColorRGBA(r=r, g=g, b=b, a=a)
+
+
+def scene_markers(scene: Scene, frame_id: str, stamp) -> list[Marker]:
+    """Walls, objects, the goal region and the agent's start as 3-D boxes for RViz / Foxglove."""
+    markers: list[Marker] = []
+
+    def box_marker(ns: str, kind: str, box: tuple, z_height: float) -> Marker:
+        cx, cy, yaw, sx, sy = box
+        m = Marker(ns=ns, id=len(markers), type=Marker.CUBE, action=Marker.ADD)
+        m.header.frame_id, m.header.stamp = frame_id, stamp
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = float(cx), float(cy), z_height / 2
+        m.pose.orientation.z, m.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+        m.scale.x, m.scale.y, m.scale.z = float(sx), float(sy), z_height
+        m.color = _color(kind)
+        return m
+
+    for wall in scene.walls:
+        for box in wall.world_boxes():
+            markers.append(box_marker("walls", "wall", box, _HEIGHT["wall"]))
+    for obj in scene.objects:
+        kind = "goal_object" if obj.id == scene.goal_object else "object"
+        for box in obj.world_boxes():
+            markers.append(box_marker(f"objects/{obj.id}", kind, box, _HEIGHT[kind]))
+    g = scene.goal
+    markers.append(box_marker("goal", "goal", (g.x, g.y, 0.0, g.size_x, g.size_y), _HEIGHT["goal"]))
+    a = scene.agent
+    agent = box_marker("agent", "agent", (a.pose.x, a.pose.y, 0.0, 2 * a.radius, 2 * a.radius), _HEIGHT["agent"])
+    agent.type = Marker.CYLINDER
+    markers.append(agent)
+    return markers
+
+
+def path_marker(ns: str, kind: str, points, frame_id: str, stamp, marker_id: int) -> Marker:
+    m = Marker(ns=ns, id=marker_id, type=Marker.LINE_STRIP, action=Marker.ADD)
+    m.header.frame_id, m.header.stamp = frame_id, stamp
+    m.pose.orientation.w = 1.0
+    m.scale.x = 0.02
+    m.color = _color(kind)
+    m.points = [Point(x=float(x), y=float(y), z=0.05) for x, y in points]
+    return m
 
 
 def scene_from_msg(msg: SceneMsg) -> Scene:

@@ -1,0 +1,63 @@
+"""Time-parametrisation of the agent's path under speed and acceleration limits.
+
+The planner's trajectory is geometric; executing it needs times and velocities. Speed is limited
+by ``max_velocity``, slowed at corners (the heading change there must be taken within the
+acceleration limit) and brought to rest at stops (grasp and release); a forward and a backward
+pass bound the speed by what ``max_acceleration`` allows along the path.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+_MIN_DT = 1e-3  # s between points where the agent does not move (grasp, release)
+
+
+def time_parametrize(points: np.ndarray, stops: set[int], max_velocity: float,
+                     max_acceleration: float) -> tuple[np.ndarray, np.ndarray]:
+    """Times (strictly increasing, from 0) and velocity vectors for the (N, 2) ``points``.
+
+    ``stops`` are indices where the agent must be at rest; the first and last point always are.
+    """
+    pts = np.asarray(points, dtype=float)
+    n = len(pts)
+    if n == 0:
+        return np.zeros(0), np.zeros((0, 2))
+    seg = np.diff(pts, axis=0)
+    ds = np.linalg.norm(seg, axis=1)
+    speed = np.full(n, float(max_velocity))
+    speed[0] = speed[-1] = 0.0
+    for i in stops:
+        if 0 <= i < n:
+            speed[i] = 0.0
+    # Corners: a heading change of angle phi at speed v needs about v * phi / a of time over a
+    # neighbourhood of length ~ min(ds); cap v so that v^2 * phi <= a * min(ds_before, ds_after).
+    for i in range(1, n - 1):
+        if ds[i - 1] <= 1e-12 or ds[i] <= 1e-12:
+            speed[i] = 0.0
+            continue
+        cos_phi = float(np.dot(seg[i - 1], seg[i]) / (ds[i - 1] * ds[i]))
+        phi = math.acos(max(-1.0, min(1.0, cos_phi)))
+        if phi > 1e-6:
+            speed[i] = min(speed[i], math.sqrt(max_acceleration * min(ds[i - 1], ds[i]) / phi))
+    for i in range(1, n):  # forward: accelerate at most max_acceleration
+        speed[i] = min(speed[i], math.sqrt(speed[i - 1] ** 2 + 2 * max_acceleration * ds[i - 1]))
+    for i in range(n - 2, -1, -1):  # backward: decelerate at most max_acceleration
+        speed[i] = min(speed[i], math.sqrt(speed[i + 1] ** 2 + 2 * max_acceleration * ds[i]))
+    times = np.zeros(n)
+    for i in range(1, n):
+        if ds[i - 1] <= 1e-12:
+            dt = _MIN_DT
+        elif speed[i - 1] + speed[i] > 1e-12:
+            dt = 2.0 * ds[i - 1] / (speed[i - 1] + speed[i])
+        else:  # rest to rest over one segment
+            dt = 2.0 * math.sqrt(ds[i - 1] / max_acceleration)
+        times[i] = times[i - 1] + max(dt, _MIN_DT)
+    velocities = np.zeros((n, 2))
+    for i in range(n):
+        # Direction of travel at a point: the outgoing segment (the incoming one at the end).
+        j = i if i < n - 1 else i - 1
+        if j >= 0 and ds[j] > 1e-12:
+            velocities[i] = seg[j] / ds[j] * speed[i]
+    return times, velocities

@@ -1,0 +1,132 @@
+"""The live node: every request error returns its code and a message naming the cause, the node
+keeps serving, and parameters are validated. One node process for the module, stopped at the end."""
+import math
+
+import pytest
+
+pytest.importorskip("segman_msgs.srv")
+
+from segman_ros.core.errors import ErrorCode  # noqa: E402
+from segman_ros.core.scene import load_builtin_scene  # noqa: E402
+from segman_ros.ros import conversions  # noqa: E402
+
+from conftest import Processes  # noqa: E402
+from rosgraph import Client, start_node, wait_for_log  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory):
+    procs = Processes()
+    client = None
+    try:
+        bag_dir = tmp_path_factory.mktemp("node") / "bags"
+        proc, domain, log = start_node(procs, bag_dir, "-p", "subgoal_threshold:=4")
+        wait_for_log(log, "ready", proc=proc)
+        client = Client(domain)
+        client.ready()
+        yield client, proc, log, bag_dir
+    finally:
+        if client is not None:
+            client.close()
+        procs.stop_all()
+
+
+def test_no_scene_yet(live):
+    client, *_ = live
+    r = client.plan()
+    assert not r.success and r.error_code == ErrorCode.NO_SCENE and "no scene received" in r.error_msg
+
+
+def test_unknown_builtin_scene(live):
+    r = live[0].plan(scene_name="maze_medium")
+    assert r.error_code == ErrorCode.INVALID_SCENE and "maze_medium" in r.error_msg
+
+
+def test_unknown_goal_object(live):
+    r = live[0].plan(scene_name="corner", goal_object_id="ghost")
+    assert r.error_code == ErrorCode.UNKNOWN_OBJECT and "ghost" in r.error_msg
+
+
+def test_unknown_relocatable(live):
+    r = live[0].plan(scene_name="two_blocks", relocatable_ids=["obj1", "nobody"])
+    assert r.error_code == ErrorCode.UNKNOWN_OBJECT and "nobody" in r.error_msg
+
+
+def test_invalid_override_key_and_value(live):
+    from diagnostic_msgs.msg import KeyValue
+    r = live[0].plan(scene_name="corner", overrides=[KeyValue(key="no_such", value="1")])
+    assert r.error_code == ErrorCode.INVALID_OVERRIDE and "no_such" in r.error_msg
+    r = live[0].plan(scene_name="corner", overrides=[KeyValue(key="alpha", value="lots")])
+    assert r.error_code == ErrorCode.INVALID_OVERRIDE and "alpha" in r.error_msg
+
+
+def test_invalid_inline_scene(live):
+    msg = conversions.scene_to_msg(load_builtin_scene("corner"))
+    msg.walls[0].boxes[0].size_y = 0.0
+    r = live[0].plan(use_inline_scene=True, scene=msg)
+    assert r.error_code == ErrorCode.INVALID_SCENE and "walls[0].size[1]" in r.error_msg
+
+
+def test_start_in_collision(live):
+    msg = conversions.scene_to_msg(load_builtin_scene("maze_easy"))
+    wall = msg.walls[-1]
+    msg.agent.pose.x, msg.agent.pose.y = wall.pose.x, wall.pose.y
+    r = live[0].plan(use_inline_scene=True, scene=msg)
+    assert r.error_code == ErrorCode.START_IN_COLLISION and "agent" in r.error_msg
+
+
+def test_goal_outside_bounds(live):
+    from segman_msgs.msg import Box
+    goal = Box(size_x=0.2, size_y=0.2)
+    goal.pose.x = 7.0
+    r = live[0].plan(scene_name="corner", goal=[goal])
+    assert r.error_code == ErrorCode.GOAL_INVALID and "bounds" in r.error_msg
+
+
+def test_non_finite_inline_number(live):
+    msg = conversions.scene_to_msg(load_builtin_scene("corner"))
+    msg.objects[0].pose.x = math.nan
+    r = live[0].plan(use_inline_scene=True, scene=msg)
+    assert r.error_code == ErrorCode.INVALID_SCENE and "finite" in r.error_msg
+
+
+def test_contradictory_request(live):
+    r = live[0].plan(scene_name="corner", use_inline_scene=True)
+    assert r.error_code == ErrorCode.INVALID_REQUEST
+
+
+def test_failures_are_logged_with_request_id(live):
+    client, proc, log, _ = live
+    client.plan(scene_name="maze_medium")
+    text = wait_for_log(log, "INVALID_SCENE")
+    assert "request " in text and "WARN" in text
+
+
+def test_parameter_file_and_command_line_are_loaded(live):
+    client = live[0]
+    assert client.get_param("subgoal_threshold").integer_value == 4      # -p on the command line
+    assert client.get_param("dtw_threshold").double_value == pytest.approx(0.25)  # from the file
+
+
+def test_bad_parameter_is_rejected_with_a_reason(live):
+    client = live[0]
+    result = client.set_param("gamma", 1.5)
+    assert not result.successful and "gamma" in result.reason
+    result = client.set_param("rrt_step_sizes", [0.05, -1.0])
+    assert not result.successful
+    assert client.get_param("gamma").double_value == pytest.approx(0.8)
+    ok = client.set_param("alpha", 0.5)
+    assert ok.successful and client.get_param("alpha").double_value == pytest.approx(0.5)
+
+
+def test_read_only_parameter(live):
+    result = live[0].set_param("queue_size", 3)
+    assert not result.successful
+
+
+def test_node_still_serves_and_never_recorded_unresolved_requests(live):
+    client, proc, log, bag_dir = live
+    assert proc.poll() is None
+    r = client.plan(scene_name="maze_medium")
+    assert r.error_code == ErrorCode.INVALID_SCENE
+    assert not bag_dir.exists() or not any(p.name.endswith(".tmp") for p in bag_dir.iterdir())
