@@ -213,3 +213,37 @@ def write_bag(bag_dir: str | os.PathLike, name: str, records: list[BagRecord],
 def unique_bag_name(prefix: str) -> str:
     stamp = time.strftime("%Y%m%d_%H%M%S", time.gmtime())
     return f"{prefix}_{stamp}_{time.time_ns() % 1_000_000_000:09d}"
+
+
+@dataclasses.dataclass
+class RecordedMessage:
+    topic: str
+    type_name: str
+    time_ns: int
+    data: bytes  # CDR
+
+    def to_ros(self) -> Any:
+        """The message as an instance of its generated rclpy class."""
+        from rclpy.serialization import deserialize_message
+        return deserialize_message(self.data, message_class(self.type_name))
+
+
+def message_class(type_name: str) -> type:
+    import importlib
+    pkg, kind, name, section = _split_type(type_name)
+    module = importlib.import_module(f"{pkg}.{kind}")
+    cls = getattr(module, name)
+    return getattr(cls, section) if section else cls
+
+
+def read_bag(path: str | os.PathLike) -> tuple[list[RecordedMessage], dict[str, str]]:
+    """Messages of a bag folder written by ``write_bag`` (in log-time order) and its custom data."""
+    from mcap.reader import make_reader
+    path = Path(path)
+    info = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    messages = []
+    for rel in info["relative_file_paths"]:
+        with open(path / rel, "rb") as stream:
+            for schema, channel, message in make_reader(stream).iter_messages(log_time_order=True):
+                messages.append(RecordedMessage(channel.topic, schema.name, message.log_time, message.data))
+    return messages, dict(info.get("custom_data") or {})

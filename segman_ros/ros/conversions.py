@@ -1,6 +1,7 @@
 """Every conversion between segman_msgs/ROS messages and core objects, in one place."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from geometry_msgs.msg import Point
@@ -64,6 +65,19 @@ def goal_from_msg(msg: BoxMsg) -> GoalRegion:
     if msg.pose.theta and math.isfinite(msg.pose.theta) and abs(math.remainder(msg.pose.theta, math.pi / 2)) > 1e-9:
         raise SceneError("goal.pose.theta", "the goal region is axis-aligned; theta must be a multiple of 90 degrees")
     return GoalRegion(msg.pose.x, msg.pose.y, msg.size_x, msg.size_y)
+
+
+def apply_request(scene: Scene, request) -> Scene:
+    """The scene a request plans on: its goal object, goal region and relocatable overrides."""
+    goal = goal_from_msg(request.goal[0]) if len(request.goal) else None
+    if request.goal_object_id or goal is not None:
+        scene = scene.with_goal(goal_object=request.goal_object_id or None, goal=goal)
+    if len(request.relocatable_ids):
+        for rid in request.relocatable_ids:
+            scene.object(rid)  # raises UnknownObjectError
+        scene = dataclasses.replace(scene, relocatable=tuple(
+            r for r in request.relocatable_ids if r != scene.goal_object))
+    return scene
 
 
 def copy_fields(src, dst):

@@ -244,14 +244,7 @@ class PlannerNode(Node):
             msg, received = latest
             age = time.monotonic() - received
             scene = conversions.scene_from_msg(msg)
-        goal = conversions.goal_from_msg(request.goal[0]) if len(request.goal) else None
-        if request.goal_object_id or goal is not None:
-            scene = scene.with_goal(goal_object=request.goal_object_id or None, goal=goal)
-        if len(request.relocatable_ids):
-            for rid in request.relocatable_ids:
-                scene.object(rid)
-            scene = dataclasses.replace(scene, relocatable=tuple(r for r in request.relocatable_ids
-                                                                 if r != scene.goal_object))
+        scene = conversions.apply_request(scene, request)
         return msg, scene, age
 
     # ------------------------------------------------------------------ recording
