@@ -33,7 +33,7 @@ def main(args: argparse.Namespace) -> int:
         return 0
     import rclpy
     from ..ros.conversions import scene_to_msg
-    from ..ros.node import LATCHED
+    from ..ros.qos import LATCHED
     from segman_msgs.msg import Scene as SceneMsg
     rclpy.init()
     node = rclpy.create_node("segman_scene_publisher")

@@ -31,7 +31,6 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from segman_msgs.action import PlanManipulation as PlanAction
 from segman_msgs.msg import Scene as SceneMsg
 from segman_msgs.srv import PlanManipulation
@@ -45,10 +44,9 @@ from ..core.errors import (BusyError, ErrorCode, InvalidOverrideError, InvalidRe
 from ..core.options import NodeOptions, PlannerOptions
 from ..core.scene import load_builtin_scene, scene_to_dict
 from . import bag, conversions
+from .qos import LATCHED
 from .worker import PlanWorker
 
-LATCHED = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _descriptor(field: dataclasses.Field, read_only: bool) -> ParameterDescriptor:
