@@ -67,7 +67,7 @@ def test_shell_launchers_source_the_one_place():
 def test_user_launch_keeps_user_environment():
     # Importing the node module must not rewrite the environment of a user's own launch.
     code = ("import os; os.environ['ROS_DOMAIN_ID']='5'; os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']='SUBNET';"
-            "import segman_ros.ros_env, segman_ros.cli.main;"
+            "import segman_ros.ros_env, segman_ros.cli.main, segman_ros.ros.node;"
             "print(os.environ['ROS_DOMAIN_ID'], os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'])")
     import sys
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
