@@ -22,8 +22,8 @@ Normalisation: ``d(a, b) = D(a, b) / sqrt(n_points) / mean(len(a), len(b))``. ``
 a root-mean-square separation in metres (two parallel copies of one path offset by ``delta``
 give exactly ``delta``); dividing by the mean clipped length makes it scale free. So
 ``dtw_threshold = 0.25`` reads: two subsets take the same route when their paths through the
-obstacle region stay, on average, closer than a quarter of that stretch's length. Bi-RRT noise
-on one route gives a few hundredths; routes on opposite sides of an obstacle give 0.3 and more.
+obstacle region stay, on average, closer than a quarter of that stretch's length. In the tests,
+3 cm jitter on one route gives about 0.01; routes round opposite sides of a 2 m obstacle 0.37.
 Normalising by the largest pairwise distance instead (a relative scale) was rejected: it always
 splits the farthest pair, however alike, and is undefined when all paths coincide.
 """
