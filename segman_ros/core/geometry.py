@@ -5,6 +5,7 @@ Signed distances are negative inside (penetration depth).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -60,3 +61,276 @@ def box_inside_rect(box: BoxTuple, x_min: float, x_max: float, y_min: float, y_m
         corners[:, 0].min() >= x_min - tolerance and corners[:, 0].max() <= x_max + tolerance
         and corners[:, 1].min() >= y_min - tolerance and corners[:, 1].max() <= y_max + tolerance
     )
+
+
+# ----------------------------------------------------------------------------- box vs box
+
+def box_box_signed_distance(a: BoxTuple, b: BoxTuple) -> float:
+    """Signed distance between two oriented boxes.
+
+    Apart: the closest vertex-edge distance (exact for convex polygons). Overlapping: minus the
+    smallest overlap over the four face normals, which for 2-D convex polygons is exactly the
+    minimum translation that separates them.
+    """
+    ca, cb = box_corners(a), box_corners(b)
+    overlap = math.inf
+    for yaw in (a[2], b[2]):
+        for axis in ((math.cos(yaw), math.sin(yaw)), (-math.sin(yaw), math.cos(yaw))):
+            pa, pb = ca @ axis, cb @ axis
+            overlap = min(overlap, min(pa.max(), pb.max()) - max(pa.min(), pb.min()))
+    if overlap > 0.0:
+        return -overlap
+    best = math.inf
+    for corners, box in ((ca, b), (cb, a)):
+        for x, y in corners:
+            best = min(best, point_box_signed_distance(float(x), float(y), box))
+    return best
+
+
+def body_signed_distance(boxes_a: list[BoxTuple], boxes_b: list[BoxTuple]) -> float:
+    """Signed distance between two composite bodies (unions of boxes): the minimum over part pairs."""
+    return min(box_box_signed_distance(a, b) for a in boxes_a for b in boxes_b)
+
+
+def disc_body_signed_distance(px: float, py: float, radius: float, boxes: list[BoxTuple]) -> float:
+    return min(disc_box_signed_distance(px, py, radius, b) for b in boxes)
+
+
+# ----------------------------------------------------------------------------- batches
+
+def box_array(boxes) -> np.ndarray:
+    """Boxes as an ``(M, 5)`` float array (cx, cy, yaw, sx, sy)."""
+    return np.asarray(list(boxes), dtype=float).reshape(-1, 5)
+
+
+def points_boxes_signed_distance(points, boxes) -> np.ndarray:
+    """Signed distances of ``(N, 2)`` points to ``(M, 5)`` boxes, shape ``(N, M)``."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    b = box_array(boxes)
+    c, s = np.cos(b[:, 2]), np.sin(b[:, 2])
+    dx = p[:, 0:1] - b[:, 0]
+    dy = p[:, 1:2] - b[:, 1]
+    qx = np.abs(c * dx + s * dy) - b[:, 3] / 2.0
+    qy = np.abs(-s * dx + c * dy) - b[:, 4] / 2.0
+    outside = np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0))
+    return outside + np.minimum(np.maximum(qx, qy), 0.0)
+
+
+def discs_clearance(points, radius: float, boxes) -> np.ndarray:
+    """Smallest signed distance of a disc at each of ``(N, 2)`` points to any box, shape ``(N,)``."""
+    b = box_array(boxes)
+    if len(b) == 0:
+        return np.full(len(np.asarray(points).reshape(-1, 2)), math.inf)
+    return points_boxes_signed_distance(points, b).min(axis=1) - radius
+
+
+def densify(path, step: float) -> np.ndarray:
+    """The polyline ``path`` with points inserted so that no gap exceeds ``step``."""
+    path = np.asarray(path, dtype=float).reshape(-1, 2)
+    if len(path) < 2:
+        return path.copy()
+    out = [path[:1]]
+    for a, b in zip(path[:-1], path[1:]):
+        n = max(1, int(math.ceil(float(np.hypot(*(b - a))) / step)))
+        f = np.arange(1, n + 1)[:, None] / n
+        out.append(a + f * (b - a))
+    return np.vstack(out)
+
+
+# ----------------------------------------------------------------------------- configuration space
+#
+# A translating body (the agent disc, or an object that keeps its yaw) is a Footprint: boxes and
+# discs fixed relative to a reference point. Against a fixed box, each part gives one obstacle in
+# the reference point's plane, a "C-rectangle" with a rounding radius:
+#   disc part (offset d, radius r) vs box B:  B shifted by -d, radius r (exact);
+#   box part P (offset d) vs box B:           B shifted by -d and grown by P's extent along B's
+#                                             axes, radius 0 (exact when P and B are aligned up to
+#                                             90 degrees, a conservative superset otherwise).
+# clearance(p) = min_i (signed distance from p to rect_i - radius_i) is then the footprint's signed
+# distance to the obstacles (exactly so for every scene in config/scenes, which are axis-aligned).
+
+@dataclasses.dataclass(frozen=True)
+class Footprint:
+    """A translating body: ``boxes`` (offset x, offset y, yaw, sx, sy) and ``discs`` (x, y, r)."""
+
+    boxes: tuple[BoxTuple, ...] = ()
+    discs: tuple[tuple[float, float, float], ...] = ()
+
+    @staticmethod
+    def disc(radius: float) -> "Footprint":
+        return Footprint(discs=((0.0, 0.0, float(radius)),))
+
+    @staticmethod
+    def of_boxes(world_boxes: list[BoxTuple], x: float, y: float) -> "Footprint":
+        """The footprint of boxes given in the world, relative to the reference point (x, y)."""
+        return Footprint(boxes=tuple((b[0] - x, b[1] - y, b[2], b[3], b[4]) for b in world_boxes))
+
+    def extents(self) -> tuple[float, float, float, float]:
+        """(min x, max x, min y, max y) of the footprint relative to its reference point."""
+        xs, ys = [], []
+        for b in self.boxes:
+            corners = box_corners(b)
+            xs += [corners[:, 0].min(), corners[:, 0].max()]
+            ys += [corners[:, 1].min(), corners[:, 1].max()]
+        for x, y, r in self.discs:
+            xs += [x - r, x + r]
+            ys += [y - r, y + r]
+        return float(min(xs)), float(max(xs)), float(min(ys)), float(max(ys))
+
+    def world_boxes(self, x: float, y: float) -> list[BoxTuple]:
+        return [(x + b[0], y + b[1], b[2], b[3], b[4]) for b in self.boxes]
+
+
+def c_space_rects(footprint: Footprint, obstacles) -> tuple[np.ndarray, np.ndarray]:
+    """C-rectangles ``(K, 5)`` (cx, cy, yaw, sx, sy) and radii ``(K,)`` of a footprint vs boxes."""
+    rects, radii = [], []
+    for ob in obstacles:
+        cx, cy, yaw, sx, sy = ob
+        c, s = math.cos(yaw), math.sin(yaw)
+        for x, y, r in footprint.discs:
+            rects.append((cx - x, cy - y, yaw, sx, sy))
+            radii.append(r)
+        for px, py, pyaw, psx, psy in footprint.boxes:
+            rel = pyaw - yaw  # the part's heading in the obstacle's frame
+            ex = abs(math.cos(rel)) * psx + abs(math.sin(rel)) * psy
+            ey = abs(math.sin(rel)) * psx + abs(math.cos(rel)) * psy
+            rects.append((cx - px, cy - py, yaw, sx + ex, sy + ey))
+            radii.append(0.0)
+    return np.asarray(rects, dtype=float).reshape(-1, 5), np.asarray(radii, dtype=float)
+
+
+class ClearanceField:
+    """Signed clearance of a translating footprint at reference points, against fixed boxes.
+
+    ``region`` is the rectangle the reference point must stay in (the bounds shrunk by the
+    footprint's extents); leaving it counts as negative clearance.
+    """
+
+    def __init__(self, rects: np.ndarray, radii: np.ndarray,
+                 region: tuple[float, float, float, float] | None = None):
+        self.rects = np.asarray(rects, dtype=float).reshape(-1, 5)
+        self.radii = np.asarray(radii, dtype=float).reshape(-1)
+        self.region = region
+        # Plain-Python tuples for the scalar query: axis-aligned ones skip the rotation.
+        self._aligned, self._rotated = [], []
+        for (cx, cy, yaw, sx, sy), r in zip(self.rects.tolist(), self.radii.tolist()):
+            if abs(math.sin(yaw)) < 1e-12 or abs(math.cos(yaw)) < 1e-12:
+                hx, hy = (sx / 2, sy / 2) if abs(math.sin(yaw)) < 1e-12 else (sy / 2, sx / 2)
+                self._aligned.append((cx, cy, hx, hy, r))
+            else:
+                self._rotated.append((cx, cy, math.cos(yaw), math.sin(yaw), sx / 2, sy / 2, r))
+
+    @classmethod
+    def build(cls, footprint: Footprint, obstacles, bounds=None) -> "ClearanceField":
+        rects, radii = c_space_rects(footprint, obstacles)
+        region = None
+        if bounds is not None:
+            x0, x1, y0, y1 = footprint.extents()
+            region = (bounds.x_min - x0, bounds.x_max - x1, bounds.y_min - y0, bounds.y_max - y1)
+        return cls(rects, radii, region)
+
+    def with_obstacles(self, footprint: Footprint, obstacles) -> "ClearanceField":
+        """This field plus more fixed boxes."""
+        rects, radii = c_space_rects(footprint, obstacles)
+        return ClearanceField(np.vstack([self.rects, rects]), np.concatenate([self.radii, radii]),
+                              self.region)
+
+    def clearance(self, x: float, y: float) -> float:
+        """The clearance at one point (plain Python: the fastest single query)."""
+        best = math.inf
+        if self.region is not None:
+            x0, x1, y0, y1 = self.region
+            best = min(x - x0, x1 - x, y - y0, y1 - y)
+        for cx, cy, hx, hy, r in self._aligned:
+            qx = abs(x - cx) - hx
+            qy = abs(y - cy) - hy
+            if qx > 0.0:
+                d = math.sqrt(qx * qx + qy * qy) if qy > 0.0 else qx
+            else:
+                d = qy if qy > 0.0 else max(qx, qy)
+            d -= r
+            if d < best:
+                best = d
+        for cx, cy, c, s, hx, hy, r in self._rotated:
+            dx, dy = x - cx, y - cy
+            qx = abs(c * dx + s * dy) - hx
+            qy = abs(-s * dx + c * dy) - hy
+            if qx > 0.0:
+                d = math.sqrt(qx * qx + qy * qy) if qy > 0.0 else qx
+            else:
+                d = qy if qy > 0.0 else max(qx, qy)
+            d -= r
+            if d < best:
+                best = d
+        return best
+
+    def clearance_batch(self, points) -> np.ndarray:
+        """Clearances at ``(N, 2)`` points, shape ``(N,)`` (one numpy pass)."""
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        best = np.full(len(p), math.inf)
+        if len(self.rects):
+            best = (points_boxes_signed_distance(p, self.rects) - self.radii).min(axis=1)
+        if self.region is not None:
+            x0, x1, y0, y1 = self.region
+            best = np.minimum(best, np.minimum.reduce(
+                [p[:, 0] - x0, x1 - p[:, 0], p[:, 1] - y0, y1 - p[:, 1]]))
+        return best
+
+    def path_clearance(self, path, step: float) -> float:
+        """Smallest clearance along a polyline sampled every ``step`` (plus ``step / 2`` slack
+        would bound the continuous minimum, since clearance changes at most 1:1 with position)."""
+        pts = densify(path, step)
+        return float(self.clearance_batch(pts).min()) if len(pts) else math.inf
+
+
+class GridClearance:
+    """A precomputed clearance grid with an exact fallback, for fast validity checks.
+
+    The grid value at the nearest node is within ``cell / sqrt(2)`` of the true clearance
+    (1-Lipschitz), so a query decides from the grid alone unless it falls in that band; only then
+    is the exact field consulted. Decisions therefore equal the exact ones.
+    """
+
+    def __init__(self, field: ClearanceField, x_min: float, x_max: float, y_min: float,
+                 y_max: float, cell: float):
+        self.field = field
+        self.cell = float(cell)
+        self.x0, self.y0 = float(x_min), float(y_min)
+        self.nx = int(math.ceil((x_max - x_min) / cell)) + 1
+        self.ny = int(math.ceil((y_max - y_min) / cell)) + 1
+        xs = self.x0 + np.arange(self.nx) * cell
+        ys = self.y0 + np.arange(self.ny) * cell
+        values = np.full((self.nx, self.ny), math.inf)
+        for (cx, cy, yaw, sx, sy), r in zip(field.rects.tolist(), field.radii.tolist()):
+            c, s = math.cos(yaw), math.sin(yaw)
+            if abs(s) < 1e-12 or abs(c) < 1e-12:
+                # Axis-aligned: the per-axis terms are 1-D, only their combination is 2-D.
+                hx, hy = (sx / 2, sy / 2) if abs(s) < 1e-12 else (sy / 2, sx / 2)
+                qx = (np.abs(xs - cx) - hx)[:, None]
+                qy = (np.abs(ys - cy) - hy)[None, :]
+                d = np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0)) + np.minimum(np.maximum(qx, qy), 0.0)
+            else:
+                gx, gy = np.meshgrid(xs, ys, indexing="ij")
+                d = points_boxes_signed_distance(np.column_stack([gx.ravel(), gy.ravel()]),
+                                                 [(cx, cy, yaw, sx, sy)]).reshape(self.nx, self.ny)
+            np.minimum(values, d - r, out=values)
+        if field.region is not None:
+            x0, x1, y0, y1 = field.region
+            np.minimum(values, np.minimum(xs - x0, x1 - xs)[:, None], out=values)
+            np.minimum(values, np.minimum(ys - y0, y1 - ys)[None, :], out=values)
+        self.values = values.ravel().tolist()  # a flat Python list indexes fastest from Python
+        self.band = self.cell * math.sqrt(0.5) + 1e-12
+        self.grid_hits = 0
+        self.exact_calls = 0
+
+    def is_free(self, x: float, y: float, min_clearance: float) -> bool:
+        i = int((x - self.x0) / self.cell + 0.5)
+        j = int((y - self.y0) / self.cell + 0.5)
+        if 0 <= i < self.nx and 0 <= j < self.ny:
+            v = self.values[i * self.ny + j]
+            if v - self.band >= min_clearance:
+                return True
+            if v + self.band < min_clearance:
+                return False
+        self.exact_calls += 1
+        return self.field.clearance(x, y) >= min_clearance

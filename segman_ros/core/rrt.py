@@ -1,0 +1,212 @@
+"""Bi-RRT (OMPL's RRTConnect) for translating footprints: the agent disc, or a goal object
+treated as the agent for its auxiliary path.
+
+Determinism: OMPL draws every planner's random numbers from one process-wide seed generator, so
+``ou.RNG.setSeed`` is called with a seed derived from the request's numpy Generator right before
+each planner is created; the same request seed then gives the same trees and paths. Simplification
+is given ample time so it ends by converging, not by the clock.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+
+from . import geometry
+from .geometry import ClearanceField, Footprint, GridClearance
+from .options import PlannerOptions
+from .scene import Scene
+
+try:  # OMPL is a hard dependency of planning, but the geometry helpers here work without it.
+    import ompl.base as ob
+    import ompl.geometric as og
+    import ompl.util as ou
+    ou.setLogLevel(ou.LOG_NONE)  # its seed warning and progress lines would flood stdout
+except ImportError:  # pragma: no cover - depends on the install
+    ob = og = ou = None
+
+Validity = Callable[[float, float], bool]
+
+# Grids of the walls are cached per (walls, footprint, bounds, cell): walls never move.
+_GRID_CACHE: dict = {}
+GRID_CELL = 0.01  # m; the trade-off is measured by benchmarks/bench_geometry.py
+
+
+@dataclasses.dataclass
+class RRTStats:
+    calls: int = 0
+    seconds: float = 0.0
+
+
+def agent_footprint(scene: Scene) -> Footprint:
+    return Footprint.disc(scene.agent.radius)
+
+
+def object_footprint(scene: Scene, object_id: str, inflate_to_agent: bool) -> Footprint:
+    """The object's boxes relative to its origin; when it is smaller than the agent and
+    ``inflate_to_agent``, a disc of the agent's radius is added at its origin (the authors' object
+    path inflates such an object to the agent's size so the carried pair fits where it goes)."""
+    body = scene.object(object_id)
+    fp = Footprint.of_boxes(body.world_boxes(), body.pose.x, body.pose.y)
+    if inflate_to_agent:
+        x0, x1, y0, y1 = fp.extents()
+        if min(x1 - x0, y1 - y0) < 2.0 * scene.agent.radius:
+            fp = Footprint(fp.boxes, ((0.0, 0.0, scene.agent.radius),))
+    return fp
+
+
+def _walls_grid(scene: Scene, footprint: Footprint, cell: float) -> GridClearance:
+    walls = tuple(tuple(b) for w in scene.walls for b in w.world_boxes())
+    b = scene.bounds
+    key = (walls, footprint, (b.x_min, b.x_max, b.y_min, b.y_max), cell)
+    grid = _GRID_CACHE.get(key)
+    if grid is None:
+        field = ClearanceField.build(footprint, walls, b)
+        grid = GridClearance(field, b.x_min, b.x_max, b.y_min, b.y_max, cell)
+        if len(_GRID_CACHE) > 16:
+            _GRID_CACHE.clear()
+        _GRID_CACHE[key] = grid
+    return grid
+
+
+class StateChecker:
+    """Validity of a footprint's reference point: walls from a cached grid (exact fallback),
+    movable boxes analytically. ``__call__`` returns a Python bool, as OMPL requires."""
+
+    def __init__(self, scene: Scene, footprint: Footprint, obstacles: Sequence, clearance: float,
+                 use_grid: bool = True, cell: float = GRID_CELL):
+        self.clearance = float(clearance)
+        self.footprint = footprint
+        walls = [b for w in scene.walls for b in w.world_boxes()]
+        self.static = ClearanceField.build(footprint, walls, scene.bounds)
+        self.grid = _walls_grid(scene, footprint, cell) if use_grid else None
+        self.dynamic = ClearanceField.build(footprint, list(obstacles))
+        self.all = self.static.with_obstacles(footprint, list(obstacles))
+        self.checks = 0
+
+    def __call__(self, x: float, y: float) -> bool:
+        self.checks += 1
+        if self.grid is not None:
+            if not self.grid.is_free(x, y, self.clearance):
+                return False
+        elif self.static.clearance(x, y) < self.clearance:
+            return False
+        return bool(self.dynamic.clearance(x, y) >= self.clearance)
+
+    def exact_clearance(self, x: float, y: float) -> float:
+        return self.all.clearance(x, y)
+
+
+def scene_checker(scene: Scene, mover: Optional[str], exclude: Sequence[str], clearance: float,
+                  inflate_to_agent: bool = True, extra_boxes: Sequence = ()) -> StateChecker:
+    """A checker for the agent (``mover`` None) or for object ``mover`` treated as the agent.
+
+    Movable objects other than the mover and ``exclude`` are obstacles; ``extra_boxes`` adds
+    temporary blockers. The agent is never an obstacle for an object path (it is removed).
+    """
+    if mover is None:
+        fp = agent_footprint(scene)
+    else:
+        fp = object_footprint(scene, mover, inflate_to_agent)
+    skip = set(exclude) | ({mover} if mover else set())
+    obstacles = [b for o in scene.objects if o.id not in skip for b in o.world_boxes()]
+    obstacles += list(extra_boxes)
+    return StateChecker(scene, fp, obstacles, clearance)
+
+
+def region_of(scene: Scene, footprint: Footprint) -> tuple[float, float, float, float]:
+    x0, x1, y0, y1 = footprint.extents()
+    b = scene.bounds
+    return b.x_min - x0, b.x_max - x1, b.y_min - y0, b.y_max - y1
+
+
+def bi_rrt(valid: Validity, start, goal, region, step: float, time_limit: float, seed: int,
+           resolution: float, motion_check: float) -> tuple[Optional[np.ndarray], bool]:
+    """One RRTConnect call; returns (path as (N, 2) with spacing <= resolution, simplified?).
+
+    ``motion_check`` is the largest gap between checked states along a motion (m).
+    """
+    if ob is None:  # pragma: no cover
+        raise RuntimeError("OMPL (package 'ompl') is not installed")
+    x0, x1, y0, y1 = region
+    if not (x0 < x1 and y0 < y1):
+        return None, False
+    sx, sy, gx, gy = float(start[0]), float(start[1]), float(goal[0]), float(goal[1])
+    for x, y in ((sx, sy), (gx, gy)):
+        if not (x0 <= x <= x1 and y0 <= y <= y1) or not valid(x, y):
+            return None, False
+    space = ob.RealVectorStateSpace(2)
+    bounds = ob.RealVectorBounds(2)
+    bounds.setLow(0, x0)
+    bounds.setHigh(0, x1)
+    bounds.setLow(1, y0)
+    bounds.setHigh(1, y1)
+    space.setBounds(bounds)
+    ou.RNG.setSeed(int(seed) % (2**31 - 2) + 1)  # OMPL rejects 0
+    ss = og.SimpleSetup(space)
+    ss.setStateValidityChecker(lambda s: valid(s[0], s[1]))
+    si = ss.getSpaceInformation()
+    si.setStateValidityCheckingResolution(min(0.5, motion_check / space.getMaximumExtent()))
+    planner = og.RRTConnect(si)
+    planner.setRange(float(step))
+    ss.setPlanner(planner)
+    a, b = space.allocState(), space.allocState()
+    a[0], a[1], b[0], b[1] = sx, sy, gx, gy
+    ss.setStartAndGoalStates(a, b)
+    ss.solve(float(time_limit))
+    if not ss.haveExactSolutionPath():
+        return None, False
+    raw = np.array([(s[0], s[1]) for s in ss.getSolutionPath().getStates()])
+    ss.simplifySolution(max(0.2, float(time_limit)))
+    path = ss.getSolutionPath()
+    simplified = bool(path.check())
+    pts = np.array([(s[0], s[1]) for s in path.getStates()]) if simplified else raw
+    pts[0], pts[-1] = (sx, sy), (gx, gy)
+    return geometry.densify(_dedupe(pts), resolution), simplified
+
+
+def _dedupe(pts: np.ndarray) -> np.ndarray:
+    keep = [0] + [i for i in range(1, len(pts)) if np.hypot(*(pts[i] - pts[i - 1])) > 1e-9]
+    return pts[keep]
+
+
+def plan_with_retries(valid: Validity, start, goal, region, step: float, options: PlannerOptions,
+                      rng: np.random.Generator, stats: Optional[RRTStats] = None,
+                      deadline: Optional[float] = None,
+                      check: Optional[Callable[[], None]] = None) -> Optional[np.ndarray]:
+    """Bi-RRT with its step divided by each of ``options.rrt_step_divisors`` in turn.
+
+    ``check`` is called between attempts (time limit and cancel); ``deadline`` (monotonic)
+    shortens the last attempts.
+    """
+    for divisor in options.rrt_step_divisors:
+        if check is not None:
+            check()
+        limit = options.rrt_time_limit
+        if deadline is not None:
+            limit = min(limit, max(0.01, deadline - time.monotonic()))
+        seed = int(rng.integers(1, 2**31 - 1))
+        t0 = time.perf_counter()
+        path, _ = bi_rrt(valid, start, goal, region, step / divisor, limit, seed,
+                         options.path_resolution, motion_check=max(1e-4, options.rrt_clearance))
+        if stats is not None:
+            stats.calls += 1
+            stats.seconds += time.perf_counter() - t0
+        if path is not None:
+            return path
+    return None
+
+
+def resample(path: np.ndarray, spacing: float) -> np.ndarray:
+    """The path with points evenly spaced by arc length, at most ``spacing`` apart."""
+    path = np.asarray(path, dtype=float)
+    if len(path) < 2:
+        return path.copy()
+    seg = np.hypot(*(np.diff(path, axis=0).T))
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    n = max(2, int(math.ceil(s[-1] / spacing)) + 1)
+    t = np.linspace(0.0, s[-1], n)
+    return np.column_stack([np.interp(t, s, path[:, 0]), np.interp(t, s, path[:, 1])])
