@@ -12,12 +12,19 @@ from segman_msgs.msg import Body as BodyMsg
 from segman_msgs.msg import Bounds as BoundsMsg
 from segman_msgs.msg import Box as BoxMsg
 from segman_msgs.msg import Scene as SceneMsg
+from builtin_interfaces.msg import Duration
+from segman_msgs.msg import PhaseTime, PlanStatistics
+from segman_msgs.msg import PickPlaceStep as PickPlaceStepMsg
 from std_msgs.msg import ColorRGBA
-from visualization_msgs.msg import Marker
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.errors import SceneError
+from ..core.options import NodeOptions
+from ..core.plan import Plan
 from ..core.scene import (Agent, Body, Bounds, Box, GoalRegion, Pose2D, Scene,
                           validate_scene)
+from ..core.timing import time_parametrize
 
 
 def pose_to_msg(pose: Pose2D) -> Pose2DMsg:
@@ -163,3 +170,69 @@ def scene_from_msg(msg: SceneMsg) -> Scene:
     )
     validate_scene(scene)
     return scene
+
+
+# ----------------------------------------------------------------------------- plans
+
+def plan_to_trajectory(plan: Plan, node_opts: NodeOptions, stamp=None) -> JointTrajectory:
+    """The agent's trajectory, re-timed under the node's velocity and acceleration limits.
+
+    The agent rests at every grasp and release (where the carried object changes).
+    """
+    stops = {i for i in range(1, len(plan.carried)) if plan.carried[i] != plan.carried[i - 1]}
+    stops |= {i - 1 for i in stops}
+    times, velocities = time_parametrize(plan.agent, stops, node_opts.max_velocity, node_opts.max_acceleration)
+    traj = JointTrajectory(joint_names=list(node_opts.joint_names))
+    traj.header.frame_id = node_opts.frame_id
+    if stamp is not None:
+        traj.header.stamp = stamp
+    for (x, y), (vx, vy), t in zip(plan.agent, velocities, times):
+        sec = int(t)
+        traj.points.append(JointTrajectoryPoint(
+            positions=[float(x), float(y)], velocities=[float(vx), float(vy)],
+            time_from_start=Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)))
+    return traj
+
+
+def fill_response(response, plan_dict: dict, scene: Scene, node_opts: NodeOptions, stamp=None) -> Plan:
+    """Fill a PlanManipulation response (service or action result) from a plan; return the plan."""
+    plan = Plan.from_dict(plan_dict)
+    response.success = True
+    response.error_code = 0
+    response.error_msg = ""
+    response.failed_phase = ""
+    response.trajectory = plan_to_trajectory(plan, node_opts, stamp)
+    response.steps = [PickPlaceStepMsg(object_id=s.object_id, obstacle_relocation=s.obstacle_relocation,
+                                       pick_pose=pose_to_msg(s.pick_pose), place_pose=pose_to_msg(s.place_pose),
+                                       first_point=int(s.first_point), last_point=int(s.last_point))
+                      for s in plan.steps]
+    st = plan.statistics
+    response.statistics = PlanStatistics(
+        optimizer_calls=int(st.optimizer_calls), optimizer_iterations=int(st.optimizer_iterations),
+        rrt_calls=int(st.rrt_calls), search_nodes_expanded=int(st.search_nodes_expanded),
+        pick_and_place_count=int(plan.pick_and_place_count),
+        reference_pick_and_place_count=int(plan.reference_pick_and_place_count),
+        phase_times=[PhaseTime(phase=k, seconds=float(v)) for k, v in sorted(st.phase_times.items())])
+    return plan
+
+
+def plan_markers(scene: Scene, plan: Plan, frame_id: str, stamp) -> MarkerArray:
+    """The scene, the agent's path, each object's path and the numbered pick-and-place points."""
+    markers = scene_markers(scene, frame_id, stamp)
+    markers.append(path_marker("agent_path", "agent_path", plan.agent, frame_id, stamp, len(markers)))
+    for obj in scene.objects:
+        if obj.id not in plan.carried:
+            continue
+        kind = "object_path" if obj.id == scene.goal_object else "relocation_path"
+        path = plan.object_path(obj.id, (obj.pose.x, obj.pose.y))
+        markers.append(path_marker(f"object_path/{obj.id}", kind, path, frame_id, stamp, len(markers)))
+    for n, step in enumerate(plan.steps, 1):
+        m = Marker(ns="pick_and_place", id=len(markers), type=Marker.TEXT_VIEW_FACING, action=Marker.ADD,
+                   text=str(n))
+        m.header.frame_id, m.header.stamp = frame_id, stamp
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = step.pick_pose.x, step.pick_pose.y, 0.35
+        m.pose.orientation.w = 1.0
+        m.scale.z = 0.15
+        m.color = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
+        markers.append(m)
+    return MarkerArray(markers=markers)

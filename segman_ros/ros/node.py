@@ -189,8 +189,9 @@ class PlannerNode(Node):
                     deadline = started + time_limit
                     job = {"scene": scene_to_dict(scene), "options": options.as_dict(), "seed": seed,
                            "time_limit": time_limit}
-                    plan = self._worker.plan(job, deadline, on_progress=feedback, is_canceled=canceled)
-                    conversions.fill_response(response, plan, scene, node_opts)
+                    plan_dict = self._worker.plan(job, deadline, on_progress=feedback, is_canceled=canceled)
+                    stamp = self.get_clock().now().to_msg()
+                    plan = conversions.fill_response(response, plan_dict, scene, node_opts, stamp)
                     response.planning_time = time.monotonic() - started
                 except PlanningError as error:
                     self._fail(request_id, response, error, started)
@@ -199,8 +200,7 @@ class PlannerNode(Node):
                                PlanningError(f"{type(exc).__name__}: {exc}", "node"), started)
                     return response
                 if response.success:
-                    markers = conversions.plan_markers(scene, response, node_opts.frame_id,
-                                                       self.get_clock().now().to_msg())
+                    markers = conversions.plan_markers(scene, plan, node_opts.frame_id, stamp)
                     self._trajectory_pub.publish(response.trajectory)
                     self._marker_pub.publish(markers)
                 else:
