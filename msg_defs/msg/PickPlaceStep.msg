@@ -5,3 +5,5 @@ geometry_msgs/Pose2D pick_pose    # object pose when grasped
 geometry_msgs/Pose2D place_pose   # object pose when released
 uint32 first_point                # index range of this step in the trajectory (pick approach
 uint32 last_point                 # through release), inclusive
+uint32 grasp_point                # first point at which the object is held (it moves with the
+                                  # agent from here through last_point)

@@ -79,12 +79,15 @@ def main(args: argparse.Namespace) -> int:
             response = future.result()
             print(f"round trip {time.monotonic() - started:.2f} s")
         print(summary(response))
-        if args.out and response.success:
+        if args.out and response.success and args.scene:
             from pathlib import Path
-            from ..ros.picture import draw_response
+            from ..core.render import render_plan
+            from ..core.scene import load_builtin_scene
+            from ..ros.conversions import plan_from_response
             out = Path(args.out)
             out.mkdir(parents=True, exist_ok=True)
-            draw_response(args.scene, response, out / "plan.png")
+            scene = load_builtin_scene(args.scene)
+            render_plan(scene, plan_from_response(response, scene), out / "plan.png")
             print(f"picture: {out / 'plan.png'}")
         return 0 if response.success else 1
     finally:

@@ -4,6 +4,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
+
 from geometry_msgs.msg import Point
 from geometry_msgs.msg import Pose2D as Pose2DMsg
 from segman_msgs.action import PlanManipulation as PlanAction
@@ -21,7 +23,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.errors import SceneError
 from ..core.options import NodeOptions
-from ..core.plan import Plan
+from ..core.plan import PickPlaceStep as CorePickPlaceStep
+from ..core.plan import Plan, Statistics
 from ..core.scene import (Agent, Body, Bounds, Box, GoalRegion, Pose2D, Scene,
                           validate_scene)
 from ..core.timing import time_parametrize
@@ -204,7 +207,8 @@ def fill_response(response, plan_dict: dict, scene: Scene, node_opts: NodeOption
     response.trajectory = plan_to_trajectory(plan, node_opts, stamp)
     response.steps = [PickPlaceStepMsg(object_id=s.object_id, obstacle_relocation=s.obstacle_relocation,
                                        pick_pose=pose_to_msg(s.pick_pose), place_pose=pose_to_msg(s.place_pose),
-                                       first_point=int(s.first_point), last_point=int(s.last_point))
+                                       first_point=int(s.first_point), last_point=int(s.last_point),
+                                       grasp_point=_grasp_point(plan, s))
                       for s in plan.steps]
     st = plan.statistics
     response.statistics = PlanStatistics(
@@ -214,6 +218,39 @@ def fill_response(response, plan_dict: dict, scene: Scene, node_opts: NodeOption
         reference_pick_and_place_count=int(plan.reference_pick_and_place_count),
         phase_times=[PhaseTime(phase=k, seconds=float(v)) for k, v in sorted(st.phase_times.items())])
     return plan
+
+
+def _grasp_point(plan: Plan, step) -> int:
+    for i in range(step.first_point, step.last_point + 1):
+        if plan.carried[i] == step.object_id:
+            return i
+    raise ValueError(f"step of {step.object_id} never holds the object")
+
+
+def plan_from_response(response, scene: Scene) -> Plan:
+    """The core plan a response describes (for checking and drawing what a caller received)."""
+    pts = response.trajectory.points
+    agent = np.array([[p.positions[0], p.positions[1]] for p in pts], dtype=float).reshape(-1, 2)
+    times = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in pts])
+    carried = [""] * len(pts)
+    offsets = np.zeros((len(pts), 2))
+    steps = []
+    for s in response.steps:
+        g = s.grasp_point
+        offset = (s.pick_pose.x - agent[g, 0], s.pick_pose.y - agent[g, 1])
+        for i in range(g, s.last_point + 1):
+            carried[i], offsets[i] = s.object_id, offset
+        steps.append(CorePickPlaceStep(s.object_id, s.obstacle_relocation, pose_from_msg(s.pick_pose),
+                                       pose_from_msg(s.place_pose), s.first_point, s.last_point))
+    st = response.statistics
+    return Plan(scene_name=scene.name, seed=int(response.seed), times=times, agent=agent, carried=carried,
+                offsets=offsets, steps=steps,
+                statistics=Statistics(rrt_calls=st.rrt_calls, optimizer_calls=st.optimizer_calls,
+                                      optimizer_iterations=st.optimizer_iterations,
+                                      search_nodes_expanded=st.search_nodes_expanded,
+                                      phase_times={p.phase: p.seconds for p in st.phase_times}),
+                reference_pick_and_place_count=int(st.reference_pick_and_place_count),
+                planning_time=float(response.planning_time), goal_object=scene.goal_object)
 
 
 def plan_markers(scene: Scene, plan: Plan, frame_id: str, stamp) -> MarkerArray:
