@@ -1,0 +1,213 @@
+"""The live node planning for real: latched scene, service round trip checked by the plan checker,
+the action with feedback and cancel, BUSY, TIMEOUT, bags read by two readers, replay, and a node
+killed mid-plan. Every process a test starts is stopped by the fixtures, also on failure."""
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("segman_msgs.srv")
+
+from segman_ros.core.errors import ErrorCode  # noqa: E402
+from segman_ros.core.options import NodeOptions  # noqa: E402
+from segman_ros.core.scene import load_builtin_scene, scene_from_dict, scene_to_dict  # noqa: E402
+from segman_ros.ros import conversions  # noqa: E402
+
+from conftest import ROOT, Processes  # noqa: E402
+from rosgraph import Client, start_node, wait_for_log  # noqa: E402
+from test_bags import read_with_mcap, read_with_rosbags  # noqa: E402
+
+checker = pytest.importorskip("segman_ros.core.checker")
+
+
+def walled_in_goal():
+    """Corner with its goal boxed in: no object path exists, and every Bi-RRT call runs to its limit."""
+    d = scene_to_dict(load_builtin_scene("corner"))
+    d["walls"] += [{"id": "box_v", "x": -1.1, "y": 1.55, "size": [0.1, 0.8]},
+                   {"id": "box_h", "x": -1.55, "y": 1.1, "size": [0.9, 0.1]}]
+    return scene_from_dict(d)
+
+
+SLOW = [("rrt_time_limit", "5.0")]  # makes each failing Bi-RRT call of walled_in_goal take 5 s
+
+
+def _kv(pairs):
+    from diagnostic_msgs.msg import KeyValue
+    return [KeyValue(key=k, value=v) for k, v in pairs]
+
+
+@pytest.fixture(scope="module")
+def scene_first(tmp_path_factory):
+    """A scene published (latched) before the node starts, then the node and a client."""
+    procs = Processes()
+    client = None
+    try:
+        base = tmp_path_factory.mktemp("planning")
+        bag_dir = base / "bags"
+        from segman_ros import ros_env
+        domain = ros_env.fresh_domain_id()
+        publisher = procs.start([sys.executable, "-m", "segman_ros.cli.main", "scene", "publish", "corner",
+                                 "--hold", "600"], domain_id=domain, stdout=subprocess.PIPE, text=True)
+        assert "published" in publisher.stdout.readline()
+        time.sleep(0.5)
+        proc, _, log = start_node(procs, bag_dir, domain_id=domain)
+        wait_for_log(log, "ready", proc=proc)
+        client = Client(domain)
+        client.ready()
+        yield client, proc, log, bag_dir, publisher
+    finally:
+        if client is not None:
+            client.close()
+        procs.stop_all()
+
+
+def _check_response(response, scene):
+    plan = conversions.plan_from_response(response, scene)
+    report = checker.check_plan(scene, plan)
+    assert report.ok, report.violations
+    return plan
+
+
+def test_latched_scene_is_planned_on(scene_first):
+    client, *_ = scene_first
+    r = client.plan(seed=3)
+    assert r.success, r.error_msg
+    assert r.scene_age > 0.3  # received at start-up, before this request
+    _check_response(r, load_builtin_scene("corner"))
+
+
+def test_scene_publisher_vanishing_keeps_the_scene(scene_first):
+    client, proc, log, bag_dir, publisher = scene_first
+    publisher.send_signal(signal.SIGINT)
+    publisher.wait(timeout=10)
+    time.sleep(0.5)
+    r = client.plan(seed=4)
+    assert r.success and r.scene_age > 0.5
+
+
+def test_service_round_trip_on_corner(scene_first):
+    client, *_ = scene_first
+    r = client.plan(scene_name="corner", seed=1)
+    assert r.success and r.error_code == 0, r.error_msg
+    assert r.seed == 1 and r.planning_time > 0 and len(r.steps) >= 1
+    assert not r.steps[-1].obstacle_relocation and r.steps[-1].object_id == "obj"
+    assert list(r.trajectory.joint_names) == ["agent_x", "agent_y"]
+    times = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in r.trajectory.points])
+    assert np.all(np.diff(times) > 0)
+    limits = NodeOptions()
+    speeds = np.array([np.hypot(*p.velocities) for p in r.trajectory.points])
+    assert speeds.max() <= limits.max_velocity + 1e-9
+    plan = _check_response(r, load_builtin_scene("corner"))
+    assert plan.pick_and_place_count == r.statistics.pick_and_place_count == len(r.steps)
+    assert r.statistics.optimizer_calls > 0 and r.statistics.rrt_calls > 0
+
+
+def test_same_seed_same_plan_through_the_service(scene_first):
+    client, *_ = scene_first
+    a = client.plan(scene_name="corner", seed=11)
+    b = client.plan(scene_name="corner", seed=11)
+    assert a.success and b.success
+    assert list(a.steps) == list(b.steps)
+    assert [list(p.positions) for p in a.trajectory.points] == [list(p.positions) for p in b.trajectory.points]
+
+
+def test_timeout_with_a_tiny_time_limit(scene_first):
+    client, *_ = scene_first
+    msg = conversions.scene_to_msg(walled_in_goal())
+    started = time.monotonic()
+    r = client.plan(use_inline_scene=True, scene=msg, time_limit=0.5, overrides=_kv(SLOW))
+    elapsed = time.monotonic() - started
+    assert r.error_code == ErrorCode.TIMEOUT, r.error_msg
+    assert elapsed < 0.5 + 3.0  # the limit plus the kill grace and the round trip, generously
+
+
+def test_busy_while_planning(scene_first):
+    client, *_ = scene_first
+    msg = conversions.scene_to_msg(walled_in_goal())
+    first = client.plan_async(use_inline_scene=True, scene=msg, time_limit=3.0, overrides=_kv(SLOW))
+    time.sleep(0.5)
+    second = client.plan(scene_name="corner")
+    assert second.error_code == ErrorCode.BUSY and "queue" in second.error_msg
+    r = client.wait(first, 30)
+    assert r.error_code in (ErrorCode.TIMEOUT, ErrorCode.NO_SOLUTION)
+    assert client.plan(scene_name="corner", seed=2).success  # served again afterwards
+
+
+def test_action_feedback_and_result(scene_first):
+    client, *_ = scene_first
+    feedback = []
+    send = client.action_client.send_goal_async(client.Goal(scene_name="corner", seed=5),
+                                                feedback_callback=lambda m: feedback.append(m.feedback))
+    handle = client.wait(send, 30)
+    assert handle.accepted
+    result = client.wait(handle.get_result_async(), 120).result
+    assert result.success, result.error_msg
+    assert feedback and all(f.phase for f in feedback)
+    assert [f.elapsed for f in feedback] == sorted(f.elapsed for f in feedback)
+
+
+def test_action_cancel(scene_first):
+    client, *_ = scene_first
+    msg = conversions.scene_to_msg(walled_in_goal())
+    send = client.action_client.send_goal_async(
+        client.Goal(use_inline_scene=True, scene=msg, time_limit=30.0, overrides=_kv(SLOW)))
+    handle = client.wait(send, 30)
+    time.sleep(1.0)
+    started = time.monotonic()
+    client.wait(handle.cancel_goal_async(), 10)
+    result = client.wait(handle.get_result_async(), 30).result
+    assert result.error_code == ErrorCode.CANCELED
+    assert time.monotonic() - started < 3.0
+    assert client.plan(scene_name="corner", seed=2).success
+
+
+def test_every_plan_is_recorded_and_both_readers_agree(scene_first):
+    client, proc, log, bag_dir, _ = scene_first
+    r = client.plan(scene_name="corner", seed=6)
+    assert r.success and r.bag_path and not r.recording_error
+    from pathlib import Path
+    bag = Path(r.bag_path)
+    assert bag.parent == bag_dir and (bag / "metadata.yaml").is_file()
+    a, b = read_with_rosbags(bag), read_with_mcap(bag)
+    assert sorted(a) == sorted(b)
+    topics = {t.rsplit("/", 1)[-1] if "plan/" not in t else t.split("segman_planner/")[-1] for t in a}
+    assert {"scene", "plan/request", "plan/response", "trajectory", "markers"} <= topics
+    resp = next(v for t, v in b.items() if t.endswith("plan/response"))[0]
+    assert len(resp.steps) == len(r.steps) and resp.seed == 6
+
+
+def test_replay_of_a_recorded_bag_matches(scene_first):
+    client, *_ = scene_first
+    r = client.plan(scene_name="corner", seed=8)
+    out = subprocess.run([sys.executable, "-m", "segman_ros.cli.main", "replay", r.bag_path],
+                         capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "match" in out.stdout
+
+
+def test_killing_the_node_mid_plan_leaves_no_bag_under_a_final_name(tmp_path):
+    procs = Processes()
+    client = None
+    try:
+        bag_dir = tmp_path / "bags"
+        proc, domain, log = start_node(procs, bag_dir)
+        wait_for_log(log, "ready", proc=proc)
+        client = Client(domain)
+        client.ready()
+        assert client.plan(scene_name="corner", seed=1).success
+        msg = conversions.scene_to_msg(walled_in_goal())
+        client.plan_async(use_inline_scene=True, scene=msg, time_limit=20.0, overrides=_kv(SLOW))
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        if client is not None:
+            client.close()
+        procs.stop_all()
+    bags = [p for p in bag_dir.iterdir() if not p.name.startswith(".")]
+    assert len(bags) == 1
+    for bag in bags:
+        assert read_with_rosbags(bag)  # every bag under a final name is complete
