@@ -55,6 +55,8 @@ def scene_first(tmp_path_factory):
         time.sleep(0.5)
         proc, _, log = start_node(procs, bag_dir, domain_id=domain)
         wait_for_log(log, "ready", proc=proc)
+        # Published before the node existed: only a transient-local subscription receives it.
+        wait_for_log(log, "scene 'corner' received", timeout=30, proc=proc)
         client = Client(domain)
         client.ready()
         yield client, proc, log, bag_dir, publisher
