@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from segman_ros import ros_env
+from segman_ros.core.scene import load_builtin_scene, scene_from_dict, scene_to_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -94,3 +95,19 @@ class Client:
         self.node.destroy_node()
         self.executor.shutdown()
         self.rclpy.shutdown(context=self.context)
+
+
+def walled_in_goal():
+    """Corner with its goal boxed in: no object path exists, and every Bi-RRT call runs to its limit."""
+    d = scene_to_dict(load_builtin_scene("corner"))
+    d["walls"] += [{"id": "box_v", "x": -1.1, "y": 1.55, "size": [0.1, 0.8]},
+                   {"id": "box_h", "x": -1.55, "y": 1.1, "size": [0.9, 0.1]}]
+    return scene_from_dict(d)
+
+
+SLOW = [("rrt_time_limit", "5.0")]  # makes each failing Bi-RRT call of walled_in_goal take 5 s
+
+
+def key_values(pairs):
+    from diagnostic_msgs.msg import KeyValue
+    return [KeyValue(key=k, value=v) for k, v in pairs]

@@ -13,30 +13,14 @@ pytest.importorskip("segman_msgs.srv")
 
 from segman_ros.core.errors import ErrorCode  # noqa: E402
 from segman_ros.core.options import NodeOptions  # noqa: E402
-from segman_ros.core.scene import load_builtin_scene, scene_from_dict, scene_to_dict  # noqa: E402
+from segman_ros.core.scene import load_builtin_scene  # noqa: E402
 from segman_ros.ros import conversions  # noqa: E402
 
 from conftest import ROOT, Processes  # noqa: E402
-from rosgraph import Client, start_node, wait_for_log  # noqa: E402
+from rosgraph import SLOW, Client, key_values, start_node, wait_for_log, walled_in_goal  # noqa: E402
 from test_bags import read_with_mcap, read_with_rosbags  # noqa: E402
 
 checker = pytest.importorskip("segman_ros.core.checker")
-
-
-def walled_in_goal():
-    """Corner with its goal boxed in: no object path exists, and every Bi-RRT call runs to its limit."""
-    d = scene_to_dict(load_builtin_scene("corner"))
-    d["walls"] += [{"id": "box_v", "x": -1.1, "y": 1.55, "size": [0.1, 0.8]},
-                   {"id": "box_h", "x": -1.55, "y": 1.1, "size": [0.9, 0.1]}]
-    return scene_from_dict(d)
-
-
-SLOW = [("rrt_time_limit", "5.0")]  # makes each failing Bi-RRT call of walled_in_goal take 5 s
-
-
-def _kv(pairs):
-    from diagnostic_msgs.msg import KeyValue
-    return [KeyValue(key=k, value=v) for k, v in pairs]
 
 
 @pytest.fixture(scope="module")
@@ -120,7 +104,7 @@ def test_timeout_with_a_tiny_time_limit(scene_first):
     client, *_ = scene_first
     msg = conversions.scene_to_msg(walled_in_goal())
     started = time.monotonic()
-    r = client.plan(use_inline_scene=True, scene=msg, time_limit=0.5, overrides=_kv(SLOW))
+    r = client.plan(use_inline_scene=True, scene=msg, time_limit=0.5, overrides=key_values(SLOW))
     elapsed = time.monotonic() - started
     assert r.error_code == ErrorCode.TIMEOUT, r.error_msg
     assert elapsed < 0.5 + 3.0  # the limit plus the kill grace and the round trip, generously
@@ -129,7 +113,7 @@ def test_timeout_with_a_tiny_time_limit(scene_first):
 def test_busy_while_planning(scene_first):
     client, *_ = scene_first
     msg = conversions.scene_to_msg(walled_in_goal())
-    first = client.plan_async(use_inline_scene=True, scene=msg, time_limit=3.0, overrides=_kv(SLOW))
+    first = client.plan_async(use_inline_scene=True, scene=msg, time_limit=3.0, overrides=key_values(SLOW))
     time.sleep(0.5)
     second = client.plan(scene_name="corner")
     assert second.error_code == ErrorCode.BUSY and "queue" in second.error_msg
@@ -155,7 +139,7 @@ def test_action_cancel(scene_first):
     client, *_ = scene_first
     msg = conversions.scene_to_msg(walled_in_goal())
     send = client.action_client.send_goal_async(
-        client.Goal(use_inline_scene=True, scene=msg, time_limit=30.0, overrides=_kv(SLOW)))
+        client.Goal(use_inline_scene=True, scene=msg, time_limit=30.0, overrides=key_values(SLOW)))
     handle = client.wait(send, 30)
     time.sleep(1.0)
     started = time.monotonic()
@@ -201,7 +185,7 @@ def test_killing_the_node_mid_plan_leaves_no_bag_under_a_final_name(tmp_path):
         client.ready()
         assert client.plan(scene_name="corner", seed=1).success
         msg = conversions.scene_to_msg(walled_in_goal())
-        client.plan_async(use_inline_scene=True, scene=msg, time_limit=20.0, overrides=_kv(SLOW))
+        client.plan_async(use_inline_scene=True, scene=msg, time_limit=20.0, overrides=key_values(SLOW))
         time.sleep(1.0)
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)

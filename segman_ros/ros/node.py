@@ -92,7 +92,9 @@ class PlannerNode(Node):
         self._request_ids = itertools.count(1)
         self._latest_scene: tuple[SceneMsg, float] | None = None
         self._scene_lock = threading.Lock()
-        self._worker = PlanWorker(start_timeout=node_opts.worker_start_timeout)
+        self._worker = PlanWorker(
+            start_timeout=node_opts.worker_start_timeout,
+            on_start=lambda pid: self.get_logger().info(f"planning worker started (pid {pid})"))
 
         self.create_subscription(SceneMsg, "scene", self._on_scene, LATCHED, callback_group=self._group)
         self._trajectory_pub = self.create_publisher(JointTrajectory, "trajectory", LATCHED)

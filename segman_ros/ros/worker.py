@@ -56,16 +56,21 @@ def _child_main(conn, cancel_event) -> None:
 class PlanWorker:
     """Runs plans in a child process; one plan at a time (callers serialise)."""
 
-    def __init__(self, start_timeout: float = 20.0):
+    def __init__(self, start_timeout: float = 20.0, on_start: Callable[[int], None] | None = None):
         self._ctx = mp.get_context("spawn")
         self._start_timeout = start_timeout
+        self._on_start = on_start
         self._proc = None
         self._conn = None
         self._cancel = None
-        self._lock = threading.Lock()
+        self._lock = threading.RLock()  # start() is called alone (warm-up) and inside plan()
 
     # -- process management
     def start(self) -> None:
+        with self._lock:
+            self._start_locked()
+
+    def _start_locked(self) -> None:
         if self._proc is not None and self._proc.is_alive():
             return
         parent, child = self._ctx.Pipe()
@@ -84,6 +89,8 @@ class PlanWorker:
             code = self._proc.exitcode
             self.stop(kill=True)
             raise PlanningError(f"planning worker died while starting (exit code {code})", "worker") from None
+        if self._on_start is not None:
+            self._on_start(self._proc.pid)
 
     def stop(self, kill: bool = False) -> None:
         proc, conn = self._proc, self._conn
