@@ -137,6 +137,34 @@ def densify(path, step: float) -> np.ndarray:
     return np.vstack(out)
 
 
+def grown_boundary_points(boxes: list[BoxTuple], radius: float, spacing: float) -> np.ndarray:
+    """Points every ``spacing`` on the boundary of the union of ``boxes`` grown by ``radius``:
+    the centres of discs of that radius touching the body from outside."""
+    pts = []
+    for cx, cy, yaw, sx, sy in boxes:
+        c, s = math.cos(yaw), math.sin(yaw)
+        rot = np.array([[c, -s], [s, c]])
+        hx, hy = sx / 2.0, sy / 2.0
+        local = []
+        # Faces (pushed out by the radius), then the corner arcs.
+        for (x0, y0), (x1, y1), (nx, ny) in ((((hx, -hy), (hx, hy), (1, 0))), (((hx, hy), (-hx, hy), (0, 1))),
+                                             (((-hx, hy), (-hx, -hy), (-1, 0))), (((-hx, -hy), (hx, -hy), (0, -1)))):
+            n = max(1, int(math.ceil(math.hypot(x1 - x0, y1 - y0) / spacing)))
+            f = (np.arange(n) + 0.5) / n
+            local.append(np.column_stack([x0 + f * (x1 - x0) + radius * nx, y0 + f * (y1 - y0) + radius * ny]))
+        for (px, py), a0 in (((hx, hy), 0.0), ((-hx, hy), 0.5 * math.pi), ((-hx, -hy), math.pi),
+                             ((hx, -hy), 1.5 * math.pi)):
+            n = max(1, int(math.ceil(0.5 * math.pi * radius / spacing)))
+            a = a0 + (np.arange(n + 1) / n) * 0.5 * math.pi
+            local.append(np.column_stack([px + radius * np.cos(a), py + radius * np.sin(a)]))
+        pts.append(np.vstack(local) @ rot.T + np.array([cx, cy]))
+    out = np.vstack(pts)
+    if len(boxes) > 1:  # drop points inside another part's grown region
+        d = points_boxes_signed_distance(out, boxes).min(axis=1) - radius
+        out = out[d >= -1e-9]
+    return out
+
+
 # ----------------------------------------------------------------------------- configuration space
 #
 # A translating body (the agent disc, or an object that keeps its yaw) is a Footprint: boxes and
@@ -322,6 +350,14 @@ class GridClearance:
         self.band = self.cell * math.sqrt(0.5) + 1e-12
         self.grid_hits = 0
         self.exact_calls = 0
+
+    def lower_bound(self, x: float, y: float) -> float:
+        """A lower bound of the clearance at (x, y) (exact outside the grid)."""
+        i = int((x - self.x0) / self.cell + 0.5)
+        j = int((y - self.y0) / self.cell + 0.5)
+        if 0 <= i < self.nx and 0 <= j < self.ny:
+            return self.values[i * self.ny + j] - self.band
+        return self.field.clearance(x, y)
 
     def is_free(self, x: float, y: float, min_clearance: float) -> bool:
         i = int((x - self.x0) / self.cell + 0.5)

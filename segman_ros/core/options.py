@@ -39,10 +39,12 @@ class PlannerOptions:
     rrt_time_limit: float = _opt(2.0, "Time for one Bi-RRT call, s.", 0.01, 60.0)
     rrt_clearance: float = _opt(0.002, "Extra clearance kept by RRT paths (discrete checks graze by 0.24 mm), m.", 0.0, 0.1)
     path_resolution: float = _opt(0.05, "Spacing of waypoints after interpolating an RRT path, m.", 0.005, 1.0)
+    prescreen_depth: float = _opt(
+        0.05, "A subgoal whose best rigid carry along the path penetrates deeper than this gets no optimizer call, m.", 0.0, 10.0)
     resample_factor: int = _opt(2, "A path whose subgoals keep failing is resampled this many times finer.", 2, 10)
 
     # --- trajectory optimizer (KOMO-style, CasADi + IPOPT)
-    optimizer_step_length: float = _opt(0.05, "Longest move of the agent per optimizer time step, m.", 0.005, 1.0)
+    optimizer_step_length: float = _opt(0.1, "Longest move of the agent per optimizer time step (shorter where clearance is small), m.", 0.005, 1.0)
     optimizer_max_steps: int = _opt(60, "Most time steps in one optimizer problem.", 5, 500)
     optimizer_max_iterations: int = _opt(200, "IPOPT iteration limit per solve.", 10, 10000)
     optimizer_tolerance: float = _opt(1e-6, "IPOPT constraint violation tolerance.", 1e-10, 1e-2)

@@ -99,6 +99,98 @@ class StateChecker:
     def exact_clearance(self, x: float, y: float) -> float:
         return self.all.clearance(x, y)
 
+    def clearance_lb(self, x: float, y: float) -> float:
+        """A lower bound of the clearance (exact where the grid cannot decide)."""
+        if self.grid is not None:
+            c = self.grid.lower_bound(x, y)
+            if c < self.clearance:
+                c = self.static.clearance(x, y)
+        else:
+            c = self.static.clearance(x, y)
+        if c < self.clearance:
+            return c
+        return min(c, self.dynamic.clearance(x, y))
+
+    def motion_free(self, x0: float, y0: float, x1: float, y1: float, step: float) -> bool:
+        """Whether the straight motion keeps the clearance, by conservative advancement: from a
+        point with clearance c the next check may be c - clearance further on (clearance is
+        1-Lipschitz), and never less than ``step`` (the guaranteed clearance is then at least
+        ``clearance - step / 2``)."""
+        dx, dy = x1 - x0, y1 - y0
+        length = math.hypot(dx, dy)
+        s = 0.0
+        while True:
+            f = s / length if length > 0.0 else 0.0
+            c = self.clearance_lb(x0 + f * dx, y0 + f * dy)
+            self.checks += 1
+            if c < self.clearance:
+                return False
+            if s >= length:
+                return True
+            s = min(length, s + max(c - self.clearance, step))
+
+
+class ReachMap:
+    """Which points the agent can reach from a start: 4-connected components of the grid nodes
+    whose exact clearance is at least the checker's (walls from the cached grid, movable boxes
+    computed here). A cheap filter before asking the Bi-RRT for a path."""
+
+    def __init__(self, checker: StateChecker, scene: Scene, start):
+        from scipy import ndimage
+
+        grid = checker.grid or _walls_grid(scene, checker.footprint, GRID_CELL)
+        self.grid = grid
+        values = np.asarray(grid.values).reshape(grid.nx, grid.ny)
+        xs = grid.x0 + np.arange(grid.nx) * grid.cell
+        ys = grid.y0 + np.arange(grid.ny) * grid.cell
+        dyn = checker.dynamic
+        for (cx, cy, yaw, sx, sy), r in zip(dyn.rects.tolist(), dyn.radii.tolist()):
+            # Only the window the box can affect matters; elsewhere its distance is large.
+            reach = math.hypot(sx, sy) / 2 + r + checker.clearance + grid.cell
+            i0, i1 = np.searchsorted(xs, [cx - reach, cx + reach])
+            j0, j1 = np.searchsorted(ys, [cy - reach, cy + reach])
+            if i1 <= i0 or j1 <= j0:
+                continue
+            gx, gy = np.meshgrid(xs[i0:i1], ys[j0:j1], indexing="ij")
+            d = geometry.points_boxes_signed_distance(np.column_stack([gx.ravel(), gy.ravel()]),
+                                                      [(cx, cy, yaw, sx, sy)]).reshape(gx.shape) - r
+            values[i0:i1, j0:j1] = np.minimum(values[i0:i1, j0:j1], d)
+        free = values >= checker.clearance
+        self.labels, _ = ndimage.label(free)
+        self.start_label = self.label_at(start)
+
+    def _cell(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        g = self.grid
+        i = np.round((pts[:, 0] - g.x0) / g.cell).astype(int)
+        j = np.round((pts[:, 1] - g.y0) / g.cell).astype(int)
+        return i, j
+
+    def label_at(self, p) -> int:
+        """The component of the free node nearest to ``p`` within two cells (0: none)."""
+        i, j = self._cell(np.asarray(p, dtype=float).reshape(1, 2))
+        best, best_d = 0, math.inf
+        for di in range(-2, 3):
+            for dj in range(-2, 3):
+                a, b = int(i[0]) + di, int(j[0]) + dj
+                if 0 <= a < self.grid.nx and 0 <= b < self.grid.ny and self.labels[a, b]:
+                    if di * di + dj * dj < best_d:
+                        best, best_d = int(self.labels[a, b]), di * di + dj * dj
+        return best
+
+    def reachable(self, points) -> np.ndarray:
+        """For each point: is a node within one cell of it free and connected to the start?"""
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        out = np.zeros(len(pts), dtype=bool)
+        if self.start_label == 0:
+            return out
+        i, j = self._cell(pts)
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                a = np.clip(i + di, 0, self.grid.nx - 1)
+                b = np.clip(j + dj, 0, self.grid.ny - 1)
+                out |= self.labels[a, b] == self.start_label
+        return out
+
 
 def scene_checker(scene: Scene, mover: Optional[str], exclude: Sequence[str], clearance: float,
                   inflate_to_agent: bool = True, extra_boxes: Sequence = ()) -> StateChecker:
@@ -150,6 +242,9 @@ def bi_rrt(valid: Validity, start, goal, region, step: float, time_limit: float,
     ss.setStateValidityChecker(lambda s: valid(s[0], s[1]))
     si = ss.getSpaceInformation()
     si.setStateValidityCheckingResolution(min(0.5, motion_check / space.getMaximumExtent()))
+    if isinstance(valid, StateChecker):
+        validator = _MotionValidator(si, valid, motion_check)
+        si.setMotionValidator(validator)
     planner = og.RRTConnect(si)
     planner.setRange(float(step))
     ss.setPlanner(planner)
@@ -166,6 +261,22 @@ def bi_rrt(valid: Validity, start, goal, region, step: float, time_limit: float,
     pts = np.array([(s[0], s[1]) for s in path.getStates()]) if simplified else raw
     pts[0], pts[-1] = (sx, sy), (gx, gy)
     return geometry.densify(_dedupe(pts), resolution), simplified
+
+
+if ob is not None:
+    class _MotionValidator(ob.MotionValidator):
+        """Motions checked by conservative advancement instead of fixed-resolution sampling:
+        long motions through open space cost a few checks, not thousands."""
+
+        def __init__(self, si, checker: StateChecker, step: float):
+            super().__init__(si)
+            self.checker = checker
+            self.step = step
+
+        def checkMotion(self, s1, s2, *last_valid):
+            if last_valid:  # the variant reporting the last valid state: not used by RRTConnect
+                raise NotImplementedError("checkMotion with lastValid")
+            return bool(self.checker.motion_free(s1[0], s1[1], s2[0], s2[1], self.step))
 
 
 def _dedupe(pts: np.ndarray) -> np.ndarray:

@@ -1,0 +1,276 @@
+"""An independent checker of finished plans.
+
+It shares no code with the planner's collision model (``geometry.py`` is not imported): distances
+come from python-fcl (the agent as an ``fcl.Sphere``, every box as an ``fcl.Box`` tall in z, all
+centred at z = 0, so the 3-D distances equal the planar ones). It walks the trajectory at
+``options.check_resolution`` and reports every rule that is broken:
+
+* times strictly increase; the trajectory starts at the agent's start and ends holding nothing;
+* no penetration beyond ``options.check_tolerance``: agent vs walls and objects, the carried
+  object vs walls and the other objects; agent and objects inside the bounds;
+* an object moves only while carried: its offset to the agent stays the same, the agent touches it,
+  and a grasp or release happens without the agent moving and without the object jumping;
+* the goal object ends in the goal region; the pick-and-place steps match the trajectory.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Optional
+
+import numpy as np
+
+from .options import PlannerOptions
+from .plan import Plan
+from .scene import Scene
+
+try:
+    import fcl
+except ImportError:  # pragma: no cover - depends on the install
+    fcl = None
+
+Z_WALL = 2.0    # box heights in z: tall enough that separating along z is never the shortest way
+Z_OBJECT = 1.0
+MAX_LISTED = 50
+
+
+@dataclasses.dataclass
+class Violation:
+    kind: str       # "time", "start", "penetration", "bounds", "grasp", "contact", "jump", "goal", "steps"
+    index: int      # trajectory point (the segment starting there for motions); -1: the whole plan
+    message: str
+
+
+@dataclasses.dataclass
+class CheckReport:
+    violations: list[Violation]
+    samples: int = 0
+    max_penetration: float = 0.0   # m, over every pair checked (0 when nothing touches)
+    truncated: int = 0             # violations beyond the MAX_LISTED that are listed
+
+    @property
+    def ok(self) -> bool:
+        return not self.violations
+
+    def summary(self) -> str:
+        if self.ok:
+            return f"plan OK ({self.samples} samples, max penetration {self.max_penetration * 1000:.2f} mm)"
+        more = f" (+{self.truncated} more)" if self.truncated else ""
+        return (f"{len(self.violations)}{more} violation(s); first: "
+                f"[{self.violations[0].kind}] at {self.violations[0].index}: {self.violations[0].message}")
+
+
+class _Body:
+    """One rigid body as fcl boxes, with a bounding circle for cheap pruning."""
+
+    def __init__(self, body_id: str, boxes_local, pose_xy, z: float):
+        self.id = body_id
+        self.parts = []
+        self._corner_offsets = []
+        for ox, oy, yaw, sx, sy in boxes_local:
+            c, s = math.cos(yaw), math.sin(yaw)
+            rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            obj = fcl.CollisionObject(fcl.Box(sx, sy, z), fcl.Transform(rot, np.zeros(3)))
+            self.parts.append((obj, np.array([ox, oy])))
+            for kx, ky in ((1, 1), (-1, 1), (-1, -1), (1, -1)):
+                self._corner_offsets.append((ox + c * kx * sx / 2 - s * ky * sy / 2,
+                                             oy + s * kx * sx / 2 + c * ky * sy / 2))
+        self._corner_offsets = np.array(self._corner_offsets)
+        self.radius = max(math.hypot(ox, oy) + math.hypot(sx, sy) / 2 for ox, oy, _, sx, sy in boxes_local)
+        self.pos = np.array(pose_xy, dtype=float)
+        self.place(self.pos)
+
+    def place(self, xy) -> None:
+        self.pos = np.asarray(xy, dtype=float)
+        for obj, off in self.parts:
+            obj.setTranslation(np.array([self.pos[0] + off[0], self.pos[1] + off[1], 0.0]))
+
+    def corners(self) -> np.ndarray:
+        return self.pos + self._corner_offsets
+
+
+def _local_boxes(body):
+    """(offset x, offset y, yaw, sx, sy) of each box relative to the body's origin, yaw absolute."""
+    c, s = math.cos(body.pose.yaw), math.sin(body.pose.yaw)
+    out = []
+    for b in body.boxes:
+        ox = c * b.offset.x - s * b.offset.y
+        oy = s * b.offset.x + c * b.offset.y
+        out.append((ox, oy, body.pose.yaw + b.offset.yaw, b.size_x, b.size_y))
+    return out
+
+
+def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = None) -> CheckReport:
+    """Check ``plan`` against ``scene`` (the configuration it was planned from)."""
+    if fcl is None:  # pragma: no cover
+        raise RuntimeError("the plan checker needs python-fcl")
+    options = options or PlannerOptions()
+    res, tol = options.check_resolution, options.check_tolerance
+    report = CheckReport([])
+
+    def add(kind: str, index: int, message: str) -> None:
+        if len(report.violations) < MAX_LISTED:
+            report.violations.append(Violation(kind, int(index), message))
+        else:
+            report.truncated += 1
+
+    n = len(plan.times)
+    agent, times, carried, offsets = plan.agent, plan.times, plan.carried, plan.offsets
+    if n == 0 or agent.shape != (n, 2) or offsets.shape != (n, 2) or len(carried) != n:
+        add("steps", -1, "trajectory arrays are empty or of different lengths")
+        return report
+    if not np.all(np.isfinite(agent)) or not np.all(np.isfinite(times)) or not np.all(np.isfinite(offsets)):
+        add("time", -1, "non-finite values in the trajectory")
+        return report
+    bad = np.flatnonzero(np.diff(times) <= 0.0)
+    for i in bad[:5]:
+        add("time", int(i), f"time does not increase ({times[i]:.6f} -> {times[i + 1]:.6f})")
+    start = np.array([scene.agent.pose.x, scene.agent.pose.y])
+    if math.hypot(*(agent[0] - start)) > tol:
+        add("start", 0, f"trajectory starts at {tuple(np.round(agent[0], 4))}, the agent is at {tuple(start)}")
+    if carried[-1]:
+        add("grasp", n - 1, f"the plan ends still holding '{carried[-1]}'")
+
+    r = scene.agent.radius
+    sphere = fcl.CollisionObject(fcl.Sphere(r), fcl.Transform())
+    req = fcl.DistanceRequest(enable_signed_distance=True)
+    walls = [_Body(w.id, _local_boxes(w), (w.pose.x, w.pose.y), Z_WALL) for w in scene.walls]
+    objects = {o.id: _Body(o.id, _local_boxes(o), (o.pose.x, o.pose.y), Z_OBJECT) for o in scene.objects}
+    b = scene.bounds
+
+    def dist(a_obj, body: _Body) -> float:
+        return min(fcl.distance(a_obj, part, req, fcl.DistanceResult()) for part, _ in body.parts)
+
+    def body_dist(x: _Body, y: _Body) -> float:
+        return min(fcl.distance(p, q, req, fcl.DistanceResult()) for p, _ in x.parts for q, _ in y.parts)
+
+    def inside_bounds(pts: np.ndarray) -> bool:
+        return bool(pts[:, 0].min() >= b.x_min - tol and pts[:, 0].max() <= b.x_max + tol
+                    and pts[:, 1].min() >= b.y_min - tol and pts[:, 1].max() <= b.y_max + tol)
+
+    seg_reported: set[tuple[str, int]] = set()
+
+    def once(kind: str, i: int, message: str) -> None:
+        # One report per kind and segment keeps a long bad segment from flooding the list.
+        if (kind, i) not in seg_reported:
+            seg_reported.add((kind, i))
+            add(kind, i, message)
+
+    for i in range(n - 1):
+        a0, a1 = agent[i], agent[i + 1]
+        c0, c1 = carried[i], carried[i + 1]
+        # Grasp-state rules at the transition.
+        if c0 != c1:
+            if math.hypot(*(a1 - a0)) > tol:
+                add("grasp", i, f"the agent moves {math.hypot(*(a1 - a0)) * 1000:.1f} mm while "
+                                f"{'grasping' if c1 else 'releasing'}")
+            if c0 and c1:
+                add("grasp", i, f"switches from '{c0}' to '{c1}' without a release")
+            if c1:
+                if c1 not in objects:
+                    add("grasp", i, f"grasps unknown object '{c1}'")
+                    continue
+                where = a1 + offsets[i + 1]
+                jump = math.hypot(*(where - objects[c1].pos))
+                if jump > tol:
+                    add("jump", i + 1, f"'{c1}' would jump {jump * 1000:.1f} mm when grasped")
+        moving = c0 if (c0 and c0 == c1) else ""
+        if moving:
+            if moving not in objects:
+                add("grasp", i, f"carries unknown object '{moving}'")
+                continue
+            if math.hypot(*(offsets[i + 1] - offsets[i])) > 1e-9:
+                add("jump", i, f"'{moving}' changes its offset to the agent while carried")
+        length = math.hypot(*(a1 - a0))
+        k = max(1, int(math.ceil(length / res)))
+        first = 0 if i == 0 else 1  # the segment's start was the previous segment's end
+        for j in range(first, k + 1):
+            f = j / k
+            p = a0 + f * (a1 - a0)
+            report.samples += 1
+            sphere.setTranslation(np.array([p[0], p[1], 0.0]))
+            if not (b.x_min + r - tol <= p[0] <= b.x_max - r + tol and b.y_min + r - tol <= p[1] <= b.y_max - r + tol):
+                once("bounds", i, f"the agent leaves the bounds at {tuple(np.round(p, 4))}")
+            for w in walls:
+                if math.hypot(*(p - w.pos)) - w.radius - r <= tol:
+                    d = dist(sphere, w)
+                    if d < -tol:
+                        once("penetration", i, f"agent and wall '{w.id}' penetrate by {-d * 1000:.2f} mm")
+                    if d < 0.0:
+                        report.max_penetration = max(report.max_penetration, -d)
+            if moving:
+                objects[moving].place(p + offsets[i])
+            for oid, body in objects.items():
+                if math.hypot(*(p - body.pos)) - body.radius - r > max(tol, 0.01):
+                    if oid == moving:
+                        once("contact", i, f"the agent lets go of '{oid}' while carrying it")
+                    continue
+                d = dist(sphere, body)
+                if oid == moving:
+                    if d > tol:
+                        once("contact", i, f"the agent is {d * 1000:.2f} mm away from '{oid}' while carrying it")
+                    if d < -tol:
+                        once("penetration", i, f"agent and carried '{oid}' penetrate by {-d * 1000:.2f} mm")
+                elif d < -tol:
+                    once("penetration", i, f"agent and '{oid}' penetrate by {-d * 1000:.2f} mm")
+                if d < 0.0:
+                    report.max_penetration = max(report.max_penetration, -d)
+            if moving:
+                mb = objects[moving]
+                if not inside_bounds(mb.corners()):
+                    once("bounds", i, f"'{moving}' leaves the bounds")
+                for w in walls:
+                    if math.hypot(*(mb.pos - w.pos)) - w.radius - mb.radius <= tol:
+                        d = body_dist(mb, w)
+                        if d < -tol:
+                            once("penetration", i, f"'{moving}' and wall '{w.id}' penetrate by {-d * 1000:.2f} mm")
+                        if d < 0.0:
+                            report.max_penetration = max(report.max_penetration, -d)
+                for oid, body in objects.items():
+                    if oid == moving or math.hypot(*(mb.pos - body.pos)) - body.radius - mb.radius > tol:
+                        continue
+                    d = body_dist(mb, body)
+                    if d < -tol:
+                        once("penetration", i, f"'{moving}' and '{oid}' penetrate by {-d * 1000:.2f} mm")
+                    if d < 0.0:
+                        report.max_penetration = max(report.max_penetration, -d)
+    # Objects where they were left.
+    for oid, body in objects.items():
+        if not inside_bounds(body.corners()):
+            add("bounds", -1, f"'{oid}' ends outside the bounds")
+    goal_body = objects.get(scene.goal_object)
+    if goal_body is None or not scene.goal.contains(*goal_body.pos, tolerance=tol):
+        pos = None if goal_body is None else tuple(np.round(goal_body.pos, 4))
+        add("goal", -1, f"goal object '{scene.goal_object}' ends at {pos}, outside the goal region")
+    _check_steps(plan, add, tol)
+    return report
+
+
+def _check_steps(plan: Plan, add, tol: float) -> None:
+    """Each listed pick-and-place matches one grasp-release cycle of the trajectory."""
+    cycles = []
+    n = len(plan.carried)
+    i = 0
+    while i < n:
+        if plan.carried[i] and (i == 0 or plan.carried[i - 1] != plan.carried[i]):
+            j = i
+            while j + 1 < n and plan.carried[j + 1] == plan.carried[i]:
+                j += 1
+            cycles.append((plan.carried[i], i, j))
+            i = j + 1
+        else:
+            i += 1
+    if len(cycles) != len(plan.steps):
+        add("steps", -1, f"{len(plan.steps)} steps listed, {len(cycles)} grasp-release cycles in the trajectory")
+        return
+    for k, (step, (oid, g, rel)) in enumerate(zip(plan.steps, cycles)):
+        if step.object_id != oid:
+            add("steps", g, f"step {k} names '{step.object_id}', the trajectory carries '{oid}'")
+        if not (0 <= step.first_point <= g and rel == step.last_point):
+            add("steps", g, f"step {k} spans {step.first_point}..{step.last_point}, the cycle {g}..{rel}")
+        pick = plan.agent[g] + plan.offsets[g]
+        place = plan.agent[rel] + plan.offsets[rel]
+        if math.hypot(pick[0] - step.pick_pose.x, pick[1] - step.pick_pose.y) > tol:
+            add("steps", g, f"step {k} pick pose differs from the object's position when grasped")
+        if math.hypot(place[0] - step.place_pose.x, place[1] - step.place_pose.y) > tol:
+            add("steps", rel, f"step {k} place pose differs from the object's position when released")

@@ -1,0 +1,589 @@
+"""Phase I: hybrid manipulation of the goal object with adaptive subgoal selection.
+
+Each outer iteration (at most ``options.max_outer_iterations`` over the whole plan):
+
+1. the auxiliary path: a Bi-RRT path of the goal object treated as the agent (the agent removed,
+   an object smaller than the agent inflated to its size) from where the object is to the goal;
+2. the pick plan: a contact configuration from the optimizer (retried from new starts), then a
+   Bi-RRT path of the agent to it. No pick path: the result is ``AGENT_BLOCKED``; no auxiliary
+   path: ``OBJECT_BLOCKED`` (obstacle removal, phase II, takes over from there);
+3. Alg. 1 of the paper (``adaptive_subgoals``) over the path's waypoints: the first subgoal is the
+   last waypoint; after ``subgoal_threshold`` consecutive feasible subgoals the step doubles; a
+   failure halves it; a failure at step 1 ends the path and reports where the object got stuck.
+   A subgoal is feasible when one of ``subgoal_attempts`` optimizer calls succeeds: carrying on
+   with the current grasp (no new pick-and-place), a re-grasp from the contact the path direction
+   suggests, then re-grasps from random contacts;
+4. when the path fails, its remainder is resampled ``resample_factor`` times finer and tried
+   again; then a different auxiliary path is planned (the next RRT step size, the last with a
+   temporary blocker where the object got stuck); then the next outer iteration begins.
+
+Feasible segments are executed as they are found, so every later attempt starts from where the
+object got to.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import sys
+import time
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+
+from . import geometry, optimizer, rrt
+from .errors import PlanningCanceled, PlanningTimeout
+from .geometry import ClearanceField, Footprint
+from .options import PlannerOptions
+from .plan import Statistics, TrajectoryBuilder
+from .scene import Pose2D, Scene
+
+AGENT_BLOCKED = "agent cannot reach object"
+OBJECT_BLOCKED = "object cannot reach goal"
+SOLVED = "solved"
+EXHAUSTED = "iteration limit"
+
+DEBUG = bool(os.environ.get("SEGMAN_DEBUG"))
+CONTACT_SPACING = 0.01    # m between candidate contacts around an object
+BACKOFF_EXTRA = 0.001     # m beyond twice the RRT clearance when backing off a contact
+
+
+@dataclasses.dataclass(frozen=True)
+class ProgressInfo:
+    phase: str
+    elapsed: float
+    pick_and_places: int
+    nodes_expanded: int
+
+
+class Context:
+    """What every planning call shares: options, the request's random generator, statistics,
+    the time limit, cancellation and progress reporting."""
+
+    def __init__(self, options: PlannerOptions, seed: int, time_limit: Optional[float] = None,
+                 progress: Optional[Callable[[ProgressInfo], None]] = None,
+                 cancel: Optional[Callable[[], bool]] = None):
+        self.options = options
+        self.seed = int(seed)
+        self.rng = np.random.default_rng(self.seed)
+        self.stats = Statistics()
+        self.t0 = time.monotonic()
+        self.time_limit = time_limit
+        self.deadline = None if time_limit is None else self.t0 + float(time_limit)
+        self.progress = progress
+        self.cancel = cancel
+        self.phase = ""
+        self._phase_t0 = self.t0
+        self.pick_and_places = 0
+        self.reference_count = 0
+
+    def elapsed(self) -> float:
+        return time.monotonic() - self.t0
+
+    def check(self) -> None:
+        """Raise when the request was canceled or its time is up (called between solver calls)."""
+        if self.cancel is not None and self.cancel():
+            raise PlanningCanceled("planning was canceled", phase=self.phase)
+        if self.deadline is not None and time.monotonic() > self.deadline:
+            raise PlanningTimeout(f"no plan within the time limit of {self.time_limit:g} s", phase=self.phase)
+
+    def enter(self, phase: str) -> None:
+        now = time.monotonic()
+        if self.phase:
+            self.stats.add_phase_time(self.phase, now - self._phase_t0)
+        changed = phase != self.phase
+        self.phase, self._phase_t0 = phase, now
+        if changed and self.progress is not None:
+            self.progress(ProgressInfo(phase, now - self.t0, self.pick_and_places,
+                                       self.stats.search_nodes_expanded))
+
+    def close(self) -> None:
+        if self.phase:
+            self.stats.add_phase_time(self.phase, time.monotonic() - self._phase_t0)
+            self._phase_t0 = time.monotonic()
+
+    def rrt_stats(self) -> rrt.RRTStats:
+        return _StatsAdapter(self.stats)
+
+    def record_opt(self, res: optimizer.OptResult) -> None:
+        self.stats.optimizer_calls += 1
+        self.stats.optimizer_iterations += res.iterations
+        self.stats.optimizer_seconds += res.seconds
+        self.stats.optimizer_build_seconds += res.build_seconds
+
+
+class _StatsAdapter(rrt.RRTStats):
+    def __init__(self, stats: Statistics):
+        self._s = stats
+
+    @property
+    def calls(self):
+        return self._s.rrt_calls
+
+    @calls.setter
+    def calls(self, v):
+        self._s.rrt_calls = v
+
+    @property
+    def seconds(self):
+        return self._s.rrt_seconds
+
+    @seconds.setter
+    def seconds(self, v):
+        self._s.rrt_seconds = v
+
+
+def _debug(msg: str) -> None:
+    if DEBUG:
+        print(f"[segman] {msg}", file=sys.stderr)
+
+
+# ----------------------------------------------------------------------------- Alg. 1
+
+@dataclasses.dataclass
+class SubgoalOutcome:
+    success: bool
+    reached: list[int]          # waypoint index of every feasible subgoal, in order
+    stuck: Optional[int] = None  # waypoint index where the object was when the path failed
+
+
+def adaptive_subgoals(n_waypoints: int, theta: int,
+                      feasible: Callable[[int, int], bool]) -> SubgoalOutcome:
+    """The paper's Alg. 1 over waypoints ``0 .. n_waypoints - 1`` (the object starts at 0).
+
+    ``feasible(p_prev, p_i)`` tries to move the object from waypoint ``p_prev`` to ``p_i`` and
+    commits the motion when it succeeds.
+    """
+    step_max = n_waypoints - 1
+    reached: list[int] = []
+    if step_max <= 0:
+        return SubgoalOutcome(True, reached)
+    p_i = step_i = step_max
+    p_prev = 0
+    beta = 0
+    while p_prev != step_max:
+        if feasible(p_prev, p_i):
+            beta += 1
+            p_prev = p_i
+            reached.append(p_i)
+            if beta >= theta:
+                step_i = min(step_i * 2, step_max)
+            p_i = min(p_i + step_i, step_max)
+        else:
+            beta = 0
+            if step_i == 1:
+                return SubgoalOutcome(False, reached, stuck=p_prev)
+            step_i = max(1, step_i // 2)
+            p_i = min(p_prev + step_i, step_max)
+    return SubgoalOutcome(True, reached)
+
+
+# ----------------------------------------------------------------------------- results
+
+@dataclasses.dataclass
+class PhaseOneResult:
+    kind: str                    # SOLVED, AGENT_BLOCKED, OBJECT_BLOCKED or EXHAUSTED
+    scene: Scene                 # the configuration reached
+    reason: str = ""
+
+
+# ----------------------------------------------------------------------------- helpers
+
+def _walls(scene: Scene) -> list:
+    return [b for w in scene.walls for b in w.world_boxes()]
+
+
+def _others(scene: Scene, object_id: str) -> list:
+    return [b for o in scene.objects if o.id != object_id for b in o.world_boxes()]
+
+
+def segment_optimizer(scene: Scene, object_id: str, options: PlannerOptions) -> optimizer.SegmentOptimizer:
+    body = scene.object(object_id)
+    obstacles = _walls(scene) + _others(scene, object_id)
+    return optimizer.SegmentOptimizer(scene.agent.radius, body.world_boxes(), (body.pose.x, body.pose.y),
+                                      obstacles, obstacles, options, scene.bounds)
+
+
+def contact_ring(scene: Scene, object_id: str, spacing: float = CONTACT_SPACING) -> np.ndarray:
+    """Grasp offsets (object minus agent) of every agent position touching the object, spaced
+    ``spacing`` apart around it (independent of where the object is)."""
+    body = scene.object(object_id)
+    o = np.array([body.pose.x, body.pose.y])
+    pts = geometry.grown_boundary_points(body.world_boxes(), scene.agent.radius, spacing)
+    return o - pts
+
+
+def _normals_away(scene: Scene, object_id: str, points) -> np.ndarray:
+    """``_normal_away`` for many points at once, shape (N, 2)."""
+    boxes = scene.object(object_id).world_boxes()
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    h = 1e-6
+    f = lambda q: geometry.points_boxes_signed_distance(q, boxes).min(axis=1)  # noqa: E731
+    g = np.column_stack([f(p + [h, 0]) - f(p - [h, 0]), f(p + [0, h]) - f(p - [0, h])])
+    n = np.hypot(*g.T)[:, None]
+    return np.where(n > 0, g / np.where(n > 0, n, 1.0), [1.0, 0.0])
+
+
+def _normal_away(scene: Scene, object_id: str, point) -> np.ndarray:
+    """Unit vector pointing from the object's nearest boundary point to ``point``."""
+    boxes = scene.object(object_id).world_boxes()
+    p = np.asarray(point, dtype=float)
+    h = 1e-6
+    f = lambda q: min(geometry.point_box_signed_distance(q[0], q[1], b) for b in boxes)  # noqa: E731
+    g = np.array([f(p + [h, 0]) - f(p - [h, 0]), f(p + [0, h]) - f(p - [0, h])])
+    n = np.hypot(*g)
+    return g / n if n > 0 else np.array([1.0, 0.0])
+
+
+# ----------------------------------------------------------------------------- phase I
+
+class PhaseOne:
+    """Moves the goal object of ``scene`` to its goal; resumable after obstacle removal."""
+
+    def __init__(self, ctx: Context, builder: TrajectoryBuilder):
+        self.ctx = ctx
+        self.opts = ctx.options
+        self.builder = builder
+        self.pending: Optional[tuple[np.ndarray, np.ndarray]] = None  # (path to contact, delta)
+        self.delta: Optional[np.ndarray] = None   # grasp offset while holding
+
+    # -------------------------------------------------------------- top level
+    def run(self, scene: Scene) -> PhaseOneResult:
+        ctx, opts = self.ctx, self.opts
+        oid = scene.goal_object
+        self.scene = scene
+        self.pending = None
+        self._ring = contact_ring(scene, oid)
+        self._reach_key = None
+        self._reach_map = None
+        while ctx.stats.outer_iterations < opts.max_outer_iterations:
+            ctx.check()
+            ctx.stats.outer_iterations += 1
+            ctx.reference_count += 1
+            if self._at_goal():
+                break
+            ctx.enter("object_path")
+            path = self._object_path(opts.rrt_step_sizes[0], blocker=None)
+            ctx.enter("pick")
+            if not self._holding() and not self._plan_pick(path):
+                return PhaseOneResult(AGENT_BLOCKED, self._release_all(), f"no path of the agent to '{oid}'")
+            if path is None:
+                return PhaseOneResult(OBJECT_BLOCKED, self._release_all(), f"no path of '{oid}' to the goal")
+            ctx.enter("manipulation")
+            stuck = None
+            for level, step in enumerate(opts.rrt_step_sizes):
+                if level > 0:
+                    ctx.enter("object_path")
+                    blocker = stuck if level == len(opts.rrt_step_sizes) - 1 and level > 0 else None
+                    path = self._object_path(step, blocker=blocker)
+                    ctx.enter("manipulation")
+                    if path is None:
+                        continue
+                    if not self._holding() and self.pending is None and not self._plan_pick(path):
+                        return PhaseOneResult(AGENT_BLOCKED, self._release_all(),
+                                              f"no path of the agent to '{oid}'")
+                done, stuck = self._follow(path)
+                if done:
+                    break
+                # Resample what is left of the path finer and try once more.
+                rest = self._remaining(path)
+                done, stuck2 = self._follow(rrt.resample(rest, opts.path_resolution / opts.resample_factor))
+                stuck = stuck2 if stuck2 is not None else stuck
+                if done:
+                    break
+            if self._at_goal():
+                break
+        if not self._at_goal():
+            self._release_all()
+            return PhaseOneResult(EXHAUSTED, self.scene,
+                                  f"goal not reached in {opts.max_outer_iterations} outer iterations")
+        return PhaseOneResult(SOLVED, self._release_all())
+
+    # -------------------------------------------------------------- state
+    def _object_pos(self) -> np.ndarray:
+        b = self.scene.object(self.scene.goal_object)
+        return np.array([b.pose.x, b.pose.y])
+
+    def _at_goal(self) -> bool:
+        x, y = self._object_pos()
+        g = self.scene.goal
+        return bool(np.hypot(x - g.x, y - g.y) <= 1e-4)
+
+    def _holding(self) -> bool:
+        return bool(self.builder.holding)
+
+    def _release_all(self) -> Scene:
+        if self.builder.holding:
+            b = self.scene.object(self.builder.holding)
+            self.builder.release(b.pose)
+            self.ctx.pick_and_places = len(self.builder.steps)
+        self.delta = None
+        self.pending = None
+        return self.scene.with_agent_pose(Pose2D(*self.builder.position))
+
+    def _remaining(self, path: np.ndarray) -> np.ndarray:
+        """The part of ``path`` from the waypoint nearest to the object onwards."""
+        o = self._object_pos()
+        i = int(np.argmin(np.hypot(*(path - o).T)))
+        rest = path[i:].copy()
+        rest[0] = o
+        return rest
+
+    # -------------------------------------------------------------- auxiliary path
+    def _object_path(self, step: float, blocker) -> Optional[np.ndarray]:
+        ctx, opts, scene = self.ctx, self.opts, self.scene
+        oid = scene.goal_object
+        extra = []
+        if blocker is not None:
+            extra = [self._blocker_box(blocker)]
+        start = self._object_pos()
+        goal = (scene.goal.x, scene.goal.y)
+        for inflate in (True, False):
+            checker = rrt.scene_checker(scene, oid, [], opts.rrt_clearance, inflate_to_agent=inflate,
+                                        extra_boxes=extra)
+            if checker(*start) and checker(*goal):
+                break
+        region = rrt.region_of(scene, checker.footprint)
+        return rrt.plan_with_retries(checker, start, goal, region, step, opts, ctx.rng, ctx.rrt_stats(),
+                                     ctx.deadline, ctx.check)
+
+    def _blocker_box(self, stuck_point) -> tuple:
+        """A small box on the failed route, beyond the object's own extent."""
+        path, index = stuck_point
+        o = self._object_pos()
+        body = self.scene.object(self.scene.goal_object)
+        side = self.scene.agent.radius
+        need = body.bounding_radius + side * math.sqrt(0.5) + 2 * self.opts.rrt_clearance + 0.01
+        for p in path[index:]:
+            if np.hypot(*(p - o)) >= need:
+                return (float(p[0]), float(p[1]), 0.0, side, side)
+        p = path[-1]
+        return (float(p[0]), float(p[1]), 0.0, side, side)
+
+    # -------------------------------------------------------------- pick
+    def _agent_checker(self, scene: Scene) -> rrt.StateChecker:
+        return rrt.scene_checker(scene, None, [], self.opts.rrt_clearance)
+
+    def _reach(self, delta: np.ndarray) -> Optional[np.ndarray]:
+        """An agent path from where it is to the contact ``object - delta`` (object fixed)."""
+        ctx, opts, scene = self.ctx, self.opts, self.scene
+        oid = scene.goal_object
+        o = self._object_pos()
+        contact = o - delta
+        backoff = self._backoff()
+        pre = contact + backoff * _normal_away(scene, oid, contact)
+        checker = self._agent_checker(scene)
+        start = self.builder.position
+        head = [start]
+        if not checker(*start):
+            # Touching the object (after a release): back off along its normal first.
+            out = start + backoff * _normal_away(scene, oid, start)
+            if not checker(*out):
+                return None
+            head.append(out)
+        if not checker(*pre):
+            return None
+        region = rrt.region_of(scene, checker.footprint)
+        step = opts.rrt_step_sizes[0] * 4  # the agent's free space is wide: longer RRT steps
+        path = rrt.plan_with_retries(checker, head[-1], pre, region, step, opts, ctx.rng, ctx.rrt_stats(),
+                                     ctx.deadline, ctx.check)
+        if path is None:
+            return None
+        return np.vstack([np.array(head[:-1]).reshape(-1, 2), path, contact[None, :]])
+
+    def _prefer(self, path: Optional[np.ndarray], o: np.ndarray) -> np.ndarray:
+        """Direction the object will move first (toward the goal without a path)."""
+        if path is not None and len(path) > 1:
+            far = path[min(len(path) - 1, 4)]
+        else:
+            far = np.array([self.scene.goal.x, self.scene.goal.y])
+        d = far - o
+        n = np.hypot(*d)
+        return d / n if n > 0 else np.array([1.0, 0.0])
+
+    def _contacts(self, opt: optimizer.SegmentOptimizer, o: np.ndarray, path: np.ndarray) -> tuple:
+        """Contacts usable for carrying the object along ``path`` from ``o``: the agent clear of
+        walls and other objects at the start and at the end, and able to get there (or already
+        there). Returns (deltas, score) with score the smallest clearance of the agent along the
+        path when rigidly carrying (best first, ties broken by the reach from the agent)."""
+        ring = self._ring
+        margin = self.opts.collision_margin + 2 * optimizer.EPS
+        ok = opt.agent_field.clearance_batch(o - ring) >= margin
+        n_start = int(ok.sum())
+        ok &= opt.agent_field.clearance_batch(path[-1] - ring) >= margin
+        n_end = int(ok.sum())
+        if ok.any():
+            ok[ok] = self._reachable(ring[ok], o)
+        if DEBUG:
+            _debug(f"contacts: {len(ring)} ring, {n_start} clear at start, {n_end} also at end, "
+                   f"{int(ok.sum())} reachable")
+        cands = ring[ok]
+        if len(cands) == 0:
+            return cands, np.zeros(0)
+        wp = path[::max(1, len(path) // 40)]
+        pts = (wp[None, :, :] - cands[:, None, :]).reshape(-1, 2)
+        score = opt.agent_field.clearance_batch(pts).reshape(len(cands), len(wp)).min(axis=1)
+        reach = np.hypot(*((o - cands) - self.builder.position).T)
+        order = np.lexsort((reach, -np.round(score, 3)))
+        return cands[order], score[order]
+
+    def _reachable(self, deltas: np.ndarray, o: np.ndarray) -> np.ndarray:
+        """Whether the agent can get from where it is to each contact ``o - delta``."""
+        key = (tuple(np.round(o, 9)), tuple(np.round(self.builder.position, 9)))
+        if self._reach_key != key:
+            checker = self._agent_checker(self.scene)
+            start = self.builder.position
+            if not checker(*start):
+                start = start + self._backoff() * _normal_away(self.scene, self.scene.goal_object, start)
+            self._reach_map = rrt.ReachMap(checker, self.scene, start)
+            self._reach_key = key
+        contacts = o - deltas
+        normals = _normals_away(self.scene, self.scene.goal_object, contacts)
+        out = contacts + (self._backoff() + self._reach_map.grid.cell) * normals
+        return self._reach_map.reachable(out)
+
+    def _backoff(self) -> float:
+        return 2 * self.opts.rrt_clearance + BACKOFF_EXTRA
+
+    def _plan_pick(self, path: Optional[np.ndarray]) -> bool:
+        ctx, opts = self.ctx, self.opts
+        o = self._object_pos()
+        opt = segment_optimizer(self.scene, self.scene.goal_object, opts)
+        guide = path if path is not None else np.array([o, [self.scene.goal.x, self.scene.goal.y]])
+        seg = guide[:max(2, min(len(guide), int(1.0 / opts.path_resolution)))]  # the first metre
+        cands, score = self._contacts(opt, o, seg)
+        if len(cands) == 0:
+            # Nothing clear at both ends of the first stretch: any contact clear where it is.
+            margin = opts.collision_margin + 2 * optimizer.EPS
+            cands = self._ring[opt.agent_field.clearance_batch(o - self._ring) >= margin]
+            if len(cands) == 0:
+                return False
+        pref = cands[0]
+        for attempt in range(opts.pick_attempts):
+            ctx.check()
+            start = pref if attempt == 0 else cands[int(ctx.rng.integers(len(cands)))]
+            res = optimizer.contact_configuration(opt, o, start, start)
+            ctx.record_opt(res)
+            delta = res.delta if res.success else start
+            reach = self._reach(delta)
+            if reach is not None:
+                self.pending = (reach, delta)
+                return True
+        return False
+
+    # -------------------------------------------------------------- following a path
+    def _follow(self, path: Optional[np.ndarray]):
+        """Alg. 1 over ``path`` from where the object is. Returns (done, stuck)."""
+        if path is None:
+            return False, None
+        path = self._remaining(path)
+        if len(path) < 2:
+            return True, None
+        opt_cache: dict = {}
+
+        def feasible(p_prev: int, p_i: int) -> bool:
+            return self._segment(path, p_prev, p_i, opt_cache)
+
+        out = adaptive_subgoals(len(path), self.opts.subgoal_threshold, feasible)
+        if out.success:
+            return True, None
+        return False, (path, out.stuck)
+
+    def _segment(self, path: np.ndarray, p_prev: int, p_i: int, cache: dict) -> bool:
+        """Feasibility oracle of Alg. 1: up to ``subgoal_attempts`` optimizer calls.
+
+        Attempts: carry on with the current grasp, re-grasp at the contact that keeps the rigid
+        carry along the path clearest, re-grasp at random contacts. A contact whose agent position
+        collides at either end cannot work (the ends are fixed); one whose rigid carry along the
+        path penetrates deeper than ``prescreen_depth`` is not worth an optimizer call.
+        """
+        ctx, opts = self.ctx, self.opts
+        o = self._object_pos()
+        seg = path[p_prev:p_i + 1].copy()
+        seg[0] = o
+        if "opt" not in cache:
+            cache["opt"] = segment_optimizer(self.scene, self.scene.goal_object, opts)
+        opt = cache["opt"]
+        margin = opts.collision_margin + 2 * optimizer.EPS
+        deep = -opts.prescreen_depth
+        cands, score = self._contacts(opt, o, seg)
+        attempts: list[tuple[str, Optional[np.ndarray]]] = []
+        if self._holding() or self.pending is not None:
+            d = self.delta if self._holding() else self.pending[1]
+            attempts.append(("carry", d))
+        attempts.append(("regrasp", cands[0] if len(cands) else None))
+        while len(attempts) < opts.subgoal_attempts:
+            attempts.append(("random", None))
+        for kind, delta in attempts[:opts.subgoal_attempts]:
+            ctx.check()
+            if kind == "carry":
+                ends = np.array([o - delta, seg[-1] - delta])
+                if opt.agent_field.clearance_batch(ends).min() < margin:
+                    _debug(f"segment {p_prev}->{p_i}: carry skipped (an end collides)")
+                    continue
+                wp = seg[::max(1, len(seg) // 40)]
+                if opt.agent_field.clearance_batch(wp - delta).min() < deep:
+                    _debug(f"segment {p_prev}->{p_i}: carry skipped (rigid carry too deep)")
+                    continue
+                a0 = self.builder.position if self._holding() else self.pending[0][-1]
+                res = opt.solve(a0, o, seg, delta_guess=delta, fix_delta=True)
+            else:
+                if kind == "random":
+                    usable = np.flatnonzero(score >= deep)
+                    if len(usable) == 0:
+                        continue
+                    delta = cands[usable[int(ctx.rng.integers(len(usable)))]]
+                elif delta is None or score[0] < deep:
+                    _debug(f"segment {p_prev}->{p_i}: regrasp skipped (no usable contact)")
+                    continue
+                res = opt.solve(o - delta, o, seg, delta_guess=delta, free_start=True,
+                                pull_point=o - delta, pull_weight=1.0)
+            ctx.record_opt(res)
+            _debug(f"segment {p_prev}->{p_i}/{len(path) - 1} {kind}: {res.status} it={res.iterations} "
+                   f"T={None if res.agent is None else len(res.agent) - 1} {res.seconds:.3f}s")
+            if not res.success:
+                continue
+            if kind == "carry":
+                self._execute_carry(res)
+            else:
+                reach = self._reach(res.delta)
+                if reach is None:
+                    _debug("  no reach path to the new contact")
+                    continue
+                self._execute_regrasp(res, reach)
+            ctx.stats.feasible_segments += 1
+            ctx.reference_count += 1
+            return True
+        return False
+
+    # -------------------------------------------------------------- executing
+    def _grasp(self, delta: np.ndarray) -> None:
+        oid = self.scene.goal_object
+        body = self.scene.object(oid)
+        self.builder.grasp(oid, delta, False, body.pose)
+        self.delta = np.asarray(delta, dtype=float)
+        self.ctx.pick_and_places = len(self.builder.steps) + 1
+
+    def _carry(self, res: optimizer.OptResult) -> None:
+        self.builder.move(res.agent)
+        oid = self.scene.goal_object
+        end = res.obj[-1]
+        yaw = self.scene.object(oid).pose.yaw
+        self.scene = self.scene.with_object_pose(oid, Pose2D(float(end[0]), float(end[1]), yaw))
+
+    def _execute_carry(self, res: optimizer.OptResult) -> None:
+        if not self._holding():
+            path, delta = self.pending
+            self.builder.move(path)
+            self._grasp(delta)
+            self.pending = None
+        self._carry(res)
+
+    def _execute_regrasp(self, res: optimizer.OptResult, reach: np.ndarray) -> None:
+        oid = self.scene.goal_object
+        if self._holding():
+            self.builder.release(self.scene.object(oid).pose)
+        self.pending = None
+        self.builder.move(reach)
+        self._grasp(res.delta)
+        self._carry(res)
