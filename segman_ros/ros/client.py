@@ -1,0 +1,64 @@
+"""A client of a running segman_planner node, for our tools (stress) and tests."""
+from __future__ import annotations
+
+import os
+
+
+class PlannerClient:
+    """Service, action and parameter clients of one planner node, in a context of their own
+    (so several can live in one process, each on its own domain)."""
+
+    def __init__(self, domain_id: int, node_name: str = "/segman_planner"):
+        import rclpy
+        from rclpy.action import ActionClient
+        from rclpy.context import Context
+        from rcl_interfaces.srv import GetParameters, SetParameters
+        from segman_msgs.action import PlanManipulation as PlanAction
+        from segman_msgs.srv import PlanManipulation
+
+        self.rclpy = rclpy
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(f"segman_client_{os.getpid()}_{domain_id}", context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.plan_client = self.node.create_client(PlanManipulation, f"{node_name}/plan")
+        self.action_client = ActionClient(self.node, PlanAction, f"{node_name}/plan")
+        self.get_params = self.node.create_client(GetParameters, f"{node_name}/get_parameters")
+        self.set_params = self.node.create_client(SetParameters, f"{node_name}/set_parameters")
+        self.Request = PlanManipulation.Request
+        self.Goal = PlanAction.Goal
+
+    def wait(self, future, timeout: float = 120.0):
+        self.executor.spin_until_future_complete(future, timeout_sec=timeout)
+        if not future.done():
+            raise AssertionError(f"no answer within {timeout} s")
+        return future.result()
+
+    def ready(self, timeout: float = 60.0) -> None:
+        assert self.plan_client.wait_for_service(timeout_sec=timeout), "service did not appear"
+
+    def plan(self, timeout: float = 120.0, **fields):
+        return self.wait(self.plan_client.call_async(self.Request(**fields)), timeout)
+
+    def plan_async(self, **fields):
+        return self.plan_client.call_async(self.Request(**fields))
+
+    def get_param(self, name: str):
+        from rcl_interfaces.srv import GetParameters
+        assert self.get_params.wait_for_service(timeout_sec=30)
+        res = self.wait(self.get_params.call_async(GetParameters.Request(names=[name])), 30)
+        return res.values[0]
+
+    def set_param(self, name: str, value):
+        from rclpy.parameter import Parameter
+        from rcl_interfaces.srv import SetParameters
+        assert self.set_params.wait_for_service(timeout_sec=30)
+        req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+        return self.wait(self.set_params.call_async(req), 30).results[0]
+
+    def close(self) -> None:
+        self.action_client.destroy()
+        self.node.destroy_node()
+        self.executor.shutdown()
+        self.rclpy.shutdown(context=self.context)

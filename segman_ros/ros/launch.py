@@ -1,0 +1,24 @@
+"""Starting our own segman_planner process (for tools and tests), confined to localhost DDS."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from .. import ros_env
+
+ROOT = Path(__file__).resolve().parents[2]
+PARAMS_FILE = ROOT / "config" / "segman.yaml"
+
+
+def node_command(bag_dir: Path, record: bool = True, extra_args: tuple[str, ...] = ()) -> list[str]:
+    return [sys.executable, "-m", "segman_ros.ros.node", "--ros-args", "--params-file", str(PARAMS_FILE),
+            "-p", f"bag_dir:={bag_dir}", "-p", f"record:={'true' if record else 'false'}", *extra_args]
+
+
+def start_node(bag_dir: Path, log_path: Path, domain_id: int, record: bool = True,
+               extra_args: tuple[str, ...] = ()) -> subprocess.Popen:
+    """The node as a child in a session of its own (so it and its worker end together)."""
+    log = open(log_path, "w")
+    return subprocess.Popen(node_command(bag_dir, record, extra_args), env=ros_env.local_env(domain_id),
+                            stdout=log, stderr=subprocess.STDOUT, cwd=ROOT, start_new_session=True)

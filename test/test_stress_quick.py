@@ -1,0 +1,19 @@
+"""The fast part of the reliability benchmark runs in CI: `segman stress --quick` must be healthy."""
+import json
+import subprocess
+import sys
+
+from conftest import ROOT
+
+
+def test_quick_stress_is_healthy(tmp_path, processes):
+    out = tmp_path / "stress.json"
+    proc = processes.python(["-m", "segman_ros.cli.main", "stress", "--quick", "--json", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    text, _ = proc.communicate(timeout=600)
+    assert proc.returncode == 0, text
+    f = json.loads(out.read_text())
+    assert f["sequential"]["by_code"] == {"NONE": f["sequential"]["requests"]}
+    assert f["concurrent"]["answered"] == f["concurrent"]["clients"]
+    assert f["worker_kill"]["answer"] == "INTERNAL"
+    assert f["bags"]["written"] == f["bags"]["verified"] > 0
