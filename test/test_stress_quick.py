@@ -1,9 +1,7 @@
 """The fast part of the reliability benchmark runs in CI: `segman stress --quick` must be healthy."""
 import json
 import subprocess
-import sys
 
-from conftest import ROOT
 
 
 def test_quick_stress_is_healthy(tmp_path, processes):
