@@ -1,5 +1,6 @@
 """The live node: every request error returns its code and a message naming the cause, the node
 keeps serving, and parameters are validated. One node process for the module, stopped at the end."""
+import json
 import math
 
 import pytest
@@ -19,8 +20,12 @@ def live(tmp_path_factory):
     procs = Processes()
     client = None
     try:
-        bag_dir = tmp_path_factory.mktemp("node") / "bags"
-        proc, domain, log = start_node(procs, bag_dir, "-p", "subgoal_threshold:=4")
+        base = tmp_path_factory.mktemp("node")
+        bag_dir = base / "bags"
+        user_params = base / "user.yaml"  # a user's own file, loaded after config/segman.yaml
+        user_params.write_text("segman_planner:\n  ros__parameters:\n    children_kept: 5\n")
+        proc, domain, log = start_node(procs, bag_dir, "--params-file", str(user_params),
+                                       "-p", "subgoal_threshold:=4")
         wait_for_log(log, "ready", proc=proc)
         client = Client(domain)
         client.ready()
@@ -105,7 +110,8 @@ def test_failures_are_logged_with_request_id(live):
 def test_parameter_file_and_command_line_are_loaded(live):
     client = live[0]
     assert client.get_param("subgoal_threshold").integer_value == 4      # -p on the command line
-    assert client.get_param("dtw_threshold").double_value == pytest.approx(0.25)  # from the file
+    assert client.get_param("children_kept").integer_value == 5          # the user's params file
+    assert client.get_param("dtw_threshold").double_value == pytest.approx(0.25)  # config/segman.yaml
 
 
 def test_bad_parameter_is_rejected_with_a_reason(live):
@@ -117,6 +123,13 @@ def test_bad_parameter_is_rejected_with_a_reason(live):
     assert client.get_param("gamma").double_value == pytest.approx(0.8)
     ok = client.set_param("alpha", 0.5)
     assert ok.successful and client.get_param("alpha").double_value == pytest.approx(0.5)
+    # The accepted value applies to the next plan: the bag records the parameters used.
+    r = client.plan(scene_name="corner", seed=1)
+    assert r.success and r.bag_path
+    from segman_ros.ros import bag
+    _, custom = bag.read_bag(r.bag_path)
+    used = json.loads(custom["parameters"])
+    assert used["alpha"] == 0.5 and used["subgoal_threshold"] == 4 and used["children_kept"] == 5
 
 
 def test_read_only_parameter(live):
