@@ -131,3 +131,32 @@ def test_existing_bag_is_never_overwritten(tmp_path):
     bag.write_bag(tmp_path, "b", _records(), {})
     with pytest.raises(FileExistsError):
         bag.write_bag(tmp_path, "b", _records(), {})
+
+
+_WRITER_LOOP = """
+import sys, time
+from segman_ros.ros import bag
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+traj = JointTrajectory(joint_names=["agent_x", "agent_y"],
+                       points=[JointTrajectoryPoint(positions=[0.001 * i, 0.0]) for i in range(20000)])
+print("writing", flush=True)
+for i in range(100000):
+    bag.write_bag(sys.argv[1], f"b{i:05d}", [bag.BagRecord("/trajectory", traj, time.time_ns())], {"i": str(i)})
+"""
+
+
+def test_a_writer_killed_mid_bag_leaves_only_complete_bags(tmp_path, processes):
+    import signal
+    import subprocess
+    import sys
+    writer = processes.start([sys.executable, "-c", _WRITER_LOOP, str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    assert writer.stdout.readline().strip() == "writing"
+    time.sleep(2.0)
+    writer.send_signal(signal.SIGKILL)  # the writer this test started, at an arbitrary moment
+    writer.wait(timeout=10)
+    final = sorted(p for p in tmp_path.iterdir() if not p.name.startswith("."))
+    assert len(final) >= 2
+    for path in final:
+        messages, custom = bag.read_bag(path)
+        assert len(messages) == 1 and custom["i"] == str(int(path.name[1:]))
+        assert len(read_with_mcap(path)["/trajectory"][0].points) == 20000
