@@ -44,8 +44,10 @@ SOLVED = "solved"
 EXHAUSTED = "iteration limit"
 
 DEBUG = bool(os.environ.get("SEGMAN_DEBUG"))
-CONTACT_SPACING = 0.01    # m between candidate contacts around an object
+CONTACT_SPACING = 0.005   # m between candidate contacts around an object
 BACKOFF_EXTRA = 0.001     # m beyond twice the RRT clearance when backing off a contact
+ESCAPE_TRIES = 4          # targets tried when an outer iteration ends stuck
+ESCAPE_MIN, ESCAPE_MAX = 0.05, 0.25  # m from the object's position
 
 
 @dataclasses.dataclass(frozen=True)
@@ -224,6 +226,13 @@ def _normals_away(scene: Scene, object_id: str, points) -> np.ndarray:
     return np.where(n > 0, g / np.where(n > 0, n, 1.0), [1.0, 0.0])
 
 
+def _nearest_object(scene: Scene, point) -> str:
+    """The movable object nearest to ``point``: the one a released agent touches (after obstacle
+    removal that need not be the goal object)."""
+    return min(scene.objects, key=lambda b: geometry.disc_body_signed_distance(
+        float(point[0]), float(point[1]), 0.0, b.world_boxes())).id
+
+
 def _normal_away(scene: Scene, object_id: str, point) -> np.ndarray:
     """Unit vector pointing from the object's nearest boundary point to ``point``."""
     boxes = scene.object(object_id).world_boxes()
@@ -293,6 +302,10 @@ class PhaseOne:
                     break
             if self._at_goal():
                 break
+            # Stuck: move the object a little elsewhere so the next iteration starts afresh
+            # (the configuration may be a dead end for every route from here).
+            ctx.enter("manipulation")
+            self._escape(stuck)
         if not self._at_goal():
             self._release_all()
             return PhaseOneResult(EXHAUSTED, self.scene,
@@ -329,6 +342,30 @@ class PhaseOne:
         rest[0] = o
         return rest
 
+    def _escape(self, stuck) -> bool:
+        """A short segment to a random nearby free position (not part of the paper's method:
+        an outer iteration that ends stuck would otherwise start the next one from the same
+        dead end). Tries ``ESCAPE_TRIES`` targets; returns whether one was reached."""
+        ctx, opts, scene = self.ctx, self.opts, self.scene
+        o = self._object_pos()
+        checker = rrt.scene_checker(scene, scene.goal_object, [], opts.rrt_clearance, inflate_to_agent=False)
+        tried = 0
+        for _ in range(4 * ESCAPE_TRIES):
+            if tried >= ESCAPE_TRIES:
+                break
+            ctx.check()
+            angle = float(ctx.rng.uniform(0.0, 2 * math.pi))
+            dist = float(ctx.rng.uniform(ESCAPE_MIN, ESCAPE_MAX))
+            target = o + dist * np.array([math.cos(angle), math.sin(angle)])
+            if not checker(*target) or not checker.motion_free(o[0], o[1], target[0], target[1], opts.rrt_clearance):
+                continue
+            tried += 1
+            seg = geometry.densify(np.array([o, target]), opts.path_resolution)
+            if self._segment(seg, 0, len(seg) - 1, {}):
+                _debug(f"escaped to {np.round(target, 3)}")
+                return True
+        return False
+
     # -------------------------------------------------------------- auxiliary path
     def _object_path(self, step: float, blocker) -> Optional[np.ndarray]:
         ctx, opts, scene = self.ctx, self.opts, self.scene
@@ -343,6 +380,9 @@ class PhaseOne:
                                         extra_boxes=extra)
             if checker(*start) and checker(*goal):
                 break
+        if not rrt.ReachMap(checker, scene, start).reachable([goal])[0]:
+            _debug("object path: the goal is not connected to the object (grid)")
+            return None
         region = rrt.region_of(scene, checker.footprint)
         return rrt.plan_with_retries(checker, start, goal, region, step, opts, ctx.rng, ctx.rrt_stats(),
                                      ctx.deadline, ctx.check)
@@ -364,24 +404,40 @@ class PhaseOne:
     def _agent_checker(self, scene: Scene) -> rrt.StateChecker:
         return rrt.scene_checker(scene, None, [], self.opts.rrt_clearance)
 
-    def _reach(self, delta: np.ndarray) -> Optional[np.ndarray]:
-        """An agent path from where it is to the contact ``object - delta`` (object fixed)."""
-        ctx, opts, scene = self.ctx, self.opts, self.scene
+    def _state(self, o=None, start=None) -> tuple[Scene, np.ndarray, np.ndarray]:
+        """(scene, object position, agent position), by default the current ones."""
+        scene = self.scene
+        if o is None:
+            o = self._object_pos()
+        else:
+            o = np.asarray(o, dtype=float)
+            cur = self._object_pos()
+            if np.hypot(*(o - cur)) > 0.0:
+                yaw = scene.object(scene.goal_object).pose.yaw
+                scene = scene.with_object_pose(scene.goal_object, Pose2D(float(o[0]), float(o[1]), yaw))
+        start = self.builder.position if start is None else np.asarray(start, dtype=float)
+        return scene, o, start
+
+    def _reach(self, delta: np.ndarray, o=None, start=None) -> Optional[np.ndarray]:
+        """An agent path from ``start`` (default: where it is) to the contact ``o - delta`` with
+        the object at ``o`` (default: where it is) as an obstacle."""
+        ctx, opts = self.ctx, self.opts
+        scene, o, start = self._state(o, start)
         oid = scene.goal_object
-        o = self._object_pos()
         contact = o - delta
         backoff = self._backoff()
         pre = contact + backoff * _normal_away(scene, oid, contact)
         checker = self._agent_checker(scene)
-        start = self.builder.position
         head = [start]
         if not checker(*start):
             # Touching the object (after a release): back off along its normal first.
-            out = start + backoff * _normal_away(scene, oid, start)
+            out = start + backoff * _normal_away(scene, _nearest_object(scene, start), start)
             if not checker(*out):
                 return None
             head.append(out)
         if not checker(*pre):
+            return None
+        if not self._reachable(delta[None, :], o, start)[0]:
             return None
         region = rrt.region_of(scene, checker.footprint)
         step = opts.rrt_step_sizes[0] * 4  # the agent's free space is wide: longer RRT steps
@@ -401,44 +457,58 @@ class PhaseOne:
         n = np.hypot(*d)
         return d / n if n > 0 else np.array([1.0, 0.0])
 
-    def _contacts(self, opt: optimizer.SegmentOptimizer, o: np.ndarray, path: np.ndarray) -> tuple:
-        """Contacts usable for carrying the object along ``path`` from ``o``: the agent clear of
-        walls and other objects at the start and at the end, and able to get there (or already
-        there). Returns (deltas, score) with score the smallest clearance of the agent along the
-        path when rigidly carrying (best first, ties broken by the reach from the agent)."""
+    def _contacts(self, opt: optimizer.SegmentOptimizer, o: np.ndarray, seg: np.ndarray,
+                  ahead: Optional[np.ndarray] = None, start=None) -> tuple:
+        """Contacts usable for carrying the object along ``seg`` from ``o``: the agent clear of
+        walls and other objects at both ends and able to get there. Returns (deltas, score),
+        score being the smallest clearance of the agent along ``seg`` when carrying rigidly.
+
+        Order: contacts whose rigid carry stays clear furthest along ``ahead`` (the rest of the
+        path; fewer re-grasps later), then by score, then by the agent's distance to them.
+        """
         ring = self._ring
         margin = self.opts.collision_margin + 2 * optimizer.EPS
-        ok = opt.agent_field.clearance_batch(o - ring) >= margin
+        field = opt.agent_field
+        ok = field.clearance_batch(o - ring) >= margin
         n_start = int(ok.sum())
-        ok &= opt.agent_field.clearance_batch(path[-1] - ring) >= margin
+        ok &= field.clearance_batch(seg[-1] - ring) >= margin
         n_end = int(ok.sum())
+        if start is None:
+            start = self.builder.position
         if ok.any():
-            ok[ok] = self._reachable(ring[ok], o)
+            ok[ok] = self._reachable(ring[ok], o, start)
         if DEBUG:
             _debug(f"contacts: {len(ring)} ring, {n_start} clear at start, {n_end} also at end, "
                    f"{int(ok.sum())} reachable")
         cands = ring[ok]
         if len(cands) == 0:
             return cands, np.zeros(0)
-        wp = path[::max(1, len(path) // 40)]
+        wp = seg[::max(1, len(seg) // 40)]
         pts = (wp[None, :, :] - cands[:, None, :]).reshape(-1, 2)
-        score = opt.agent_field.clearance_batch(pts).reshape(len(cands), len(wp)).min(axis=1)
-        reach = np.hypot(*((o - cands) - self.builder.position).T)
-        order = np.lexsort((reach, -np.round(score, 3)))
+        score = field.clearance_batch(pts).reshape(len(cands), len(wp)).min(axis=1)
+        run = np.zeros(len(cands))
+        if ahead is not None and len(ahead) > 1:
+            stride = max(1, len(ahead) // 60)
+            wa = ahead[::stride]
+            clr = field.clearance_batch((wa[None, :, :] - cands[:, None, :]).reshape(-1, 2))
+            blocked = clr.reshape(len(cands), len(wa)) < margin
+            run = np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(wa)) * stride
+        reach = np.hypot(*((o - cands) - start).T)
+        order = np.lexsort((reach, -np.round(score, 3), -run))
         return cands[order], score[order]
 
-    def _reachable(self, deltas: np.ndarray, o: np.ndarray) -> np.ndarray:
-        """Whether the agent can get from where it is to each contact ``o - delta``."""
-        key = (tuple(np.round(o, 9)), tuple(np.round(self.builder.position, 9)))
+    def _reachable(self, deltas: np.ndarray, o: np.ndarray, start: np.ndarray) -> np.ndarray:
+        """Whether the agent can get from ``start`` to each contact ``o - delta``."""
+        key = (tuple(np.round(o, 9)), tuple(np.round(start, 9)))
         if self._reach_key != key:
-            checker = self._agent_checker(self.scene)
-            start = self.builder.position
+            scene, o, start = self._state(o, start)
+            checker = self._agent_checker(scene)
             if not checker(*start):
-                start = start + self._backoff() * _normal_away(self.scene, self.scene.goal_object, start)
-            self._reach_map = rrt.ReachMap(checker, self.scene, start)
+                start = start + self._backoff() * _normal_away(scene, _nearest_object(scene, start), start)
+            self._reach_map = rrt.ReachMap(checker, scene, start)
             self._reach_key = key
         contacts = o - deltas
-        normals = _normals_away(self.scene, self.scene.goal_object, contacts)
+        normals = _normals_away(self.scene, self.scene.goal_object, contacts - (o - self._object_pos()))
         out = contacts + (self._backoff() + self._reach_map.grid.cell) * normals
         return self._reach_map.reachable(out)
 
@@ -451,7 +521,7 @@ class PhaseOne:
         opt = segment_optimizer(self.scene, self.scene.goal_object, opts)
         guide = path if path is not None else np.array([o, [self.scene.goal.x, self.scene.goal.y]])
         seg = guide[:max(2, min(len(guide), int(1.0 / opts.path_resolution)))]  # the first metre
-        cands, score = self._contacts(opt, o, seg)
+        cands, score = self._contacts(opt, o, seg, guide)
         if len(cands) == 0:
             # Nothing clear at both ends of the first stretch: any contact clear where it is.
             margin = opts.collision_margin + 2 * optimizer.EPS
@@ -490,12 +560,15 @@ class PhaseOne:
         return False, (path, out.stuck)
 
     def _segment(self, path: np.ndarray, p_prev: int, p_i: int, cache: dict) -> bool:
-        """Feasibility oracle of Alg. 1: up to ``subgoal_attempts`` optimizer calls.
+        """Feasibility oracle of Alg. 1: up to ``subgoal_attempts`` optimizer attempts.
 
-        Attempts: carry on with the current grasp, re-grasp at the contact that keeps the rigid
-        carry along the path clearest, re-grasp at random contacts. A contact whose agent position
-        collides at either end cannot work (the ends are fixed); one whose rigid carry along the
-        path penetrates deeper than ``prescreen_depth`` is not worth an optimizer call.
+        Attempts: carry on with the current grasp; re-grasp at the contact whose rigid carry stays
+        clear furthest along the path; re-grasp at random contacts (the optimizer may slide those).
+        Before a re-grasp the object is carried on with the current grasp as far as that can go,
+        so a re-grasp does not waste what the old grasp could still do (both motions are planned
+        before either is executed). A contact whose agent position collides at either end cannot
+        work (the ends are fixed), and one whose rigid carry along the path penetrates deeper than
+        ``prescreen_depth`` gets no optimizer call.
         """
         ctx, opts = self.ctx, self.opts
         o = self._object_pos()
@@ -504,57 +577,99 @@ class PhaseOne:
         if "opt" not in cache:
             cache["opt"] = segment_optimizer(self.scene, self.scene.goal_object, opts)
         opt = cache["opt"]
-        margin = opts.collision_margin + 2 * optimizer.EPS
-        deep = -opts.prescreen_depth
-        cands, score = self._contacts(opt, o, seg)
-        attempts: list[tuple[str, Optional[np.ndarray]]] = []
-        if self._holding() or self.pending is not None:
-            d = self.delta if self._holding() else self.pending[1]
-            attempts.append(("carry", d))
-        attempts.append(("regrasp", cands[0] if len(cands) else None))
-        while len(attempts) < opts.subgoal_attempts:
-            attempts.append(("random", None))
-        for kind, delta in attempts[:opts.subgoal_attempts]:
+        held = self.delta if self._holding() else (self.pending[1] if self.pending is not None else None)
+        a0 = None
+        if held is not None:
+            a0 = self.builder.position if self._holding() else self.pending[0][-1]
+        kinds = (["carry"] if held is not None else []) + ["regrasp"]
+        kinds += ["random"] * max(0, opts.subgoal_attempts - len(kinds))
+        prefix = None       # (result, index along seg) of the carry before a re-grasp
+        prefix_done = False
+        for kind in kinds[:opts.subgoal_attempts]:
             ctx.check()
             if kind == "carry":
-                ends = np.array([o - delta, seg[-1] - delta])
-                if opt.agent_field.clearance_batch(ends).min() < margin:
-                    _debug(f"segment {p_prev}->{p_i}: carry skipped (an end collides)")
+                if not self._carry_possible(opt, seg, held, len(seg) - 1):
+                    _debug(f"segment {p_prev}->{p_i}: carry skipped (prescreen)")
                     continue
-                wp = seg[::max(1, len(seg) // 40)]
-                if opt.agent_field.clearance_batch(wp - delta).min() < deep:
-                    _debug(f"segment {p_prev}->{p_i}: carry skipped (rigid carry too deep)")
+                res = opt.solve(a0, o, seg, delta_guess=held, fix_delta=True)
+                self._log(p_prev, p_i, path, kind, res)
+                if res.success:
+                    self._execute_carry(res)
+                    return self._feasible()
+                continue
+            if held is not None and not prefix_done:
+                prefix_done = True
+                prefix = self._carry_prefix(opt, seg, held, a0)
+            q = prefix[1] if prefix is not None else 0
+            o1 = seg[q]
+            start = prefix[0].agent[-1] if prefix is not None else self.builder.position
+            rest = seg[q:]
+            cands, score = self._contacts(opt, o1, rest, path[p_prev + q:], start=start)
+            if kind == "regrasp":
+                if len(cands) == 0 or score[0] < -opts.prescreen_depth:
+                    _debug(f"segment {p_prev}->{p_i}: regrasp skipped (no usable contact) at "
+                           f"{np.round(o1, 3)} -> {np.round(seg[-1], 3)}")
                     continue
-                a0 = self.builder.position if self._holding() else self.pending[0][-1]
-                res = opt.solve(a0, o, seg, delta_guess=delta, fix_delta=True)
+                delta = cands[0]
             else:
-                if kind == "random":
-                    usable = np.flatnonzero(score >= deep)
-                    if len(usable) == 0:
-                        continue
-                    delta = cands[usable[int(ctx.rng.integers(len(usable)))]]
-                elif delta is None or score[0] < deep:
-                    _debug(f"segment {p_prev}->{p_i}: regrasp skipped (no usable contact)")
+                usable = np.flatnonzero(score >= -opts.prescreen_depth)
+                if len(usable) == 0:
                     continue
-                res = opt.solve(o - delta, o, seg, delta_guess=delta, free_start=True,
-                                pull_point=o - delta, pull_weight=1.0)
-            ctx.record_opt(res)
-            _debug(f"segment {p_prev}->{p_i}/{len(path) - 1} {kind}: {res.status} it={res.iterations} "
-                   f"T={None if res.agent is None else len(res.agent) - 1} {res.seconds:.3f}s")
+                delta = cands[usable[int(ctx.rng.integers(len(usable)))]]
+            # The guided contact was chosen for the path ahead: keep it. A random one may slide.
+            res = opt.solve(o1 - delta, o1, rest, delta_guess=delta, free_start=True,
+                            fix_delta=(kind == "regrasp"), pull_point=o1 - delta, pull_weight=1.0)
+            self._log(p_prev, p_i, path, kind, res)
             if not res.success:
                 continue
-            if kind == "carry":
-                self._execute_carry(res)
-            else:
-                reach = self._reach(res.delta)
-                if reach is None:
-                    _debug("  no reach path to the new contact")
-                    continue
-                self._execute_regrasp(res, reach)
-            ctx.stats.feasible_segments += 1
-            ctx.reference_count += 1
-            return True
+            reach = self._reach(res.delta, o1, start)
+            if reach is None:
+                _debug("  no reach path to the new contact")
+                continue
+            if prefix is not None:
+                self._execute_carry(prefix[0])
+            self._execute_regrasp(res, reach)
+            return self._feasible()
         return False
+
+    def _feasible(self) -> bool:
+        self.ctx.stats.feasible_segments += 1
+        self.ctx.reference_count += 1
+        return True
+
+    def _log(self, p_prev, p_i, path, kind, res) -> None:
+        self.ctx.record_opt(res)
+        _debug(f"segment {p_prev}->{p_i}/{len(path) - 1} {kind}: {res.status} it={res.iterations} "
+               f"T={None if res.agent is None else len(res.agent) - 1} {res.seconds:.3f}s")
+
+    def _carry_possible(self, opt, seg: np.ndarray, delta: np.ndarray, q: int) -> bool:
+        """Prescreen of carrying rigidly with ``delta`` along ``seg[:q + 1]``: both ends clear
+        (exact necessary condition), nowhere deeper than ``prescreen_depth``."""
+        margin = self.opts.collision_margin + 2 * optimizer.EPS
+        ends = np.array([seg[0] - delta, seg[q] - delta])
+        if opt.agent_field.clearance_batch(ends).min() < margin:
+            return False
+        wp = seg[:q + 1:max(1, (q + 1) // 40)]
+        return bool(opt.agent_field.clearance_batch(wp - delta).min() >= -self.opts.prescreen_depth)
+
+    def _carry_prefix(self, opt, seg: np.ndarray, delta: np.ndarray, a0: np.ndarray):
+        """The longest carry on with the current grasp along ``seg`` short of its end, as
+        (optimizer result, index), or None."""
+        margin = self.opts.collision_margin + 2 * optimizer.EPS
+        clear = opt.agent_field.clearance_batch(seg - delta) >= margin
+        if not clear[0]:
+            return None
+        q = int(np.argmin(clear)) - 1 if not clear.all() else len(seg) - 1
+        q = min(q, len(seg) - 2)
+        while q >= 1:
+            if self._carry_possible(opt, seg, delta, q):
+                res = opt.solve(a0, seg[0], seg[:q + 1], delta_guess=delta, fix_delta=True)
+                self.ctx.record_opt(res)
+                _debug(f"  carry before the re-grasp to {q}/{len(seg) - 1}: {res.status}")
+                if res.success:
+                    return res, q
+            q //= 2
+        return None
 
     # -------------------------------------------------------------- executing
     def _grasp(self, delta: np.ndarray) -> None:
@@ -565,7 +680,10 @@ class PhaseOne:
         self.ctx.pick_and_places = len(self.builder.steps) + 1
 
     def _carry(self, res: optimizer.OptResult) -> None:
-        self.builder.move(res.agent)
+        agent = res.agent.copy()
+        # The optimizer meets its start within its tolerance; the trajectory must be continuous.
+        agent[0] = self.builder.position
+        self.builder.move(agent)
         oid = self.scene.goal_object
         end = res.obj[-1]
         yaw = self.scene.object(oid).pose.yaw

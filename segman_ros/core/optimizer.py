@@ -43,7 +43,7 @@ try:
 except ImportError:  # pragma: no cover - depends on the install
     ca = None
 
-EPS = 1e-3          # smoothing length of the collision distances (they under-estimate by ~EPS)
+EPS = 5e-4          # smoothing length of the collision distances (they under-estimate by ~EPS)
 EPS_TOUCH = 2e-4    # sharper smoothing for the touch equality (corrected by +EPS_TOUCH)
 RECT_WIDTH = 7      # cx, cy, cos, sin, half x, half y, radius
 DUMMY = (1.0e3, 1.0e3, 1.0, 0.0, 1.0e-3, 1.0e-3, 0.0)
@@ -234,6 +234,9 @@ def _build(T: int, na: int, no: int, max_iter: int, tol: float) -> _Structure:
         "ipopt.constr_viol_tol": float(max(tol, 1e-7)),
         "ipopt.acceptable_tol": 1e-4, "ipopt.acceptable_iter": 5,
         "ipopt.mu_strategy": "adaptive",
+        # Many subgoals are infeasible; this setting detects it in far fewer (and far cheaper)
+        # iterations on recorded segment problems without losing feasible ones.
+        "ipopt.expect_infeasible_problem": "yes",
         **funcs,
     }
     solver = ca.nlpsol("segment", "ipopt", {"x": x, "p": p, "f": f, "g": g}, opts)

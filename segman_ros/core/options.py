@@ -36,7 +36,7 @@ class PlannerOptions:
         "RRT range per object-path level (m); the authors' third level is 0.0, which never plans.", 0.001, 1.0)
     rrt_step_divisors: tuple[float, ...] = _opt(
         (1.0, 2.0, 6.0), "A failed Bi-RRT call is retried with its step divided by each of these.", 1.0, 100.0)
-    rrt_time_limit: float = _opt(2.0, "Time for one Bi-RRT call, s.", 0.01, 60.0)
+    rrt_time_limit: float = _opt(1.0, "Time for one Bi-RRT call, s.", 0.01, 60.0)
     rrt_clearance: float = _opt(0.002, "Extra clearance kept by RRT paths (discrete checks graze by 0.24 mm), m.", 0.0, 0.1)
     path_resolution: float = _opt(0.05, "Spacing of waypoints after interpolating an RRT path, m.", 0.005, 1.0)
     prescreen_depth: float = _opt(
@@ -48,7 +48,7 @@ class PlannerOptions:
     optimizer_max_steps: int = _opt(60, "Most time steps in one optimizer problem.", 5, 500)
     optimizer_max_iterations: int = _opt(200, "IPOPT iteration limit per solve.", 10, 10000)
     optimizer_tolerance: float = _opt(1e-6, "IPOPT constraint violation tolerance.", 1e-10, 1e-2)
-    collision_margin: float = _opt(0.005, "Clearance the optimizer keeps from walls and other objects, m.", 0.0, 0.1)
+    collision_margin: float = _opt(0.002, "Clearance the optimizer keeps from walls and other objects, m.", 0.0, 0.1)
     position_weight: float = _opt(10.0, "Weight of the soft positionDiff cost (obstacle relocation).", 0.0, 1e6)
 
     # --- phase II: guided forward search for obstacle removal

@@ -1,0 +1,93 @@
+"""A picture of a plan: walls, objects (start and end), goal, agent path, object paths and the
+numbered pick-and-place points. Matplotlib with the Agg backend (no display needed)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from .plan import Plan
+from .scene import Scene
+
+WALL = "#b22222"
+OBJECT = "#c8c8c8"
+GOAL_OBJECT = "#4169e1"
+AGENT = "#ffd700"
+AGENT_PATH = "#8a6d00"
+OBJECT_PATH = "#1f3fbf"
+OBSTACLE_PATH = "#555555"
+
+
+def _boxes(ax, body, pose_xy=None, **style):
+    from matplotlib.patches import Polygon
+
+    x, y = (body.pose.x, body.pose.y) if pose_xy is None else pose_xy
+    c, s = math.cos(body.pose.yaw), math.sin(body.pose.yaw)
+    for b in body.boxes:
+        bx = x + c * b.offset.x - s * b.offset.y
+        by = y + s * b.offset.x + c * b.offset.y
+        yaw = body.pose.yaw + b.offset.yaw
+        cy_, sy_ = math.cos(yaw), math.sin(yaw)
+        pts = [(bx + cy_ * u - sy_ * v, by + sy_ * u + cy_ * v)
+               for u, v in ((b.size_x / 2, b.size_y / 2), (-b.size_x / 2, b.size_y / 2),
+                            (-b.size_x / 2, -b.size_y / 2), (b.size_x / 2, -b.size_y / 2))]
+        ax.add_patch(Polygon(pts, closed=True, **style))
+
+
+def render_plan(scene: Scene, plan: Optional[Plan], path, title: Optional[str] = None) -> Path:
+    """Draw ``plan`` (or only the scene when None) to ``path`` (PNG); returns the path."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle, Rectangle
+
+    fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
+    b = scene.bounds
+    ax.add_patch(Rectangle((b.x_min, b.y_min), b.x_max - b.x_min, b.y_max - b.y_min,
+                           fill=False, edgecolor="black", linewidth=0.8))
+    for w in scene.walls:
+        _boxes(ax, w, facecolor=WALL, edgecolor="none")
+    g = scene.goal
+    ax.add_patch(Rectangle((g.x - g.size_x / 2, g.y - g.size_y / 2), g.size_x, g.size_y,
+                           fill=False, edgecolor="red", linewidth=1.5))
+    for o in scene.objects:
+        color = GOAL_OBJECT if o.id == scene.goal_object else OBJECT
+        _boxes(ax, o, facecolor=color, edgecolor="black", linewidth=0.5, alpha=0.35)
+    ax.add_patch(Circle((scene.agent.pose.x, scene.agent.pose.y), scene.agent.radius,
+                        facecolor=AGENT, edgecolor="black", linewidth=0.5, alpha=0.8))
+    if plan is not None and len(plan):
+        ax.plot(plan.agent[:, 0], plan.agent[:, 1], color=AGENT_PATH, linewidth=0.9, alpha=0.8,
+                label="agent")
+        for o in scene.objects:
+            if o.id not in plan.carried:
+                continue
+            pts = plan.object_path(o.id, (o.pose.x, o.pose.y))
+            color = OBJECT_PATH if o.id == scene.goal_object else OBSTACLE_PATH
+            ax.plot(pts[:, 0], pts[:, 1], color=color, linewidth=1.6,
+                    label="goal object" if o.id == scene.goal_object else None)
+            end = pts[-1]
+            _boxes(ax, o, pose_xy=(end[0], end[1]),
+                   facecolor=GOAL_OBJECT if o.id == scene.goal_object else OBJECT, edgecolor="black",
+                   linewidth=0.8)
+        for k, step in enumerate(plan.steps, start=1):
+            ax.plot(step.pick_pose.x, step.pick_pose.y, "o", markersize=4, color="black")
+            ax.annotate(str(k), (step.pick_pose.x, step.pick_pose.y), textcoords="offset points",
+                        xytext=(3, 3), fontsize=7)
+        ax.legend(loc="upper right", fontsize=7, framealpha=0.7)
+    ax.set_xlim(b.x_min - 0.1, b.x_max + 0.1)
+    ax.set_ylim(b.y_min - 0.1, b.y_max + 0.1)
+    ax.set_aspect("equal")
+    if title is None:
+        title = scene.title or scene.name
+        if plan is not None:
+            title += f": {plan.pick_and_place_count} pick-and-place, {plan.planning_time:.2f} s (seed {plan.seed})"
+    ax.set_title(title, fontsize=9)
+    ax.tick_params(labelsize=7)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, bbox_inches="tight")
+    plt.close(fig)
+    return out
