@@ -180,7 +180,8 @@ class PlannerNode(Node):
             with self._run_lock:
                 scene_msg = scene = options = None
                 try:
-                    scene_msg, scene, scene_age = self._resolve_scene(request)
+                    scene_msg, scene, scene_age = self._select_scene(request)
+                    scene = conversions.apply_request(scene, request)
                     options = self.planner_options()
                     if request.overrides:
                         options = options.with_overrides({kv.key: kv.value for kv in request.overrides})
@@ -225,8 +226,8 @@ class PlannerNode(Node):
         self.get_logger().warning(f"request {request_id}: {error.code.name}: {error.message}")
         return response
 
-    def _resolve_scene(self, request):
-        """(scene message, validated core scene, scene age in s) for a request."""
+    def _select_scene(self, request):
+        """(scene message, validated core scene, scene age in s) that a request names."""
         if request.scene_name:
             if request.use_inline_scene:
                 raise InvalidRequestError("give either scene_name or use_inline_scene, not both", "request")
@@ -244,7 +245,6 @@ class PlannerNode(Node):
             msg, received = latest
             age = time.monotonic() - received
             scene = conversions.scene_from_msg(msg)
-        scene = conversions.apply_request(scene, request)
         return msg, scene, age
 
     # ------------------------------------------------------------------ recording
