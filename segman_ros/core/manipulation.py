@@ -46,6 +46,8 @@ EXHAUSTED = "iteration limit"
 DEBUG = bool(os.environ.get("SEGMAN_DEBUG"))
 CONTACT_SPACING = 0.005   # m between candidate contacts around an object
 BACKOFF_EXTRA = 0.001     # m beyond twice the RRT clearance when backing off a contact
+RUN_BUCKET = 4            # waypoints: resolution at which contacts' clear runs are compared
+CENTRE_CAP = 0.15         # m: clearance beyond which the object path is not pushed further
 ESCAPE_TRIES = 4          # targets tried when an outer iteration ends stuck
 ESCAPE_MIN, ESCAPE_MAX = 0.05, 0.25  # m from the object's position
 
@@ -384,8 +386,15 @@ class PhaseOne:
             _debug("object path: the goal is not connected to the object (grid)")
             return None
         region = rrt.region_of(scene, checker.footprint)
-        return rrt.plan_with_retries(checker, start, goal, region, step, opts, ctx.rng, ctx.rrt_stats(),
+        path = rrt.plan_with_retries(checker, start, goal, region, step, opts, ctx.rng, ctx.rrt_stats(),
                                      ctx.deadline, ctx.check)
+        if path is None:
+            return None
+        centred = rrt.center_path(path, checker.all, opts.rrt_clearance, CENTRE_CAP, opts.path_resolution)
+        dense = geometry.densify(centred, 0.5 * opts.rrt_clearance)
+        if checker.all.clearance_batch(dense).min() >= 0.5 * opts.rrt_clearance:
+            return centred
+        return path
 
     def _blocker_box(self, stuck_point) -> tuple:
         """A small box on the failed route, beyond the object's own extent."""
@@ -494,7 +503,14 @@ class PhaseOne:
             blocked = clr.reshape(len(cands), len(wa)) < margin
             run = np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(wa)) * stride
         reach = np.hypot(*((o - cands) - start).T)
-        order = np.lexsort((reach, -np.round(score, 3), -run))
+        # Pushing (agent behind the object) before pulling: an agent ahead of the object in a
+        # corridor ends up trapped beyond it.
+        heading = (ahead if ahead is not None and len(ahead) > 1 else seg)
+        d = heading[min(len(heading) - 1, 4)] - heading[0]
+        d = d / max(np.hypot(*d), 1e-12)
+        behind = np.round((cands / np.hypot(*cands.T)[:, None]) @ d * 2) / 2  # push, side, pull
+        # Runs that differ by less than RUN_BUCKET waypoints count as equal.
+        order = np.lexsort((reach, -np.round(score, 3), -(run // RUN_BUCKET), -behind))
         return cands[order], score[order]
 
     def _reachable(self, deltas: np.ndarray, o: np.ndarray, start: np.ndarray) -> np.ndarray:
@@ -597,14 +613,9 @@ class PhaseOne:
                     self._execute_carry(res)
                     return self._feasible()
                 continue
-            if held is not None and not prefix_done:
+            if not prefix_done:
                 prefix_done = True
-                prefix = self._carry_prefix(opt, seg, held, a0)
-            q = prefix[1] if prefix is not None else 0
-            o1 = seg[q]
-            start = prefix[0].agent[-1] if prefix is not None else self.builder.position
-            rest = seg[q:]
-            cands, score = self._contacts(opt, o1, rest, path[p_prev + q:], start=start)
+                prefix, (q, o1, start, cands, score) = self._regrasp_start(opt, path, p_prev, seg, held, a0)
             if kind == "regrasp":
                 if len(cands) == 0 or score[0] < -opts.prescreen_depth:
                     _debug(f"segment {p_prev}->{p_i}: regrasp skipped (no usable contact) at "
@@ -616,6 +627,7 @@ class PhaseOne:
                 if len(usable) == 0:
                     continue
                 delta = cands[usable[int(ctx.rng.integers(len(usable)))]]
+            rest = seg[q:]
             # The guided contact was chosen for the path ahead: keep it. A random one may slide.
             res = opt.solve(o1 - delta, o1, rest, delta_guess=delta, free_start=True,
                             fix_delta=(kind == "regrasp"), pull_point=o1 - delta, pull_weight=1.0)
@@ -652,24 +664,37 @@ class PhaseOne:
         wp = seg[:q + 1:max(1, (q + 1) // 40)]
         return bool(opt.agent_field.clearance_batch(wp - delta).min() >= -self.opts.prescreen_depth)
 
-    def _carry_prefix(self, opt, seg: np.ndarray, delta: np.ndarray, a0: np.ndarray):
-        """The longest carry on with the current grasp along ``seg`` short of its end, as
-        (optimizer result, index), or None."""
-        margin = self.opts.collision_margin + 2 * optimizer.EPS
-        clear = opt.agent_field.clearance_batch(seg - delta) >= margin
-        if not clear[0]:
-            return None
-        q = int(np.argmin(clear)) - 1 if not clear.all() else len(seg) - 1
-        q = min(q, len(seg) - 2)
-        while q >= 1:
-            if self._carry_possible(opt, seg, delta, q):
-                res = opt.solve(a0, seg[0], seg[:q + 1], delta_guess=delta, fix_delta=True)
-                self.ctx.record_opt(res)
-                _debug(f"  carry before the re-grasp to {q}/{len(seg) - 1}: {res.status}")
-                if res.success:
-                    return res, q
-            q //= 2
-        return None
+    def _regrasp_start(self, opt, path, p_prev: int, seg: np.ndarray, held, a0):
+        """Where a re-grasp for ``seg`` starts: after carrying on with the current grasp as far as
+        possible while a usable contact for the rest stays reachable (the agent must not end up
+        trapped, e.g. between the object and a wall). Returns (prefix result or None,
+        (index, object position, agent position, contacts, scores))."""
+        no_prefix = (0, seg[0], self.builder.position)
+        options = []
+        if held is not None:
+            margin = self.opts.collision_margin + 2 * optimizer.EPS
+            clear = opt.agent_field.clearance_batch(seg - held) >= margin
+            if clear[0]:
+                q = int(np.argmin(clear)) - 1 if not clear.all() else len(seg) - 1
+                q = min(q, len(seg) - 2)
+                while q >= 1:
+                    if self._carry_possible(opt, seg, held, q):
+                        options.append((q, seg[q], seg[q] - held))
+                    q //= 2
+        for q, o1, start in options + [no_prefix]:
+            cands, score = self._contacts(opt, o1, seg[q:], path[p_prev + q:], start=start)
+            if len(cands) == 0 or score[0] < -self.opts.prescreen_depth:
+                continue
+            if q == 0:
+                return None, (q, o1, start, cands, score)
+            res = opt.solve(a0, seg[0], seg[:q + 1], delta_guess=held, fix_delta=True)
+            self.ctx.record_opt(res)
+            _debug(f"  carry before the re-grasp to {q}/{len(seg) - 1}: {res.status}")
+            if res.success:
+                return (res, q), (q, o1, res.agent[-1], cands, score)
+        q, o1, start = no_prefix
+        cands, score = self._contacts(opt, o1, seg, path[p_prev:], start=start)
+        return None, (q, o1, start, cands, score)
 
     # -------------------------------------------------------------- executing
     def _grasp(self, delta: np.ndarray) -> None:

@@ -321,3 +321,27 @@ def resample(path: np.ndarray, spacing: float) -> np.ndarray:
     n = max(2, int(math.ceil(s[-1] / spacing)) + 1)
     t = np.linspace(0.0, s[-1], n)
     return np.column_stack([np.interp(t, s, path[:, 0]), np.interp(t, s, path[:, 1])])
+
+
+def center_path(path: np.ndarray, field: ClearanceField, min_clearance: float, cap: float,
+                spacing: float, iterations: int = 80) -> np.ndarray:
+    """Move a path's interior points toward more clearance (up to ``cap``) while keeping it
+    smooth: an elastic band on the clearance field. A shortest path hugs corners; a pushed object
+    following one turns where the agent has no room. Points that would lose clearance below
+    ``min_clearance`` stay put; the result is resampled to ``spacing``. Deterministic."""
+    pts = resample(path, spacing)
+    if len(pts) < 3:
+        return pts
+    h = 1e-4
+    ex, ey = np.array([h, 0.0]), np.array([0.0, h])
+    for _ in range(iterations):
+        inner = pts[1:-1]
+        c = field.clearance_batch(inner)
+        gx = (field.clearance_batch(inner + ex) - field.clearance_batch(inner - ex)) / (2 * h)
+        gy = (field.clearance_batch(inner + ey) - field.clearance_batch(inner - ey)) / (2 * h)
+        push = np.clip(cap - c, 0.0, 0.25 * spacing)[:, None] * np.column_stack([gx, gy])
+        lap = 0.5 * (pts[:-2] + pts[2:]) - inner
+        cand = inner + 0.5 * lap + push
+        ok = field.clearance_batch(cand) >= np.minimum(c, min_clearance + 1e-4)
+        pts[1:-1][ok] = cand[ok]
+    return resample(pts, spacing)

@@ -1,0 +1,77 @@
+"""``segman plan SCENE``: plan one scene with the core planner (no ROS), check the plan, and write
+plan.json and plan.png."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+HELP = "Plan a scene (file or built-in name) without ROS; write plan.json and plan.png."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scene", help="scene file (.yaml) or built-in scene name (e.g. corner)")
+    parser.add_argument("--seed", type=int, default=None, help="random seed (default: the options' seed)")
+    parser.add_argument("--out", default=None, help="output folder (default: out/plan/<scene>)")
+    parser.add_argument("--time-limit", type=float, default=None,
+                        help="planning time limit in s (default: the options' time_limit; <= 0: none)")
+    parser.add_argument("--no-picture", action="store_true", help="skip plan.png")
+
+
+def main(args: argparse.Namespace) -> int:
+    from ..core import checker, planner
+    from ..core.errors import PlanningError
+    from ..core.options import PlannerOptions
+    from ..core.scene import resolve_scene
+
+    try:
+        scene = resolve_scene(args.scene)
+    except PlanningError as exc:
+        print(f"segman plan: {exc.message}", file=sys.stderr)
+        return 2
+    options = PlannerOptions()
+    out = Path(args.out) if args.out else Path("out") / "plan" / scene.name
+    print(f"scene {scene.name} ({scene.title or scene.name}): {len(scene.walls)} walls, "
+          f"{len(scene.objects)} objects, goal object '{scene.goal_object}'")
+    try:
+        plan = planner.plan(scene, options, seed=args.seed, time_limit=args.time_limit)
+    except PlanningError as exc:
+        print(f"no plan: {type(exc).__name__} [{exc.code.name}] in phase '{exc.phase}': {exc.message}")
+        return 1
+    report = checker.check_plan(scene, plan, options)
+    out.mkdir(parents=True, exist_ok=True)
+    data = plan.to_dict()
+    data["check"] = {"ok": report.ok, "violations": [v.__dict__ for v in report.violations]}
+    (out / "plan.json").write_text(json.dumps(data, indent=1))
+    print(_summary(plan, report))
+    if not args.no_picture:
+        from ..core.render import render_plan
+        render_plan(scene, plan, out / "plan.png")
+    print(f"wrote {out / 'plan.json'}" + ("" if args.no_picture else f" and {out / 'plan.png'}"))
+    return 0 if report.ok else 1
+
+
+def _summary(plan, report) -> str:
+    s = plan.statistics
+    lines = [
+        f"seed {plan.seed}: planned in {plan.planning_time:.2f} s, "
+        f"{plan.pick_and_place_count} pick-and-place (authors' count {plan.reference_pick_and_place_count}), "
+        f"{len(plan)} trajectory points, {plan.times[-1]:.1f} s of motion",
+        f"  optimizer: {s.optimizer_calls} calls, {s.optimizer_iterations} iterations, "
+        f"{s.optimizer_seconds:.2f} s (building {s.optimizer_build_seconds:.2f} s); "
+        f"Bi-RRT: {s.rrt_calls} calls, {s.rrt_seconds:.2f} s; outer iterations {s.outer_iterations}",
+        "  time per phase: " + ", ".join(f"{k} {v:.2f} s" for k, v in s.phase_times.items() if v >= 0.005),
+    ]
+    for k, step in enumerate(plan.steps, start=1):
+        what = "relocate" if step.obstacle_relocation else "move"
+        lines.append(f"  {k:2d}. {what} {step.object_id}: ({step.pick_pose.x:+.3f}, {step.pick_pose.y:+.3f}) -> "
+                     f"({step.place_pose.x:+.3f}, {step.place_pose.y:+.3f})  points {step.first_point}-{step.last_point}")
+        if k == 12 and len(plan.steps) > 14:
+            lines.append(f"  ... {len(plan.steps) - 13} more")
+            step = plan.steps[-1]
+            lines.append(f"  {len(plan.steps):2d}. move {step.object_id}: ... -> "
+                         f"({step.place_pose.x:+.3f}, {step.place_pose.y:+.3f})")
+            break
+    lines.append(f"  check: {report.summary()}")
+    return "\n".join(lines)
