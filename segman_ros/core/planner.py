@@ -51,7 +51,7 @@ class RelocationSegment:
 
 ObstacleRemoval = Callable[[Context, Scene, str], tuple[Sequence[RelocationSegment], Scene]]
 
-obstacle_removal: Optional[ObstacleRemoval] = None  # phase II installs itself here (a later issue)
+from .obstacle_removal import remove_obstacles as obstacle_removal  # noqa: E402  phase II, the default hook
 
 
 def plan(scene: Scene, options: Optional[PlannerOptions] = None, seed: Optional[int] = None,

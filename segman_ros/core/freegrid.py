@@ -1,0 +1,234 @@
+"""Free-space grids of a translating footprint: connectivity and grid paths, computed from geometry.
+
+Phase II asks "is there a path?" many times per search (preliminary elimination, termination
+tests, reachability of every object in every new configuration). A Bi-RRT answers "no" only by
+running out of time, so those questions are answered here instead: the footprint's reference
+point is sampled on a regular grid, a node is free when the footprint's clearance there is at
+least ``threshold``, and paths run between 8-neighbouring free nodes.
+
+Soundness: clearance is 1-Lipschitz in the reference point, and every point of a segment between
+8-neighbours lies within ``cell / sqrt(2)`` of one of its two nodes. With ``threshold`` =
+``clearance + cell`` (``FreeGrid.for_clearance``) every grid path, and every straight shortcut
+accepted by ``segment_free`` (sampled every quarter cell), keeps at least ``clearance``: a grid
+"yes" is a real path. A grid "no" may miss passages less than about two cells wider than needed.
+"""
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+from typing import Optional, Sequence
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix, csgraph
+
+from . import geometry
+from .geometry import Footprint
+from .scene import Scene
+
+CELL = 0.01              # m; as phase I's wall grids (rrt.GRID_CELL)
+_EIGHT = np.ones((3, 3), dtype=bool)
+_STATIC_CACHE: "collections.OrderedDict[tuple, np.ndarray]" = collections.OrderedDict()
+_STATIC_CACHE_SIZE = 24  # a search uses a handful of footprints (agent, goal object, carried pairs)
+
+
+@dataclasses.dataclass
+class FreeGrid:
+    """Free nodes of one footprint in one configuration.
+
+    x0, y0: position of node (0, 0); cell: node spacing; free: ``(nx, ny)`` bool, indexed [i, j]
+    with x = x0 + i * cell; labels: 8-connected components of ``free`` (0 = not free).
+    """
+
+    x0: float
+    y0: float
+    cell: float
+    free: np.ndarray
+    labels: np.ndarray
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def build(cls, scene: Scene, footprint: Footprint, obstacles: Sequence, threshold: float,
+              cell: float = CELL, cache_static: bool = True) -> "FreeGrid":
+        """Walls and bounds of ``scene`` plus the world boxes ``obstacles`` (movable bodies)."""
+        b = scene.bounds
+        static = _static_free(scene, footprint, threshold, cell, cache_static)
+        free = static.copy()
+        _carve(free, b.x_min, b.y_min, cell, footprint, obstacles, threshold)
+        labels, _ = ndimage.label(free, structure=_EIGHT)
+        return cls(b.x_min, b.y_min, cell, free, labels)
+
+    @classmethod
+    def for_clearance(cls, scene: Scene, footprint: Footprint, obstacles: Sequence,
+                      clearance: float, cell: float = CELL, cache_static: bool = True) -> "FreeGrid":
+        """A grid whose paths keep ``clearance`` (see the module docstring)."""
+        return cls.build(scene, footprint, obstacles, clearance + cell, cell, cache_static)
+
+    # ------------------------------------------------------------------ lookups
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.free.shape
+
+    def index(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest node of each point (may lie outside the grid)."""
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        return (np.floor((p[:, 0] - self.x0) / self.cell + 0.5).astype(int),
+                np.floor((p[:, 1] - self.y0) / self.cell + 0.5).astype(int))
+
+    def point(self, i, j) -> np.ndarray:
+        return np.column_stack([self.x0 + np.asarray(i) * self.cell, self.y0 + np.asarray(j) * self.cell])
+
+    def labels_at(self, points) -> np.ndarray:
+        """Component of the nearest node of each point (0: not free or outside)."""
+        i, j = self.index(points)
+        nx, ny = self.shape
+        inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+        out = np.zeros(len(i), dtype=self.labels.dtype)
+        out[inside] = self.labels[i[inside], j[inside]]
+        return out
+
+    def free_node_near(self, p, max_cells: int = 2) -> Optional[tuple[int, int]]:
+        """The free node nearest to ``p`` among those within ``max_cells`` of its nearest node."""
+        i, j = (int(v[0]) for v in self.index(p))
+        nx, ny = self.shape
+        best, best_d = None, math.inf
+        for a in range(max(0, i - max_cells), min(nx, i + max_cells + 1)):
+            for c in range(max(0, j - max_cells), min(ny, j + max_cells + 1)):
+                if self.free[a, c]:
+                    d = (self.x0 + a * self.cell - p[0]) ** 2 + (self.y0 + c * self.cell - p[1]) ** 2
+                    if d < best_d:
+                        best, best_d = (a, c), d
+        return best
+
+    def segment_free(self, a, b) -> bool:
+        """Whether every point of the straight segment a-b maps to a free node (quarter-cell samples)."""
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        n = max(1, int(math.ceil(float(np.hypot(*(b - a))) / (0.25 * self.cell))))
+        pts = a + (np.arange(n + 1)[:, None] / n) * (b - a)
+        i, j = self.index(pts)
+        nx, ny = self.shape
+        if i.min() < 0 or j.min() < 0 or i.max() >= nx or j.max() >= ny:
+            return False
+        return bool(self.free[i, j].all())
+
+    # ------------------------------------------------------------------ paths
+    def path(self, start: tuple[int, int], goals: Sequence[tuple[int, int]]) -> Optional[tuple[np.ndarray, int]]:
+        """Shortest 8-connected path from node ``start`` to the nearest of ``goals`` (by path
+        length). Returns (node positions ``(N, 2)``, index of the goal reached) or None."""
+        lab = self.labels[start]
+        keep = [k for k, g in enumerate(goals) if lab != 0 and self.labels[g] == lab]
+        if not keep:
+            return None
+        comp = self.labels == lab
+        nx, ny = comp.shape
+        ids = np.full(comp.shape, -1, dtype=np.int64)
+        n = int(comp.sum())
+        ids[comp] = np.arange(n)
+        rows, cols, w = [], [], []
+        for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+            a = (slice(0, nx - di), slice(max(0, -dj), ny - max(0, dj)))
+            b = (slice(di, nx), slice(max(0, dj), ny - max(0, -dj)))
+            m = comp[a] & comp[b]
+            rows.append(ids[a][m])
+            cols.append(ids[b][m])
+            w.append(np.full(len(rows[-1]), math.hypot(di, dj)))
+        graph = coo_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))),
+                           shape=(n, n)).tocsr()
+        s = int(ids[start])
+        dist, pred = csgraph.dijkstra(graph, directed=False, indices=s, return_predecessors=True)
+        gid = np.array([ids[goals[k]] for k in keep])
+        best = int(np.argmin(dist[gid]))
+        if not math.isfinite(dist[gid[best]]):
+            return None
+        chain = [int(gid[best])]
+        while chain[-1] != s:
+            chain.append(int(pred[chain[-1]]))
+        flat = np.flatnonzero(comp.ravel())[np.array(chain[::-1])]
+        ii, jj = np.unravel_index(flat, comp.shape)
+        return self.point(ii, jj), keep[best]
+
+    def shortcut(self, path: np.ndarray) -> np.ndarray:
+        """Greedy line-of-sight shortening of a grid path (each kept segment ``segment_free``)."""
+        path = np.asarray(path, dtype=float)
+        if len(path) <= 2:
+            return path.copy()
+        out = [path[0]]
+        i, last = 0, len(path) - 1
+        while i < last:
+            # Grow the jump while it stays free, then bisect back to the furthest free one.
+            step, good = 1, i + 1
+            while good + step <= last and self.segment_free(path[i], path[good + step]):
+                good += step
+                step *= 2
+            lo, hi = good, min(last, good + step)
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if self.segment_free(path[i], path[mid]):
+                    lo = mid
+                else:
+                    hi = mid
+            if hi != lo and self.segment_free(path[i], path[hi]):
+                lo = hi
+            out.append(path[lo])
+            i = lo
+        return np.array(out)
+
+
+def _static_free(scene: Scene, footprint: Footprint, threshold: float, cell: float,
+                 use_cache: bool) -> np.ndarray:
+    """Free nodes against walls and bounds only (walls never move: cached)."""
+    b = scene.bounds
+    walls = tuple(tuple(float(v) for v in box) for w in scene.walls for box in w.world_boxes())
+    key = (walls, footprint, (b.x_min, b.x_max, b.y_min, b.y_max), round(threshold, 9), cell)
+    if use_cache and key in _STATIC_CACHE:
+        _STATIC_CACHE.move_to_end(key)
+        return _STATIC_CACHE[key]
+    nx = int(math.ceil((b.x_max - b.x_min) / cell)) + 1
+    ny = int(math.ceil((b.y_max - b.y_min) / cell)) + 1
+    xs = b.x_min + np.arange(nx) * cell
+    ys = b.y_min + np.arange(ny) * cell
+    fx0, fx1, fy0, fy1 = footprint.extents()
+    # The reference point's region: the footprint stays inside the bounds by the threshold.
+    free = (((xs + fx0 >= b.x_min + threshold) & (xs + fx1 <= b.x_max - threshold))[:, None]
+            & ((ys + fy0 >= b.y_min + threshold) & (ys + fy1 <= b.y_max - threshold))[None, :])
+    _carve(free, b.x_min, b.y_min, cell, footprint, walls, threshold)
+    if use_cache:
+        _STATIC_CACHE[key] = free
+        while len(_STATIC_CACHE) > _STATIC_CACHE_SIZE:
+            _STATIC_CACHE.popitem(last=False)
+    return free
+
+
+def _carve(free: np.ndarray, x0: float, y0: float, cell: float, footprint: Footprint,
+           obstacles: Sequence, threshold: float) -> None:
+    """Clear the nodes where the footprint comes closer than ``threshold`` to a box (in place).
+
+    Only a window around each C-space rectangle can fall below the threshold, so each box costs
+    its own neighbourhood, not the whole grid.
+    """
+    if not len(obstacles):
+        return
+    rects, radii = geometry.c_space_rects(footprint, obstacles)
+    nx, ny = free.shape
+    for (cx, cy, yaw, sx, sy), r in zip(rects.tolist(), radii.tolist()):
+        c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
+        hx = 0.5 * (c * sx + s * sy) + r + threshold + cell
+        hy = 0.5 * (s * sx + c * sy) + r + threshold + cell
+        i0, i1 = max(0, int(math.floor((cx - hx - x0) / cell))), min(nx, int(math.ceil((cx + hx - x0) / cell)) + 1)
+        j0, j1 = max(0, int(math.floor((cy - hy - y0) / cell))), min(ny, int(math.ceil((cy + hy - y0) / cell)) + 1)
+        if i1 <= i0 or j1 <= j0:
+            continue
+        xs = x0 + np.arange(i0, i1) * cell
+        ys = y0 + np.arange(j0, j1) * cell
+        if s < 1e-12 or c < 1e-12:
+            # Axis-aligned: per-axis distances are 1-D; only their combination is 2-D.
+            ax, ay = (sx / 2, sy / 2) if s < 1e-12 else (sy / 2, sx / 2)
+            qx = (np.abs(xs - cx) - ax)[:, None]
+            qy = (np.abs(ys - cy) - ay)[None, :]
+            d = np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0)) + np.minimum(np.maximum(qx, qy), 0.0)
+        else:
+            gx, gy = np.meshgrid(xs, ys, indexing="ij")
+            d = geometry.points_boxes_signed_distance(
+                np.column_stack([gx.ravel(), gy.ravel()]), [(cx, cy, yaw, sx, sy)]).reshape(gx.shape)
+        free[i0:i1, j0:j1] &= (d - r) >= threshold

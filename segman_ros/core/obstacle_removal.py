@@ -1,0 +1,512 @@
+"""Phase II wired to the planner: the obstacle-removal hook (``remove_obstacles``).
+
+When phase I reports that the agent cannot reach the goal object (``AGENT_BLOCKED``) or that the
+object has no path to the goal (``OBJECT_BLOCKED``), ``planner.plan`` calls this hook. It runs the
+forest search of ``search.forest`` with three callables built here on phase I's machinery, and
+returns the winning node's relocations as executed pick-and-places:
+
+* ``path_exists(scene)``: the blocked path. AGENT_BLOCKED: the agent disc from where it is to a
+  usable contact of the goal object. OBJECT_BLOCKED: the goal object treated as the agent (the
+  agent removed, the object inflated to the agent's size when smaller, as phase I does) from where
+  it is to the goal, and the agent still able to reach the object (otherwise the relocations would
+  only trade one blockage for the other).
+* ``reachable(scene, object_id)``: some contact of the object that is clear of everything else is
+  connected to the agent.
+* ``relocate(scene, object_id, target, rng)``: a real pick-and-place. A contact on the object's
+  grown boundary (clear of walls and other bodies, connected to the agent), then one carry solved
+  by phase I's segment optimizer with the grasp offset fixed and ``positionDiff`` SOFT
+  (``options.position_weight``): the object may end near a LOG placement that cannot be reached
+  exactly. Its warm start is the straight line when the rigid agent+object pair clears it, else a
+  path of that pair on a grid (to the target, or to the reachable point nearest to it). The
+  object must end collision free, inside the bounds, and at least ``MIN_MOVE`` from where it was.
+  A composite body (Lock's obj1) is one footprint of all its boxes and moves as one rigid body.
+
+The path and reachability questions are answered on free-space grids (``freegrid``) rather than
+by a Bi-RRT: a failed Bi-RRT costs its whole time limit, and the search asks hundreds of them. A
+grid "yes" is a real path keeping phase I's RRT clearance. The agent's approach to each contact is
+planned with the Bi-RRT only for the relocations of the winning node (it never changes where an
+object ends, so the search does not need it), with the grid path as the fallback.
+
+Node score: the forest implements both the paper's eq. 2 and the authors' code's variant
+(``options.reference_node_score``). Default: eq. 2. Measured on the seven obstacle tasks (see
+``benchmarks/obstacle_tasks.py`` and README), the paper's formula solved as many runs in less
+time; the reference variant's per-subset weight decay is kept as the option.
+
+Where this follows the authors' code rather than the paper: the termination test is only the
+blocked path of the kind phase I reported (plus the agent's reach for OBJECT_BLOCKED, a deliberate
+addition); the object path inflates a small object to the agent's size; placements are kept
+soft. Feedback: after every expansion ``ctx.progress`` receives a ``SearchProgress`` (phase
+"obstacle removal", nodes expanded, best score, elapsed) and ``ctx.stats.search_nodes_expanded``
+is kept current. Cancellation and the deadline reach every step through ``ctx``.
+"""
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+from typing import TYPE_CHECKING, Any, Optional, Sequence
+
+import numpy as np
+
+from . import geometry, optimizer, rrt
+from .errors import NoSolutionError
+from .freegrid import CELL as GRID_CELL, FreeGrid
+from .geometry import ClearanceField, Footprint
+from .manipulation import AGENT_BLOCKED, OBJECT_BLOCKED, Context, ProgressInfo, contact_ring, segment_optimizer
+from .scene import Pose2D, Scene
+from .search import forest
+from .search.occupancy import placement_mask
+
+PHASE = forest.PHASE
+MIN_MOVE = 0.03          # m: a relocation that moves its object less changes nothing worth a PnP
+CONTACT_GAP = 1e-6       # m between the agent and the object it grasps (see _make_contacts)
+SAME_PLACE = 0.02        # m: two relocations of one object from one configuration ending this close
+                         # are one configuration (soft placements pile up where the object stops)
+CARRY_TRIES = 2          # contacts tried per placement target
+PAIR_CELL = 0.02         # m: grid of the carried agent+object pair (warm starts only)
+PAIR_CONTACTS = 3        # contacts whose pair grid is tried per placement target
+PAIR_SPREAD = 0.15       # m between the grasp offsets of those contacts (different sides)
+LINE_STEP = 0.02         # m between clearance samples along a straight carry
+APPROACH_RRT_LIMIT = 0.5  # s per Bi-RRT call of an approach (keeps cancellation prompt)
+_CACHE_SIZE = 256
+
+if TYPE_CHECKING:  # planner imports this module to install the hook: no import cycle at run time
+    from .planner import RelocationSegment
+
+
+@dataclasses.dataclass(frozen=True)
+class SearchProgress(ProgressInfo):
+    """Phase I's progress record plus the search's own figures (extra fields are ignored by
+    consumers that know only ``ProgressInfo``)."""
+
+    best_score: float = 0.0
+    search_elapsed: float = 0.0
+
+
+@dataclasses.dataclass
+class _Reach:
+    """Where the agent can go in one configuration.
+
+    grid: agent free space (every object an obstacle). head: the agent's own position, then, if it
+    is touching something, the backed-off point its grid node is reached from. node: that node
+    (None: the agent cannot move at all).
+    """
+
+    grid: FreeGrid
+    head: np.ndarray
+    node: Optional[tuple[int, int]]
+
+    @property
+    def label(self) -> int:
+        return 0 if self.node is None else int(self.grid.labels[self.node])
+
+
+@dataclasses.dataclass
+class _Contacts:
+    """Usable grasps of one object in one configuration (agent clear of everything else, a
+    straight approach along the surface normal from ``outside``, ``outside`` connected to the
+    agent). deltas: object minus agent; contacts: agent positions; outside: backed-off points."""
+
+    opt: optimizer.SegmentOptimizer
+    deltas: np.ndarray
+    contacts: np.ndarray
+    outside: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class PendingRelocation:
+    """One relocation found by the search; its approach is planned when it is executed.
+
+    before: the configuration it starts from (agent where the previous step left it).
+    delta: grasp offset (object minus agent); contact / outside: agent grasp point and the
+    backed-off point its approach arrives from; carry: the optimizer's agent path from the contact.
+    """
+
+    object_id: str
+    before: Scene
+    delta: tuple[float, float]
+    contact: tuple[float, float]
+    outside: tuple[float, float]
+    carry: np.ndarray
+    pick_pose: Pose2D
+    place_pose: Pose2D
+
+
+class _LRU(collections.OrderedDict):
+    def get_or(self, key, make):
+        if key in self:
+            self.move_to_end(key)
+            return self[key]
+        value = make()
+        self[key] = value
+        while len(self) > _CACHE_SIZE:
+            self.popitem(last=False)
+        return value
+
+
+class RemovalProblem:
+    """The phase I side of one obstacle-removal search: the three callables and the execution of
+    the winning relocations. ``scene`` is where phase I got stuck, ``kind`` what it reported."""
+
+    def __init__(self, ctx: Context, scene: Scene, kind: str):
+        if kind not in (AGENT_BLOCKED, OBJECT_BLOCKED):
+            raise ValueError(f"unknown blocked kind {kind!r}")
+        self.ctx = ctx
+        self.opts = ctx.options
+        self.scene = scene
+        self.kind = kind
+        self.goal = scene.goal_object
+        r = scene.agent.radius
+        self.agent_fp = Footprint.disc(r)
+        self.clearance = self.opts.rrt_clearance
+        self.margin = self.opts.collision_margin + 2 * optimizer.EPS
+        # Backing off a contact this far puts the nearest grid node clear of the object too.
+        self.backoff = self.clearance + 2.0 * GRID_CELL
+        self._reach = _LRU()
+        self._contacts = _LRU()
+        self._pairs = _LRU()
+        self._object_grids = _LRU()
+        self._ends: dict[tuple[int, Scene, str], list[np.ndarray]] = {}
+        self._parent: dict[Scene, Scene] = {}   # configuration -> the one it was made from
+        self.tree = -1   # index of the tree being expanded (set by _Search)
+        self.calls = collections.Counter()
+
+    # ------------------------------------------------------------------ sweep of the blocked path
+    @property
+    def sweep_radius(self) -> float:
+        """Half-width of the corridor the blocked path sweeps (for the LOG's blue cells)."""
+        if self.kind == AGENT_BLOCKED:
+            return self.scene.agent.radius
+        x0, x1, y0, y1 = rrt.object_footprint(self.scene, self.goal, True).extents()
+        return max(-x0, x1, -y0, y1)
+
+    # ------------------------------------------------------------------ agent reach
+    def reach(self, scene: Scene) -> _Reach:
+        return self._reach.get_or(scene, lambda: self._make_reach(scene))
+
+    def _make_reach(self, scene: Scene) -> _Reach:
+        boxes = [b for o in scene.objects for b in o.world_boxes()]
+        grid = FreeGrid.for_clearance(scene, self.agent_fp, boxes, self.clearance)
+        p = np.array([scene.agent.pose.x, scene.agent.pose.y])
+        walls = [b for w in scene.walls for b in w.world_boxes()]
+        field = ClearanceField.build(self.agent_fp, walls + boxes, scene.bounds)
+        here = field.clearance(*p)
+        if here >= self.clearance + grid.cell:
+            node = grid.free_node_near(p, 1)
+            if node is not None and grid.segment_free(p, grid.point(*node)[0]):
+                return _Reach(grid, p[None, :], node)
+        # Touching something (after a release): step out along the clearance gradient first.
+        h = 1e-5
+        g = np.array([field.clearance(p[0] + h, p[1]) - field.clearance(p[0] - h, p[1]),
+                      field.clearance(p[0], p[1] + h) - field.clearance(p[0], p[1] - h)])
+        n = float(np.hypot(*g))
+        if n > 0:
+            q = p + self.backoff * g / n
+            node = grid.free_node_near(q, 1)
+            if node is not None:
+                pts = np.vstack([geometry.densify(np.array([p, q]), 0.002), grid.point(*node)])
+                if field.clearance_batch(pts).min() >= min(here, self.clearance) - 1e-6:
+                    return _Reach(grid, np.array([p, q]), node)
+        return _Reach(grid, p[None, :], None)
+
+    # ------------------------------------------------------------------ contacts
+    def contacts(self, scene: Scene, object_id: str) -> _Contacts:
+        return self._contacts.get_or((scene, object_id), lambda: self._make_contacts(scene, object_id))
+
+    def _make_contacts(self, scene: Scene, object_id: str) -> _Contacts:
+        body = scene.object(object_id)
+        o = np.array([body.pose.x, body.pose.y])
+        opt = segment_optimizer(scene, object_id, self.opts)
+        ring = contact_ring(scene, object_id)
+        normals = _normals(body.world_boxes(), o - ring)
+        # A hair off the surface: fcl's signed distance (the plan checker's) is unreliable for
+        # exactly touching shapes and can report deep penetration there.
+        ring = ring - CONTACT_GAP * normals
+        contacts = o - ring
+        ok = opt.agent_field.clearance_batch(contacts) >= self.margin
+        outside = contacts + self.backoff * normals
+        # The last straight piece of the approach, outside -> contact, must touch nothing else.
+        f = np.linspace(0.0, 1.0, 5)
+        piece = (contacts[:, None, :] + f[None, :, None] * (outside - contacts)[:, None, :]).reshape(-1, 2)
+        ok &= opt.agent_field.clearance_batch(piece).reshape(len(contacts), -1).min(axis=1) >= 0.0
+        reach = self.reach(scene)
+        if reach.label:
+            ok &= reach.grid.labels_at(outside) == reach.label
+        else:
+            ok[:] = False
+        return _Contacts(opt, ring[ok], contacts[ok], outside[ok])
+
+    # ------------------------------------------------------------------ the callables
+    def reachable(self, scene: Scene, object_id: str) -> bool:
+        self.calls["reachable"] += 1
+        self.ctx.check()
+        return len(self.contacts(scene, object_id).deltas) > 0
+
+    def path_exists(self, scene: Scene) -> Optional[np.ndarray]:
+        self.calls["path_exists"] += 1
+        self.ctx.check()
+        if self.kind == AGENT_BLOCKED:
+            return self._pick_path(scene)
+        return self._object_path(scene)
+
+    def _pick_path(self, scene: Scene) -> Optional[np.ndarray]:
+        c = self.contacts(scene, self.goal)
+        if not len(c.deltas):
+            return None
+        reach = self.reach(scene)
+        grid = reach.grid
+        nodes = [tuple(int(v) for v in ij) for ij in zip(*grid.index(c.outside))]
+        found = grid.path(reach.node, nodes)
+        if found is None:  # pragma: no cover - contacts are filtered by the same labels
+            return None
+        pts, k = found
+        return np.vstack([reach.head, grid.shortcut(pts), c.outside[k], c.contacts[k]])
+
+    def _object_grid(self, scene: Scene, inflate: bool) -> FreeGrid:
+        def make():
+            fp = rrt.object_footprint(scene, self.goal, inflate)
+            others = [b for o in scene.objects if o.id != self.goal for b in o.world_boxes()]
+            return FreeGrid.for_clearance(scene, fp, others, self.clearance)
+        return self._object_grids.get_or((scene, inflate), make)
+
+    def _object_path(self, scene: Scene) -> Optional[np.ndarray]:
+        body = scene.object(self.goal)
+        o = np.array([body.pose.x, body.pose.y])
+        g = np.array([scene.goal.x, scene.goal.y])
+        for inflate in (True, False):
+            grid = self._object_grid(scene, inflate)
+            s, t = grid.free_node_near(o, 2), grid.free_node_near(g, 2)
+            if s is not None and t is not None:
+                break
+        if s is None or t is None or grid.labels[s] != grid.labels[t]:
+            return None
+        if not self.reachable(scene, self.goal):
+            return None
+        found = grid.path(s, [t])
+        if found is None:  # pragma: no cover - same component
+            return None
+        return np.vstack([o, grid.shortcut(found[0]), g])
+
+    def relocate(self, scene: Scene, object_id: str, target, rng: np.random.Generator):
+        self.calls["relocate"] += 1
+        self.ctx.check()
+        c = self.contacts(scene, object_id)
+        if not len(c.deltas):
+            return None
+        body = scene.object(object_id)
+        o = np.array([body.pose.x, body.pose.y])
+        tgt = np.asarray(target, dtype=float)
+        opt = c.opt
+        for k, path in self._carry_warm_starts(scene, object_id, c, o, tgt):
+            self.ctx.check()
+            res = opt.solve(c.contacts[k], o, path, delta_guess=c.deltas[k], fix_delta=True,
+                            soft_weight=self.opts.position_weight)
+            self.ctx.record_opt(res)
+            if not res.success:
+                continue
+            end = res.obj[-1]
+            if float(np.hypot(*(end - o))) < MIN_MOVE:
+                continue
+            if not placement_mask(scene, body, end[None, :], 0.0)[0]:
+                continue  # the optimizer tolerates a hair of penetration; a placement may not
+            ends = self._ends.setdefault((self.tree, scene, object_id), [])
+            if any(float(np.hypot(*(end - e))) < SAME_PLACE for e in ends):
+                return None  # another contact would end there too
+            ends.append(end)
+            place = Pose2D(float(end[0]), float(end[1]), body.pose.yaw)
+            new = scene.with_object_pose(object_id, place).with_agent_pose(
+                Pose2D(float(res.agent[-1, 0]), float(res.agent[-1, 1])))
+            if self._undoes(scene, new):
+                return None
+            self._parent[new] = scene
+            pending = PendingRelocation(object_id, scene, tuple(map(float, c.deltas[k])),
+                                        tuple(map(float, c.contacts[k])), tuple(map(float, c.outside[k])),
+                                        np.array(res.agent, dtype=float), body.pose, place)
+            return new, pending
+        return None
+
+    def _undoes(self, scene: Scene, new: Scene) -> bool:
+        """Whether ``new`` is, up to ``SAME_PLACE``, a configuration on the way to ``scene``
+        (every object where it was, the agent in the same free region): a step back."""
+        node: Optional[Scene] = scene
+        while node is not None:
+            if all(math.hypot(a.pose.x - b.pose.x, a.pose.y - b.pose.y) < SAME_PLACE
+                   for a, b in zip(node.objects, new.objects)):
+                old = self.reach(node)
+                if old.label and old.grid.labels_at(self.reach(new).head[-1:])[0] == old.label:
+                    return True
+            node = self._parent.get(node)
+        return False
+
+    # ------------------------------------------------------------------ carry warm starts
+    def _carry_warm_starts(self, scene: Scene, object_id: str, c: _Contacts, o: np.ndarray,
+                           tgt: np.ndarray):
+        """(contact index, object path) pairs to try, best first, at most ``CARRY_TRIES``.
+
+        First the contact whose rigid straight carry stays clearest, when it clears the margin.
+        Then grid paths of the carried pair for up to ``PAIR_CONTACTS`` contacts on different
+        sides, those in line with the motion first (the pair is narrowest so), preferring contacts
+        whose agent is clear at the target.
+        """
+        opt = c.opt
+        line = geometry.densify(np.array([o, tgt]), LINE_STEP)
+        obj_clr = float(opt.object_field.clearance_batch(line).min())
+        K = len(c.deltas)
+        pts = (line[None, :, :] - c.deltas[:, None, :]).reshape(-1, 2)
+        agent_clr = opt.agent_field.clearance_batch(pts).reshape(K, len(line))
+        straight = np.minimum(agent_clr.min(axis=1), obj_clr)
+        a = np.array([scene.agent.pose.x, scene.agent.pose.y])
+        approach = np.hypot(*(c.contacts - a).T)
+        tries = 0
+        best = int(np.lexsort((approach, -np.round(straight, 3)))[0])
+        if straight[best] >= self.margin:
+            yield best, line
+            tries += 1
+        d = tgt - o
+        d = d / max(float(np.hypot(*d)), 1e-9)
+        inline = np.abs(c.deltas @ d) / np.maximum(np.hypot(*c.deltas.T), 1e-9)
+        end_ok = agent_clr[:, -1] >= self.margin
+        pool = np.flatnonzero(end_ok) if end_ok.any() else np.arange(K)
+        pool = pool[np.lexsort((approach[pool], -np.round(inline[pool], 2)))]
+        chosen: list[np.ndarray] = []
+        for k in pool:
+            if tries >= CARRY_TRIES or len(chosen) >= PAIR_CONTACTS:
+                return
+            k = int(k)
+            if any(float(np.hypot(*(c.deltas[k] - q))) < PAIR_SPREAD for q in chosen):
+                continue
+            chosen.append(c.deltas[k])
+            path = self._pair_path(scene, object_id, c.deltas[k], o, tgt)
+            if path is not None:
+                tries += 1
+                yield k, path
+
+    def _pair_path(self, scene: Scene, object_id: str, delta: np.ndarray, o: np.ndarray,
+                   tgt: np.ndarray) -> Optional[np.ndarray]:
+        """A path of the object carried at ``delta``: to ``tgt`` or to the reachable point nearest
+        to it; None when that point is less than ``MIN_MOVE`` away, or where an earlier relocation
+        from this configuration already ended (the optimizer would end there again)."""
+        key = (scene, object_id, round(float(delta[0]), 6), round(float(delta[1]), 6))
+        grid = self._pairs.get_or(key, lambda: self._make_pair_grid(scene, object_id, delta))
+        s = grid.free_node_near(o, 2)
+        if s is None:
+            return None
+        lab = grid.labels[s]
+        t = grid.free_node_near(tgt, 1)
+        if t is None or grid.labels[t] != lab:
+            ii, jj = np.nonzero(grid.labels == lab)
+            pts = grid.point(ii, jj)
+            k = int(np.argmin(np.hypot(*(pts - tgt).T)))
+            t = (int(ii[k]), int(jj[k]))
+        end = grid.point(*t)[0]
+        if float(np.hypot(*(end - o))) < MIN_MOVE:
+            return None
+        if any(float(np.hypot(*(end - e))) < SAME_PLACE for e in self._ends.get((self.tree, scene, object_id), ())):
+            return None
+        found = grid.path(s, [t])
+        if found is None:  # pragma: no cover - same component
+            return None
+        return np.vstack([o, grid.shortcut(found[0])])
+
+    def _make_pair_grid(self, scene: Scene, object_id: str, delta: np.ndarray) -> FreeGrid:
+        body = scene.object(object_id)
+        fp = Footprint.of_boxes(body.world_boxes(), body.pose.x, body.pose.y)
+        pair = Footprint(fp.boxes, ((-float(delta[0]), -float(delta[1]), scene.agent.radius),))
+        others = [b for ob in scene.objects if ob.id != object_id for b in ob.world_boxes()]
+        return FreeGrid.for_clearance(scene, pair, others, self.margin, cell=PAIR_CELL,
+                                      cache_static=False)
+
+    # ------------------------------------------------------------------ execution
+    def segments(self, relocations: Sequence[Any]) -> list["RelocationSegment"]:
+        """The winning relocations as executed pick-and-places, each approach planned now."""
+        from .planner import RelocationSegment
+        out = []
+        for reloc in relocations:
+            p: PendingRelocation = reloc.segment
+            approach = self._approach(p)
+            out.append(RelocationSegment(p.object_id, approach, p.carry, p.delta, p.pick_pose,
+                                         p.place_pose))
+        return out
+
+    def _approach(self, p: PendingRelocation) -> np.ndarray:
+        scene = p.before
+        start = np.array([scene.agent.pose.x, scene.agent.pose.y])
+        contact, outside = np.array(p.contact), np.array(p.outside)
+        if float(np.hypot(*(contact - start))) < 1e-9:
+            return start[None, :]
+        reach = self.reach(scene)
+        checker = rrt.scene_checker(scene, None, [], self.clearance)
+        opts = self.opts.replace(rrt_time_limit=min(self.opts.rrt_time_limit, APPROACH_RRT_LIMIT))
+        step = opts.rrt_step_sizes[0] * 4  # open agent space: long steps, as phase I's pick
+        path = None
+        if checker(*reach.head[-1]) and checker(*outside):
+            region = rrt.region_of(scene, checker.footprint)
+            path = rrt.plan_with_retries(checker, reach.head[-1], outside, region, step, opts,
+                                         self.ctx.rng, self.ctx.rrt_stats(), self.ctx.deadline,
+                                         self.ctx.check)
+        if path is None:
+            grid = reach.grid
+            node = tuple(int(v[0]) for v in grid.index(outside))
+            found = grid.path(reach.node, [node])
+            if found is None:
+                raise NoSolutionError(f"no approach to '{p.object_id}' (the grid said reachable)",
+                                      phase=PHASE)
+            path = np.vstack([reach.head[-1], grid.shortcut(found[0]), outside])
+        return np.vstack([reach.head[:-1], path, contact])
+
+
+def _normals(boxes, points: np.ndarray) -> np.ndarray:
+    """Unit outward normals of a body (union of ``boxes``) at points outside it."""
+    h = 1e-6
+    f = lambda q: geometry.points_boxes_signed_distance(q, boxes).min(axis=1)  # noqa: E731
+    g = np.column_stack([f(points + [h, 0.0]) - f(points - [h, 0.0]),
+                         f(points + [0.0, h]) - f(points - [0.0, h])])
+    n = np.hypot(*g.T)[:, None]
+    return np.where(n > 0, g / np.where(n > 0, n, 1.0), [1.0, 0.0])
+
+
+# ----------------------------------------------------------------------------- the hook
+
+class _Search(forest.ForestSearch):
+    """The forest search with two choices of this module (see the module docstring): the
+    relocations know which tree they grow (for per-tree de-duplication), and a node whose
+    expansion produced no child is not selected again."""
+
+    def __init__(self, problem: RemovalProblem, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.problem = problem
+
+    def expand(self, node: forest.Node):
+        self.problem.tree = node.tree.index
+        before = len(self.nodes)
+        result = super().expand(node)
+        if len(self.nodes) == before:
+            # Placements are sampled afresh each time, but soft placements pile up where the
+            # objects stop: re-expanding a fruitless node almost always repeats its failure.
+            node.selectable = False
+        return result
+
+
+
+def remove_obstacles(ctx: Context, scene: Scene, blocked_kind: str):
+    """The obstacle-removal hook of ``planner.plan``: ``(segments, new_scene)`` (see planner)."""
+    problem = RemovalProblem(ctx, scene, blocked_kind)
+    base = ctx.stats.search_nodes_expanded
+
+    def progress(*, phase: str, nodes_expanded: int, best_score: float, elapsed: float) -> None:
+        ctx.stats.search_nodes_expanded = base + nodes_expanded
+        if ctx.progress is not None:
+            ctx.progress(SearchProgress(phase, ctx.elapsed(), ctx.pick_and_places,
+                                        ctx.stats.search_nodes_expanded, float(best_score),
+                                        float(elapsed)))
+
+    search = _Search(problem, scene, problem.path_exists, problem.relocate, problem.reachable,
+                     ctx.options, ctx.rng, sweep_radius=problem.sweep_radius, progress=progress,
+                     cancel=ctx.cancel, deadline=ctx.deadline)
+    try:
+        result = search.run()
+    finally:
+        ctx.stats.search_nodes_expanded = base + search.expansions
+    segments = problem.segments(result.relocations)
+    end = segments[-1].carry[-1] if segments else (scene.agent.pose.x, scene.agent.pose.y)
+    return segments, result.scene.with_agent_pose(Pose2D(float(end[0]), float(end[1])))
