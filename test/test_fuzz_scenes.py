@@ -114,8 +114,8 @@ def test_scene_messages_convert_or_fail_cleanly(data):
 
 
 @settings(max_examples=150, deadline=None)
-@given(st.lists(st.tuples(numbers.filter(lambda v: isinstance(v, float)),
-                          numbers.filter(lambda v: isinstance(v, float))), min_size=1, max_size=4))
+@given(st.lists(st.tuples(st.one_of(st.floats(), st.floats(-3, 3)), st.one_of(st.floats(), st.floats(0, 1))),
+                min_size=1, max_size=4))
 def test_broken_numbers_in_messages(values):
     from segman_ros.ros import conversions
     msg = conversions.scene_to_msg(sc.load_builtin_scene("two_blocks"))

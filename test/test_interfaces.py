@@ -102,5 +102,5 @@ def test_interface_files_are_standard_rosidl():
         if path.suffix not in (".msg", ".srv", ".action"):
             continue
         for line in path.read_text().splitlines():
-            if line.strip() and not line.startswith("#") and line != "---":
+            if line.strip() and not line.lstrip().startswith("#") and line != "---":
                 assert pattern.match(line), f"{path.name}: {line}"

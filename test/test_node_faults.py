@@ -1,20 +1,13 @@
-"""Faults: the planning worker killed mid-plan, an unwritable bag directory. The node survives each,
-says what happened, and serves the next request."""
-import os
-import re
-import signal
-import time
-from pathlib import Path
+"""Faults: an unwritable bag directory. The node returns the plan, says recording failed, and
+records again once the directory is usable. (Worker and node kills: test_node_stalled.py.)"""
 
 import pytest
 
 pytest.importorskip("segman_msgs.srv")
 
-from segman_ros.core.errors import ErrorCode  # noqa: E402
-from segman_ros.ros import conversions  # noqa: E402
 
 from conftest import Processes  # noqa: E402
-from rosgraph import SLOW, Client, key_values, start_node, wait_for_log, walled_in_goal  # noqa: E402
+from rosgraph import Client, start_node, wait_for_log  # noqa: E402
 
 
 @pytest.fixture
@@ -32,25 +25,6 @@ def live(tmp_path):
         if client is not None:
             client.close()
         procs.stop_all()
-
-
-def _worker_pids(log: Path) -> list[int]:
-    return [int(p) for p in re.findall(r"planning worker started \(pid (\d+)\)", log.read_text())]
-
-
-def test_worker_killed_mid_plan_gives_internal_then_serves(live):
-    client, proc, log, _ = live
-    pid = _worker_pids(log)[-1]
-    future = client.plan_async(use_inline_scene=True, scene=conversions.scene_to_msg(walled_in_goal()),
-                               time_limit=20.0, overrides=key_values(SLOW))
-    time.sleep(1.0)
-    os.kill(pid, signal.SIGKILL)  # the worker of the node this test started
-    r = client.wait(future, 30)
-    assert r.error_code == ErrorCode.INTERNAL and "signal 9" in r.error_msg
-    assert proc.poll() is None
-    again = client.plan(scene_name="corner", seed=1)
-    assert again.success, again.error_msg
-    assert len(_worker_pids(log)) == 2 and _worker_pids(log)[-1] != pid
 
 
 def test_unwritable_bag_directory_still_returns_the_plan(live, tmp_path):

@@ -1,6 +1,7 @@
 """The live node planning for real: latched scene, service round trip checked by the plan checker,
-the action with feedback and cancel, BUSY, TIMEOUT, bags read by two readers, replay, and a node
-killed mid-plan. Every process a test starts is stopped by the fixtures, also on failure."""
+same seed same plan, the action with feedback, bags read by two readers, replay. (Deadlines,
+cancel, BUSY and kills: test_node_stalled.py.) Every process a test starts is stopped by the
+fixtures, also on failure."""
 import signal
 import subprocess
 import sys
@@ -11,13 +12,12 @@ import pytest
 
 pytest.importorskip("segman_msgs.srv")
 
-from segman_ros.core.errors import ErrorCode  # noqa: E402
 from segman_ros.core.options import NodeOptions  # noqa: E402
 from segman_ros.core.scene import load_builtin_scene  # noqa: E402
 from segman_ros.ros import conversions  # noqa: E402
 
 from conftest import ROOT, Processes  # noqa: E402
-from rosgraph import SLOW, Client, key_values, start_node, wait_for_log, walled_in_goal  # noqa: E402
+from rosgraph import Client, start_node, wait_for_log  # noqa: E402
 from test_bags import read_with_mcap, read_with_rosbags  # noqa: E402
 
 checker = pytest.importorskip("segman_ros.core.checker")
@@ -100,28 +100,6 @@ def test_same_seed_same_plan_through_the_service(scene_first):
     assert [list(p.positions) for p in a.trajectory.points] == [list(p.positions) for p in b.trajectory.points]
 
 
-def test_timeout_with_a_tiny_time_limit(scene_first):
-    client, *_ = scene_first
-    msg = conversions.scene_to_msg(walled_in_goal())
-    started = time.monotonic()
-    r = client.plan(use_inline_scene=True, scene=msg, time_limit=0.5, overrides=key_values(SLOW))
-    elapsed = time.monotonic() - started
-    assert r.error_code == ErrorCode.TIMEOUT, r.error_msg
-    assert elapsed < 0.5 + 3.0  # the limit plus the kill grace and the round trip, generously
-
-
-def test_busy_while_planning(scene_first):
-    client, *_ = scene_first
-    msg = conversions.scene_to_msg(walled_in_goal())
-    first = client.plan_async(use_inline_scene=True, scene=msg, time_limit=3.0, overrides=key_values(SLOW))
-    time.sleep(0.5)
-    second = client.plan(scene_name="corner")
-    assert second.error_code == ErrorCode.BUSY and "queue" in second.error_msg
-    r = client.wait(first, 30)
-    assert r.error_code in (ErrorCode.TIMEOUT, ErrorCode.NO_SOLUTION)
-    assert client.plan(scene_name="corner", seed=2).success  # served again afterwards
-
-
 def test_action_feedback_and_result(scene_first):
     client, *_ = scene_first
     feedback = []
@@ -133,21 +111,6 @@ def test_action_feedback_and_result(scene_first):
     assert result.success, result.error_msg
     assert feedback and all(f.phase for f in feedback)
     assert [f.elapsed for f in feedback] == sorted(f.elapsed for f in feedback)
-
-
-def test_action_cancel(scene_first):
-    client, *_ = scene_first
-    msg = conversions.scene_to_msg(walled_in_goal())
-    send = client.action_client.send_goal_async(
-        client.Goal(use_inline_scene=True, scene=msg, time_limit=30.0, overrides=key_values(SLOW)))
-    handle = client.wait(send, 30)
-    time.sleep(1.0)
-    started = time.monotonic()
-    client.wait(handle.cancel_goal_async(), 10)
-    result = client.wait(handle.get_result_async(), 30).result
-    assert result.error_code == ErrorCode.CANCELED
-    assert time.monotonic() - started < 3.0
-    assert client.plan(scene_name="corner", seed=2).success
 
 
 def test_every_plan_is_recorded_and_both_readers_agree(scene_first):
@@ -172,28 +135,3 @@ def test_replay_of_a_recorded_bag_matches(scene_first):
                          capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "match" in out.stdout
-
-
-def test_killing_the_node_mid_plan_leaves_no_bag_under_a_final_name(tmp_path):
-    procs = Processes()
-    client = None
-    try:
-        bag_dir = tmp_path / "bags"
-        proc, domain, log = start_node(procs, bag_dir)
-        wait_for_log(log, "ready", proc=proc)
-        client = Client(domain)
-        client.ready()
-        assert client.plan(scene_name="corner", seed=1).success
-        msg = conversions.scene_to_msg(walled_in_goal())
-        client.plan_async(use_inline_scene=True, scene=msg, time_limit=20.0, overrides=key_values(SLOW))
-        time.sleep(1.0)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=10)
-    finally:
-        if client is not None:
-            client.close()
-        procs.stop_all()
-    bags = [p for p in bag_dir.iterdir() if not p.name.startswith(".")]
-    assert len(bags) == 1
-    for bag in bags:
-        assert read_with_rosbags(bag)  # every bag under a final name is complete

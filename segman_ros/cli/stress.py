@@ -18,6 +18,8 @@ import tempfile
 import time
 from pathlib import Path
 
+DEADLINE_MARGIN = 2.0  # s an answer may come after its time limit (kill grace, fresh worker, round trip)
+
 HELP = "Reliability benchmark of a live node (faults, load, deadlines); prints the figures."
 
 
@@ -26,6 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--clients", type=int, default=8, help="concurrent clients (default 8)")
     parser.add_argument("--deadlines", default="0.3,0.5,1.0,2.0", help="time limits tried, s")
     parser.add_argument("--scene", default="corner", help="scene of the load parts (default corner)")
+    parser.add_argument("--deadline-scene", default="four_blocks",
+                        help="scene planned under each time limit (default four_blocks)")
     parser.add_argument("--quick", action="store_true", help="small counts, for CI")
     parser.add_argument("--json", default="", help="also write the figures to this file")
 
@@ -70,10 +74,9 @@ def _stop(proc) -> None:
 def main(args: argparse.Namespace) -> int:
     from .. import ros_env
     ros_env.apply_local_env()  # this command is a launcher: its graph stays on this machine
-    from diagnostic_msgs.msg import KeyValue
     from ..core.errors import ErrorCode
-    from ..core.scene import load_builtin_scene, scene_from_dict, scene_to_dict
-    from ..ros import bag, conversions, launch
+    from ..ros import bag, launch
+    from ..ros.worker import FAULT_DELAY_ENV
     from ..ros.client import PlannerClient
 
     n_seq = 20 if args.quick else args.requests
@@ -84,14 +87,19 @@ def main(args: argparse.Namespace) -> int:
     domain = ros_env.fresh_domain_id()
     figures: dict = {"domain_id": domain, "work_dir": str(work)}
 
-    d = scene_to_dict(load_builtin_scene("corner"))  # the goal walled in: every plan runs to its limit
-    d["walls"] += [{"id": "box_v", "x": -1.1, "y": 1.55, "size": [0.1, 0.8]},
-                   {"id": "box_h", "x": -1.55, "y": 1.1, "size": [0.9, 0.1]}]
-    slow_scene = conversions.scene_to_msg(scene_from_dict(d))
-    slow = [KeyValue(key="rrt_time_limit", value="5.0")]
-
     def codes(responses) -> dict:
         return dict(collections.Counter(ErrorCode(r.error_code).name for r in responses))
+
+    def deadlines(c, scene: str) -> dict:
+        """Plan ``scene`` under each time limit; how late did the answers come?"""
+        overshoots, answers = [], []
+        for limit in limits:
+            t0 = time.monotonic()
+            answers.append(c.plan(scene_name=scene, seed=1, time_limit=limit))
+            overshoots.append(time.monotonic() - t0 - limit)
+        return {"scene": scene, "limits_s": limits, "by_code": codes(answers),
+                "worst_overshoot_s": round(max(overshoots), 3),
+                "overshoots_s": [round(o, 3) for o in overshoots]}
 
     proc = launch.start_node(bag_dir, log, domain)
     client = None
@@ -127,38 +135,45 @@ def main(args: argparse.Namespace) -> int:
                                                              for r in answered),
                                  "same_plan_under_load": bool(same)}
 
-        # 3. deadline accuracy
-        overshoots = []
-        timeout_codes = []
-        for limit in limits:
-            t0 = time.monotonic()
-            r = client.plan(use_inline_scene=True, scene=slow_scene, time_limit=limit, overrides=slow)
-            overshoots.append(time.monotonic() - t0 - limit)
-            timeout_codes.append(r)
-        figures["deadlines"] = {"limits_s": limits, "by_code": codes(timeout_codes),
-                                "worst_overshoot_s": round(max(overshoots), 3),
-                                "overshoots_s": [round(o, 3) for o in overshoots]}
+        # 3. deadline accuracy of the real planner: every answer by its limit plus a margin
+        figures["deadlines"] = deadlines(client, args.deadline_scene)
 
-        # 4. the worker killed mid-plan
-        pid = _worker_pid(log)
-        f = client.plan_async(use_inline_scene=True, scene=slow_scene, time_limit=20.0, overrides=slow)
-        time.sleep(1.0)
-        os.kill(pid, signal.SIGKILL)  # the worker of the node we started
-        killed = client.wait(f, 30)
-        after = client.plan(scene_name=args.scene, seed=1)
-        figures["worker_kill"] = {"answer": ErrorCode(killed.error_code).name, "message": killed.error_msg,
-                                  "next_request": ErrorCode(after.error_code).name}
-
-        # 5. an unwritable bag directory
+        # 4. an unwritable bag directory
         blocker = work / "a_file"
         blocker.write_text("not a directory")
         client.set_param("bag_dir", str(blocker / "bags"))
         r = client.plan(scene_name=args.scene, seed=1)
         client.set_param("bag_dir", str(bag_dir))
         figures["unwritable_bag_dir"] = {"plan_returned": bool(r.success), "recording_error": r.recording_error}
+    finally:
+        if client is not None:
+            client.close()
+        _stop(proc)
+
+    # A second node whose worker stalls before every plan, deaf to cancel (worker.FAULT_DELAY_ENV):
+    # the node's own enforcement of deadlines, and kills in the middle of a plan.
+    stall_log = work / "stalled_node.log"
+    stall_domain = ros_env.fresh_domain_id()
+    proc = launch.start_node(bag_dir, stall_log, stall_domain, extra_env={FAULT_DELAY_ENV: "30"})
+    client = None
+    try:
+        _wait_log(stall_log, "planning worker started", proc)
+        client = PlannerClient(stall_domain)
+        client.ready()
+        figures["deadlines_stalled_worker"] = deadlines(client, args.scene)
+
+        # 5. the worker killed mid-plan
+        f = client.plan_async(scene_name=args.scene, time_limit=20.0)
+        time.sleep(1.0)
+        pid = _worker_pid(stall_log)
+        os.kill(pid, signal.SIGKILL)  # the worker of the node we started
+        killed = client.wait(f, 30)
+        after = client.plan(scene_name=args.scene, seed=1, time_limit=0.5)
+        figures["worker_kill"] = {"answer": ErrorCode(killed.error_code).name, "message": killed.error_msg,
+                                  "next_request": ErrorCode(after.error_code).name}
 
         # 6. the node killed mid-plan
-        client.plan_async(use_inline_scene=True, scene=slow_scene, time_limit=20.0, overrides=slow)
+        client.plan_async(scene_name=args.scene, time_limit=20.0)
         time.sleep(1.0)
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(10)
@@ -186,20 +201,26 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2))
     healthy = (figures["concurrent"]["only_success_or_busy"] and figures["concurrent"]["same_plan_under_load"]
-               and figures["worker_kill"]["answer"] == "INTERNAL" and figures["worker_kill"]["next_request"] == "NONE"
+               and figures["worker_kill"]["answer"] == "INTERNAL"
+               and figures["worker_kill"]["next_request"] == "TIMEOUT"  # served again, by a fresh worker
                and figures["unwritable_bag_dir"]["plan_returned"] and not unreadable
-               and set(figures["deadlines"]["by_code"]) == {"TIMEOUT"})
+               and figures["deadlines"]["worst_overshoot_s"] < DEADLINE_MARGIN
+               and figures["deadlines_stalled_worker"]["worst_overshoot_s"] < DEADLINE_MARGIN
+               and set(figures["deadlines_stalled_worker"]["by_code"]) == {"TIMEOUT"})
     return 0 if healthy else 1
 
 
 def _print(f: dict) -> None:
-    s, c, d = f["sequential"], f["concurrent"], f["deadlines"]
+    s, c = f["sequential"], f["concurrent"]
     print(f"sequential: {s['requests']} requests in {s['seconds']} s, by code {s['by_code']}")
     print(f"  resident memory (node + worker, KiB): {s['rss_kib_samples'][0]} -> {s['rss_kib_samples'][-1]} "
           f"(growth {s['rss_growth_kib']}, second half {s['rss_growth_second_half_kib']})")
     print(f"concurrent: {c['clients']} clients, {c['answered']} answered, by code {c['by_code']}, "
           f"same plan under load: {c['same_plan_under_load']}")
-    print(f"deadlines: limits {d['limits_s']} s -> {d['by_code']}, worst overshoot {d['worst_overshoot_s']} s")
+    for key, what in (("deadlines", "real planner"), ("deadlines_stalled_worker", "stalled worker")):
+        d = f[key]
+        print(f"deadlines ({what}, {d['scene']}): limits {d['limits_s']} s -> {d['by_code']}, "
+              f"worst overshoot {d['worst_overshoot_s']} s")
     print(f"worker killed mid-plan: {f['worker_kill']['answer']} ({f['worker_kill']['message']}); "
           f"next request {f['worker_kill']['next_request']}")
     print(f"unwritable bag dir: plan returned {f['unwritable_bag_dir']['plan_returned']}, "

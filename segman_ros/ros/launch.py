@@ -17,8 +17,10 @@ def node_command(bag_dir: Path, record: bool = True, extra_args: tuple[str, ...]
 
 
 def start_node(bag_dir: Path, log_path: Path, domain_id: int, record: bool = True,
-               extra_args: tuple[str, ...] = ()) -> subprocess.Popen:
+               extra_args: tuple[str, ...] = (), extra_env: dict | None = None) -> subprocess.Popen:
     """The node as a child in a session of its own (so it and its worker end together)."""
     log = open(log_path, "w")
-    return subprocess.Popen(node_command(bag_dir, record, extra_args), env=ros_env.local_env(domain_id),
+    env = ros_env.local_env(domain_id)
+    env.update(extra_env or {})
+    return subprocess.Popen(node_command(bag_dir, record, extra_args), env=env,
                             stdout=log, stderr=subprocess.STDOUT, cwd=ROOT, start_new_session=True)

@@ -8,6 +8,7 @@ starts a fresh one. Neither side of this module imports rclpy.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import threading
 import time
 import traceback
@@ -18,6 +19,9 @@ from ..core.errors import ErrorCode, PlanningError
 
 _CANCEL_GRACE = 1.0   # s the planner gets to stop by itself after a cancel
 _DEADLINE_GRACE = 0.5  # s past the deadline before the worker process is ended
+# Fault injection for tests and `segman stress`: the worker sleeps this long before each plan,
+# deaf to cancel, like a planner stuck in one long call. Unset in normal use.
+FAULT_DELAY_ENV = "SEGMAN_FAULT_PLAN_DELAY"
 
 
 def _child_main(conn, cancel_event) -> None:
@@ -25,6 +29,7 @@ def _child_main(conn, cancel_event) -> None:
     from ..core import planner
     from ..core.options import PlannerOptions
     from ..core.scene import scene_from_dict
+    fault_delay = float(os.environ.get(FAULT_DELAY_ENV, "0") or 0)
     conn.send(("ready",))
     while True:
         try:
@@ -34,6 +39,8 @@ def _child_main(conn, cancel_event) -> None:
         if job is None:
             return
         cancel_event.clear()
+        if fault_delay > 0:
+            time.sleep(fault_delay)
         try:
             scene = scene_from_dict(job["scene"])
             options = PlannerOptions(**{k: tuple(v) if isinstance(v, list) else v
