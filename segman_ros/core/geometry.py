@@ -77,7 +77,8 @@ def box_box_signed_distance(a: BoxTuple, b: BoxTuple) -> float:
     for yaw in (a[2], b[2]):
         for axis in ((math.cos(yaw), math.sin(yaw)), (-math.sin(yaw), math.cos(yaw))):
             pa, pb = ca @ axis, cb @ axis
-            overlap = min(overlap, min(pa.max(), pb.max()) - max(pa.min(), pb.min()))
+            # The shorter way out along this axis (not the overlap length: one box may hold the other).
+            overlap = min(overlap, pa.max() - pb.min(), pb.max() - pa.min())
     if overlap > 0.0:
         return -overlap
     best = math.inf
@@ -353,15 +354,15 @@ class GridClearance:
 
     def lower_bound(self, x: float, y: float) -> float:
         """A lower bound of the clearance at (x, y) (exact outside the grid)."""
-        i = int((x - self.x0) / self.cell + 0.5)
-        j = int((y - self.y0) / self.cell + 0.5)
+        i = math.floor((x - self.x0) / self.cell + 0.5)
+        j = math.floor((y - self.y0) / self.cell + 0.5)
         if 0 <= i < self.nx and 0 <= j < self.ny:
             return self.values[i * self.ny + j] - self.band
         return self.field.clearance(x, y)
 
     def is_free(self, x: float, y: float, min_clearance: float) -> bool:
-        i = int((x - self.x0) / self.cell + 0.5)
-        j = int((y - self.y0) / self.cell + 0.5)
+        i = math.floor((x - self.x0) / self.cell + 0.5)
+        j = math.floor((y - self.y0) / self.cell + 0.5)
         if 0 <= i < self.nx and 0 <= j < self.ny:
             v = self.values[i * self.ny + j]
             if v - self.band >= min_clearance:

@@ -125,6 +125,28 @@ def _step_function(na: int, no: int):
     return [p0, p1, dl, sa, so], ca.vertcat(*rows)
 
 
+_STEP_CACHE: dict = {}
+
+
+def _step_functions(na: int, no: int):
+    """The step constraints and their Jacobian and Hessian blocks (shared by every horizon)."""
+    key = (na, no)
+    if key not in _STEP_CACHE:
+        (p0, p1, dl, sa, so), rows = _step_function(na, no)
+        z6 = ca.vertcat(p0, p1, dl)
+        n_step = rows.shape[0]
+        lam = ca.SX.sym("lam", n_step)
+        jac6 = ca.jacobian(rows, z6)
+        hes6 = ca.triu(ca.hessian(ca.dot(lam, rows), z6)[0])
+        _STEP_CACHE[key] = (
+            n_step,
+            ca.Function("g_step", [p0, p1, dl, sa, so], [rows]),
+            ca.Function("j_step", [p0, p1, dl, sa, so], [jac6.nz[:]]),
+            ca.Function("h_step", [p0, p1, dl, sa, so, lam], [hes6.nz[:]]),
+            jac6.sparsity().get_triplet(), hes6.sparsity().get_triplet())
+    return _STEP_CACHE[key]
+
+
 def _build(T: int, na: int, no: int, max_iter: int, tol: float) -> _Structure:
     t0 = time.perf_counter()
     SX = ca.SX
@@ -132,18 +154,7 @@ def _build(T: int, na: int, no: int, max_iter: int, tol: float) -> _Structure:
     # offsets are chained (d_t = d_{t-1}) instead of sharing one variable, so every constraint
     # touches neighbouring steps only. Derivatives are formed once for a single step and mapped
     # over the horizon; differentiating the whole graph instead costs seconds for long horizons.
-    (p0, p1, dl, sa, so), rows = _step_function(na, no)
-    z6 = ca.vertcat(p0, p1, dl)
-    n_step = rows.shape[0]
-    lam = SX.sym("lam", n_step)
-    jac6 = ca.jacobian(rows, z6)
-    hes6 = ca.triu(ca.hessian(ca.dot(lam, rows), z6)[0])
-    j_sp, h_sp = jac6.sparsity(), hes6.sparsity()
-    j_rows, j_cols = j_sp.get_triplet()
-    h_rows, h_cols = h_sp.get_triplet()
-    f_g = ca.Function("g_step", [p0, p1, dl, sa, so], [rows])
-    f_j = ca.Function("j_step", [p0, p1, dl, sa, so], [jac6.nz[:]])
-    f_h = ca.Function("h_step", [p0, p1, dl, sa, so, lam], [hes6.nz[:]])
+    n_step, f_g, f_j, f_h, (j_rows, j_cols), (h_rows, h_cols) = _step_functions(na, no)
 
     # The small parts (offset chain, grasp, touch, target, cost) in SX, differentiated directly.
     nx = 4 * (T + 1)

@@ -109,13 +109,18 @@ class Plan:
             pos[i] = cur
         return pos
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self, timing: bool = True) -> dict[str, Any]:
+        """Plain data for JSON. ``timing=False`` leaves out what depends on the machine's speed
+        (planning time, seconds in the statistics): what remains is the same for the same seed."""
+        stats = self.statistics.to_dict()
+        if not timing:
+            stats = {k: v for k, v in stats.items() if "seconds" not in k and k != "phase_times"}
         return {
             "format": FORMAT_VERSION,
             "scene": self.scene_name,
             "goal_object": self.goal_object,
             "seed": int(self.seed),
-            "planning_time": float(self.planning_time),
+            **({"planning_time": float(self.planning_time)} if timing else {}),
             "pick_and_place_count": self.pick_and_place_count,
             "reference_pick_and_place_count": int(self.reference_pick_and_place_count),
             "trajectory": {
@@ -127,7 +132,7 @@ class Plan:
                 "offset_y": [float(v) for v in self.offsets[:, 1]],
             },
             "steps": [s.to_dict() for s in self.steps],
-            "statistics": self.statistics.to_dict(),
+            "statistics": stats,
         }
 
     @staticmethod

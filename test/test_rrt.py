@@ -1,0 +1,112 @@
+"""Bi-RRT through OMPL: narrow gaps, seeded repeatability, object paths, the reach map."""
+import numpy as np
+import pytest
+
+from segman_ros.core import geometry, rrt
+from segman_ros.core.options import PlannerOptions
+from segman_ros.core.scene import scene_from_dict
+
+OPTS = PlannerOptions()
+
+
+def _gap_scene(gap: float) -> "Scene":
+    """A 2 x 2 m room split by a wall at x = 0 with one gap of width ``gap`` at y = 0."""
+    length = 1.0 - gap / 2
+    return scene_from_dict({
+        "name": "gap", "bounds": {"x_min": -1, "x_max": 1, "y_min": -1, "y_max": 1},
+        "agent": {"x": -0.7, "y": 0.6, "radius": 0.1},
+        "goal_object": "obj", "goal": {"x": 0.7, "y": -0.6, "size": [0.1, 0.1]},
+        "walls": [{"id": "lower", "x": 0.0, "y": -1 + length / 2, "size": [0.05, length]},
+                  {"id": "upper", "x": 0.0, "y": 1 - length / 2, "size": [0.05, length]}],
+        "objects": [{"id": "obj", "x": -0.7, "y": -0.6, "size": [0.1, 0.1]}],
+    })
+
+
+def _plan(scene, seed, step=0.03, limit=2.0):
+    checker = rrt.scene_checker(scene, None, [], OPTS.rrt_clearance)
+    region = rrt.region_of(scene, checker.footprint)
+    start = (scene.agent.pose.x, scene.agent.pose.y)
+    path, _ = rrt.bi_rrt(checker, start, (0.7, 0.6), region, step, limit, seed, OPTS.path_resolution,
+                         OPTS.rrt_clearance)
+    return checker, path
+
+
+def test_finds_a_path_through_a_narrow_gap():
+    scene = _gap_scene(0.24)  # agent diameter 0.2: 2 cm of room
+    walls = [b for w in scene.walls for b in w.world_boxes()]
+    lower_top = max(b[1] + b[4] / 2 for b in walls if b[1] < 0)
+    upper_bottom = min(b[1] - b[4] / 2 for b in walls if b[1] > 0)
+    assert upper_bottom - lower_top == pytest.approx(0.24)
+    checker, path = _plan(scene, seed=1)
+    assert path is not None
+    assert np.hypot(*np.diff(path, axis=0).T).max() <= OPTS.path_resolution + 1e-9
+    # Every point of the densified path keeps the disc clear of the walls (independent check).
+    dense = geometry.densify(path, 0.001)
+    clr = geometry.discs_clearance(dense, 0.1, walls)
+    assert clr.min() >= 0.0
+    crossing = dense[np.argmin(np.abs(dense[:, 0]))]
+    assert lower_top < crossing[1] < upper_bottom
+
+
+def test_same_seed_same_path_and_seeds_differ():
+    scene = _gap_scene(0.4)
+    _, a = _plan(scene, seed=5)
+    _, b = _plan(scene, seed=5)
+    assert a is not None and np.array_equal(a, b)
+    others = [_plan(scene, seed=s)[1] for s in (6, 7, 8)]
+    assert any(len(o) != len(a) or not np.allclose(o, a) for o in others)
+
+
+def test_closed_wall_gives_no_path():
+    scene = _gap_scene(0.15)  # narrower than the agent
+    checker, path = _plan(scene, seed=1, limit=0.2)
+    assert path is None
+    reach = rrt.ReachMap(checker, scene, (scene.agent.pose.x, scene.agent.pose.y))
+    assert not reach.reachable([(0.7, 0.6)])[0] and reach.reachable([(-0.3, -0.3)])[0]
+
+
+def test_validity_callback_returns_python_bool():
+    scene = _gap_scene(0.4)
+    checker = rrt.scene_checker(scene, None, [], OPTS.rrt_clearance)
+    assert type(checker(0.5, 0.5)) is bool and type(checker(0.0, 0.9)) is bool
+    assert checker(0.5, 0.5) and not checker(0.0, 0.9)
+
+
+def test_object_path_inflates_small_objects_and_keeps_its_box():
+    scene = _gap_scene(0.16)  # the 0.1 box fits, the agent-sized object (0.2) does not
+    small = rrt.scene_checker(scene, "obj", [], OPTS.rrt_clearance, inflate_to_agent=False)
+    inflated = rrt.scene_checker(scene, "obj", [], OPTS.rrt_clearance, inflate_to_agent=True)
+    assert small(0.0, 0.0) and not inflated(0.0, 0.0)
+    # In the gap the box keeps 0.08 - 0.05 from the wall ends; the agent-sized disc overlaps them.
+    assert small.exact_clearance(0.0, 0.0) == pytest.approx(0.03)
+    assert inflated.exact_clearance(0.0, 0.0) == pytest.approx(-0.02)
+
+
+def test_retries_shrink_the_step_and_use_the_request_generator():
+    scene = _gap_scene(0.3)
+    checker = rrt.scene_checker(scene, None, [], OPTS.rrt_clearance)
+    region = rrt.region_of(scene, checker.footprint)
+    stats = rrt.RRTStats()
+    a = rrt.plan_with_retries(checker, (-0.7, 0.6), (0.7, 0.6), region, 0.05, OPTS,
+                              np.random.default_rng(3), stats)
+    b = rrt.plan_with_retries(checker, (-0.7, 0.6), (0.7, 0.6), region, 0.05, OPTS,
+                              np.random.default_rng(3), rrt.RRTStats())
+    assert a is not None and np.array_equal(a, b) and stats.calls == 1
+    blocked = _gap_scene(0.1)
+    bc = rrt.scene_checker(blocked, None, [], OPTS.rrt_clearance)
+    stats = rrt.RRTStats()
+    fast = OPTS.replace(rrt_time_limit=0.05)
+    assert rrt.plan_with_retries(bc, (-0.7, 0.6), (0.7, 0.6), region, 0.05, fast,
+                                 np.random.default_rng(3), stats) is None
+    assert stats.calls == len(OPTS.rrt_step_divisors)
+
+
+def test_centred_path_gains_clearance_and_stays_valid():
+    scene = _gap_scene(0.4)
+    checker, path = _plan(scene, seed=2)
+    centred = rrt.center_path(path, checker.all, OPTS.rrt_clearance, 0.15, OPTS.path_resolution)
+    assert tuple(centred[0]) == pytest.approx(tuple(path[0])) and tuple(centred[-1]) == pytest.approx(tuple(path[-1]))
+    before = checker.all.clearance_batch(geometry.densify(path, 0.005))
+    after = checker.all.clearance_batch(geometry.densify(centred, 0.005))
+    assert after.min() >= OPTS.rrt_clearance * 0.5
+    assert np.median(after) > np.median(before)
