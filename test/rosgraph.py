@@ -1,6 +1,7 @@
 """Helpers for tests that talk to a live segman_planner process over localhost DDS."""
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import time
@@ -38,3 +39,24 @@ def wait_for_log(log: Path, text: str, timeout: float = 60.0, proc=None) -> str:
             raise AssertionError(f"node exited with {proc.returncode}:\n{content}")
         time.sleep(0.1)
     raise AssertionError(f"'{text}' not in log within {timeout} s:\n{log.read_text()}")
+
+
+@contextlib.contextmanager
+def running_node(bag_dir: Path, *extra_args: str, record: bool = True, fault_delay: float = 0.0):
+    """A node (started, ready, worker warm) and a client of it; both stopped however the body ends.
+
+    Yields (client, node process, log path).
+    """
+    from conftest import Processes
+    procs = Processes()
+    client = None
+    try:
+        proc, domain, log = start_node(procs, bag_dir, *extra_args, record=record, fault_delay=fault_delay)
+        wait_for_log(log, "planning worker started", proc=proc)
+        client = Client(domain)
+        client.ready()
+        yield client, proc, log
+    finally:
+        if client is not None:
+            client.close()
+        procs.stop_all()

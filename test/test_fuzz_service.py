@@ -13,8 +13,7 @@ from segman_ros.core.errors import ErrorCode  # noqa: E402
 from segman_ros.core.scene import load_builtin_scene  # noqa: E402
 from segman_ros.ros import conversions  # noqa: E402
 
-from conftest import Processes  # noqa: E402
-from rosgraph import Client, start_node, wait_for_log  # noqa: E402
+from rosgraph import running_node  # noqa: E402
 
 CASES = {"count": 0, "codes": {}}
 MARGIN = 3.0  # s beyond the time limit: worker kill grace, scene conversion, the round trip
@@ -81,18 +80,10 @@ def requests(draw):
 
 @pytest.fixture(scope="module")
 def live(tmp_path_factory):
-    procs = Processes()
-    client = None
     try:
-        proc, domain, log = start_node(procs, tmp_path_factory.mktemp("fuzz") / "bags", record=False)
-        wait_for_log(log, "planning worker started", proc=proc)
-        client = Client(domain)
-        client.ready()
-        yield client, proc
+        with running_node(tmp_path_factory.mktemp("fuzz") / "bags", record=False) as (client, proc, _):
+            yield client, proc
     finally:
-        if client is not None:
-            client.close()
-        procs.stop_all()
         print(f"\nservice fuzz: {CASES['count']} cases, by code {CASES['codes']}")
 
 

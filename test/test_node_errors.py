@@ -11,29 +11,18 @@ from segman_ros.core.errors import ErrorCode  # noqa: E402
 from segman_ros.core.scene import load_builtin_scene  # noqa: E402
 from segman_ros.ros import conversions  # noqa: E402
 
-from conftest import Processes  # noqa: E402
-from rosgraph import Client, start_node, wait_for_log  # noqa: E402
+from rosgraph import running_node, wait_for_log  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def live(tmp_path_factory):
-    procs = Processes()
-    client = None
-    try:
-        base = tmp_path_factory.mktemp("node")
-        bag_dir = base / "bags"
-        user_params = base / "user.yaml"  # a user's own file, loaded after config/segman.yaml
-        user_params.write_text("segman_planner:\n  ros__parameters:\n    children_kept: 5\n")
-        proc, domain, log = start_node(procs, bag_dir, "--params-file", str(user_params),
-                                       "-p", "subgoal_threshold:=4")
-        wait_for_log(log, "ready", proc=proc)
-        client = Client(domain)
-        client.ready()
+    base = tmp_path_factory.mktemp("node")
+    bag_dir = base / "bags"
+    user_params = base / "user.yaml"  # a user's own file, loaded after config/segman.yaml
+    user_params.write_text("segman_planner:\n  ros__parameters:\n    children_kept: 5\n")
+    with running_node(bag_dir, "--params-file", str(user_params), "-p", "subgoal_threshold:=4") as (
+            client, proc, log):
         yield client, proc, log, bag_dir
-    finally:
-        if client is not None:
-            client.close()
-        procs.stop_all()
 
 
 def test_no_scene_yet(live):

@@ -6,25 +6,14 @@ import pytest
 pytest.importorskip("segman_msgs.srv")
 
 
-from conftest import Processes  # noqa: E402
-from rosgraph import Client, start_node, wait_for_log  # noqa: E402
+from rosgraph import running_node  # noqa: E402
 
 
 @pytest.fixture
 def live(tmp_path):
-    procs = Processes()
-    client = None
-    try:
-        bag_dir = tmp_path / "bags"
-        proc, domain, log = start_node(procs, bag_dir)
-        wait_for_log(log, "planning worker started", proc=proc)
-        client = Client(domain)
-        client.ready()
+    bag_dir = tmp_path / "bags"
+    with running_node(bag_dir) as (client, proc, log):
         yield client, proc, log, bag_dir
-    finally:
-        if client is not None:
-            client.close()
-        procs.stop_all()
 
 
 def test_unwritable_bag_directory_still_returns_the_plan(live, tmp_path):

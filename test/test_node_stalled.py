@@ -12,27 +12,16 @@ pytest.importorskip("segman_msgs.srv")
 
 from segman_ros.core.errors import ErrorCode  # noqa: E402
 
-from conftest import Processes  # noqa: E402
-from rosgraph import Client, start_node, wait_for_log  # noqa: E402
+from rosgraph import running_node  # noqa: E402
 
 STALL = 5.0  # s each plan stalls in the worker, deaf to cancel
 
 
 @pytest.fixture(scope="module")
 def stalled(tmp_path_factory):
-    procs = Processes()
-    client = None
-    try:
-        bag_dir = tmp_path_factory.mktemp("stalled") / "bags"
-        proc, domain, log = start_node(procs, bag_dir, fault_delay=STALL)
-        wait_for_log(log, "planning worker started", proc=proc)
-        client = Client(domain)
-        client.ready()
+    bag_dir = tmp_path_factory.mktemp("stalled") / "bags"
+    with running_node(bag_dir, fault_delay=STALL) as (client, proc, log):
         yield client, proc, log, bag_dir
-    finally:
-        if client is not None:
-            client.close()
-        procs.stop_all()
 
 
 def _worker_pids(log) -> list[int]:
@@ -84,23 +73,13 @@ def test_worker_killed_mid_plan_gives_internal_then_serves(stalled):
 
 
 def test_killing_the_node_mid_plan_leaves_no_bag_under_a_final_name(tmp_path):
-    procs = Processes()
-    client = None
-    try:
-        bag_dir = tmp_path / "bags"
-        proc, domain, log = start_node(procs, bag_dir, fault_delay=2.0)
-        wait_for_log(log, "planning worker started", proc=proc)
-        client = Client(domain)
-        client.ready()
+    bag_dir = tmp_path / "bags"
+    with running_node(bag_dir, fault_delay=2.0) as (client, proc, log):
         assert client.plan(scene_name="corner", seed=1).success
         client.plan_async(scene_name="corner", seed=2, time_limit=20.0)
         time.sleep(1.0)
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
-    finally:
-        if client is not None:
-            client.close()
-        procs.stop_all()
     from test_bags import read_with_rosbags
     bags = [p for p in bag_dir.iterdir() if not p.name.startswith(".")]
     assert len(bags) == 1 and read_with_rosbags(bags[0])
