@@ -20,15 +20,16 @@ segman_planner:
     pick_attempts: 10  # Contact configurations tried for one pick before giving up.
     rrt_step_sizes: [0.03, 0.02, 0.01]  # RRT range per object-path level (m); the authors' third level is 0.0, which never plans.
     rrt_step_divisors: [1.0, 2.0, 6.0]  # A failed Bi-RRT call is retried with its step divided by each of these.
-    rrt_time_limit: 2.0  # Time for one Bi-RRT call, s.
+    rrt_time_limit: 1.0  # Time for one Bi-RRT call, s.
     rrt_clearance: 0.002  # Extra clearance kept by RRT paths (discrete checks graze by 0.24 mm), m.
     path_resolution: 0.05  # Spacing of waypoints after interpolating an RRT path, m.
+    prescreen_depth: 0.05  # A subgoal whose best rigid carry along the path penetrates deeper than this gets no optimizer call, m.
     resample_factor: 2  # A path whose subgoals keep failing is resampled this many times finer.
-    optimizer_step_length: 0.05  # Longest move of the agent per optimizer time step, m.
+    optimizer_step_length: 0.1  # Longest move of the agent per optimizer time step (shorter where clearance is small), m.
     optimizer_max_steps: 60  # Most time steps in one optimizer problem.
     optimizer_max_iterations: 200  # IPOPT iteration limit per solve.
     optimizer_tolerance: 1.0e-06  # IPOPT constraint violation tolerance.
-    collision_margin: 0.005  # Clearance the optimizer keeps from walls and other objects, m.
+    collision_margin: 0.002  # Clearance the optimizer keeps from walls and other objects, m.
     position_weight: 10.0  # Weight of the soft positionDiff cost (obstacle relocation).
     subsets_per_batch: 2  # y: subsets that must pass preliminary elimination before the search starts.
     depth_threshold: 3  # Tree depth after which y more subsets are added (the authors' code never adds).
@@ -42,6 +43,6 @@ segman_planner:
     log_window: 3.0  # Side of the local occupancy grid window, m.
     log_cell: 0.1  # Cell size of the local occupancy grid, m.
     placement_samples: 8  # Candidate placements tried per object and expansion.
-    reference_node_score: false  # Node score of the authors' code (per-subset weight x gamma per expansion) instead of eq. 2.
+    reference_node_score: true  # Node score of the authors' code (per-subset weight x gamma per expansion) instead of eq. 2 (which starves other trees: Wall Hard, Lock).
     check_resolution: 0.005  # Step of the plan checker's walk along the trajectory, m.
     check_tolerance: 0.001  # Penetration the plan checker tolerates, m.

@@ -134,7 +134,7 @@ def test_selection_prefers_the_newer_node_on_equal_scores():
 
 
 def test_node_score_plumbing_matches_the_formulas():
-    opts = PlannerOptions(subsets_per_batch=1)
+    opts = PlannerOptions(subsets_per_batch=1, reference_node_score=False)  # eq. 2 first
     search = ForestSearch(blocked_world(), TwoRoutes(), move_exactly, not_c, opts,
                           np.random.default_rng(0))
     search.add_batch()

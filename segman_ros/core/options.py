@@ -65,7 +65,7 @@ class PlannerOptions:
     log_cell: float = _opt(0.1, "Cell size of the local occupancy grid, m.", 0.01, 1.0)
     placement_samples: int = _opt(8, "Candidate placements tried per object and expansion.", 1, 1000)
     reference_node_score: bool = _opt(
-        False, "Node score of the authors' code (per-subset weight x gamma per expansion) instead of eq. 2.")
+        True, "Node score of the authors' code (per-subset weight x gamma per expansion) instead of eq. 2 (which starves other trees: Wall Hard, Lock).")
 
     # --- plan checking
     check_resolution: float = _opt(0.005, "Step of the plan checker's walk along the trajectory, m.", 0.0005, 0.1)
