@@ -45,6 +45,7 @@ except ImportError:  # pragma: no cover - depends on the install
 
 EPS = 5e-4          # smoothing length of the collision distances (they under-estimate by ~EPS)
 EPS_TOUCH = 2e-4    # sharper smoothing for the touch equality (corrected by +EPS_TOUCH)
+TOUCH_BAND = 0.2    # touch holds within this fraction of options.check_tolerance
 RECT_WIDTH = 7      # cx, cy, cos, sin, half x, half y, radius
 DUMMY = (1.0e3, 1.0e3, 1.0, 0.0, 1.0e-3, 1.0e-3, 0.0)
 HORIZONS = (12, 24, 48)  # structure sizes tried before options.optimizer_max_steps
@@ -420,6 +421,9 @@ class SegmentOptimizer:
         # Tail: stable chain (2T), grasp continuity (2), touch (1), positionDiff (2).
         tail_lb = np.zeros(2 * T + 5)
         tail_ub = np.zeros(2 * T + 5)
+        # touch within a band: the smooth distance differs from the exact one by ~1e-7, which a
+        # fixed grasp offset could not make up.
+        tail_lb[-3], tail_ub[-3] = -TOUCH_BAND * opts.check_tolerance, TOUCH_BAND * opts.check_tolerance
         if soft_weight > 0.0:
             tail_lb[-2:], tail_ub[-2:] = -np.inf, np.inf
         lbg = np.concatenate([lbg_step.ravel(), tail_lb])
@@ -590,8 +594,9 @@ def contact_configuration(opt: SegmentOptimizer, object_pos, delta_pref, delta_s
     d0 = np.asarray(delta_start, dtype=float)
     slots = _nearest(opt.agent_rows, (o0 - d0)[None, :], CONTACT_SLOTS)
     p = np.concatenate([o0, np.asarray(delta_pref, dtype=float), opt._touch_params(d0), slots.ravel()])
-    lbg = np.concatenate([[0.0], np.full(CONTACT_SLOTS, opt.options.collision_margin)])
-    ubg = np.concatenate([[0.0], np.full(CONTACT_SLOTS, np.inf)])
+    band = TOUCH_BAND * opt.options.check_tolerance
+    lbg = np.concatenate([[-band], np.full(CONTACT_SLOTS, opt.options.collision_margin)])
+    ubg = np.concatenate([[band], np.full(CONTACT_SLOTS, np.inf)])
     sol = solver(x0=d0, p=p, lbg=lbg, ubg=ubg)
     st = solver.stats()
     d = np.asarray(sol["x"]).ravel()
