@@ -27,17 +27,28 @@ grid "yes" is a real path keeping phase I's RRT clearance. The agent's approach 
 planned with the Bi-RRT only for the relocations of the winning node (it never changes where an
 object ends, so the search does not need it), with the grid path as the fallback.
 
-Node score: the forest implements both the paper's eq. 2 and the authors' code's variant
-(``options.reference_node_score``). Default: eq. 2. Measured on the seven obstacle tasks (see
-``benchmarks/obstacle_tasks.py`` and README), the paper's formula solved as many runs in less
-time; the reference variant's per-subset weight decay is kept as the option.
+Node score: the forest implements the paper's eq. 2 and the authors' code's variant;
+``options.reference_node_score`` picks one and defaults to the authors' variant. Eq. 2 scores a
+node by its own visit count only, so a tree that keeps producing fresh children (V = 1) outranks
+the roots of every other tree forever: on Wall Hard the {obj3, obj4} tree kept moving obj3 about
+for all 50 expansions and {obj1, obj2} (the subset that works) was never expanded; on Lock
+the {obj1, obj2, obj3} tree was never reached. The authors' per-tree weight, multiplied by gamma
+at each expansion of the tree, hands the turn to the other trees. Measured with
+``benchmarks/obstacle_tasks.py --runs 3`` (seeds 0-2): eq. 2 solved Wall Hard 0/3 and Lock 0/3,
+the reference variant 3/3 and 3/3, with the same times and counts on the other five tasks.
 
-Where this follows the authors' code rather than the paper: the termination test is only the
-blocked path of the kind phase I reported (plus the agent's reach for OBJECT_BLOCKED, a deliberate
-addition); the object path inflates a small object to the agent's size; placements are kept
-soft. Feedback: after every expansion ``ctx.progress`` receives a ``SearchProgress`` (phase
+Where this follows the authors' code rather than the paper: the node score (above); the
+termination test is only the blocked path of the kind phase I reported (plus the agent's reach
+for OBJECT_BLOCKED, a deliberate addition); the object path inflates a small object to the
+agent's size; placements are soft. Choices of this module beyond both: relocations ending where
+another relocation of the same tree from the same configuration ended (within ``SAME_PLACE``),
+or returning to a configuration on the way to the current one, are dropped; a node whose
+expansion produced no child is not selected again.
+
+Feedback: after every expansion ``ctx.progress`` receives a ``SearchProgress`` (phase
 "obstacle removal", nodes expanded, best score, elapsed) and ``ctx.stats.search_nodes_expanded``
-is kept current. Cancellation and the deadline reach every step through ``ctx``.
+is kept current. Cancellation and the deadline are polled before every callable and inside
+every Bi-RRT retry loop (each call capped at ``APPROACH_RRT_LIMIT``).
 """
 from __future__ import annotations
 
