@@ -132,3 +132,20 @@ def test_malformed_trajectories(bad):
     else:
         plan.carried = plan.carried[:-1]
     assert not check_plan(SCENE, plan).ok
+
+
+def test_exact_touch_is_not_a_penetration():
+    # fcl's signed distance reported this touching configuration as 0.51 m deep (found by the
+    # planner in Wall, seed 2): the checker must confirm penetrations with exact geometry.
+    ox, oy = 1.62646855, -1.49298417
+    scene = scene_from_dict({
+        "name": "touch", "bounds": {"x_min": -1.95, "x_max": 1.95, "y_min": -1.95, "y_max": 1.95},
+        "agent": {"x": 1.67396855, "y": -1.0, "radius": 0.2}, "goal_object": "obj",
+        "goal": {"x": ox, "y": oy, "size": [0.2, 0.2]},
+        "objects": [{"id": "obj", "x": ox, "y": oy, "size": [0.3, 0.3]}]})
+    b = TrajectoryBuilder((1.67396855, -1.0))
+    b.move([(1.67396855, -1.0), (1.67396855, oy + 0.35)])
+    times, agent, carried, offsets = b.arrays()
+    plan = Plan("touch", 0, times, agent, carried, offsets, [], Statistics(), 0, goal_object="obj")
+    report = check_plan(scene, plan)
+    assert report.ok, report.summary()

@@ -66,8 +66,10 @@ class _Body:
     def __init__(self, body_id: str, boxes_local, pose_xy, z: float):
         self.id = body_id
         self.parts = []
+        self.shapes = []   # (offset x, offset y, yaw, sx, sy) of each part, for the exact fallback
         self._corner_offsets = []
         for ox, oy, yaw, sx, sy in boxes_local:
+            self.shapes.append((ox, oy, yaw, sx, sy))
             c, s = math.cos(yaw), math.sin(yaw)
             rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
             obj = fcl.CollisionObject(fcl.Box(sx, sy, z), fcl.Transform(rot, np.zeros(3)))
@@ -87,6 +89,41 @@ class _Body:
 
     def corners(self) -> np.ndarray:
         return self.pos + self._corner_offsets
+
+    def world_shapes(self):
+        return [(self.pos[0] + ox, self.pos[1] + oy, yaw, sx, sy) for ox, oy, yaw, sx, sy in self.shapes]
+
+
+# Exact planar formulas, used only to confirm a penetration fcl reports: its signed distance is
+# unreliable at exact contact (a sphere touching a box face was reported 0.51 m deep).
+
+def _disc_box(px: float, py: float, r: float, box) -> float:
+    cx, cy, yaw, sx, sy = box
+    c, s = math.cos(yaw), math.sin(yaw)
+    u, v = c * (px - cx) + s * (py - cy), -s * (px - cx) + c * (py - cy)
+    ex, ey = abs(u) - sx / 2, abs(v) - sy / 2
+    return math.hypot(max(ex, 0.0), max(ey, 0.0)) + min(max(ex, ey), 0.0) - r
+
+
+def _corners(box) -> np.ndarray:
+    cx, cy, yaw, sx, sy = box
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([(cx + c * u - s * v, cy + s * u + c * v)
+                     for u, v in ((sx / 2, sy / 2), (-sx / 2, sy / 2), (-sx / 2, -sy / 2), (sx / 2, -sy / 2))])
+
+
+def _box_box(a, b) -> float:
+    """Apart: nearest corner-to-box distance; overlapping: minus the smallest push apart along
+    the four edge normals."""
+    ca, cb = _corners(a), _corners(b)
+    depth = math.inf
+    for yaw in (a[2], b[2]):
+        for n in ((math.cos(yaw), math.sin(yaw)), (-math.sin(yaw), math.cos(yaw))):
+            pa, pb = ca @ n, cb @ n
+            depth = min(depth, pa.max() - pb.min(), pb.max() - pa.min())
+    if depth > 0.0:
+        return -depth
+    return min(min(_disc_box(x, y, 0.0, b) for x, y in ca), min(_disc_box(x, y, 0.0, a) for x, y in cb))
 
 
 def _local_boxes(body):
@@ -139,10 +176,17 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
     b = scene.bounds
 
     def dist(a_obj, body: _Body) -> float:
-        return min(fcl.distance(a_obj, part, req, fcl.DistanceResult()) for part, _ in body.parts)
+        d = min(fcl.distance(a_obj, part, req, fcl.DistanceResult()) for part, _ in body.parts)
+        if d < -tol:
+            t = a_obj.getTranslation()
+            d = max(d, min(_disc_box(t[0], t[1], r, box) for box in body.world_shapes()))
+        return d
 
     def body_dist(x: _Body, y: _Body) -> float:
-        return min(fcl.distance(p, q, req, fcl.DistanceResult()) for p, _ in x.parts for q, _ in y.parts)
+        d = min(fcl.distance(p, q, req, fcl.DistanceResult()) for p, _ in x.parts for q, _ in y.parts)
+        if d < -tol:
+            d = max(d, min(_box_box(a, c) for a in x.world_shapes() for c in y.world_shapes()))
+        return d
 
     def inside_bounds(pts: np.ndarray) -> bool:
         return bool(pts[:, 0].min() >= b.x_min - tol and pts[:, 0].max() <= b.x_max + tol
