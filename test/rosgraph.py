@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import subprocess
 import time
 from pathlib import Path
@@ -60,3 +61,20 @@ def running_node(bag_dir: Path, *extra_args: str, record: bool = True, fault_del
         if client is not None:
             client.close()
         procs.stop_all()
+
+
+def live_worker_pid(log: Path, timeout: float = 30.0) -> int:
+    """The pid of the node's current planning worker once it is running (it restarts after a kill)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        pids = re.findall(r"planning worker started \(pid (\d+)\)", log.read_text())
+        if pids:
+            pid = int(pids[-1])
+            try:
+                state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+                if state != "Z":
+                    return pid
+            except OSError:
+                pass
+        time.sleep(0.1)
+    raise AssertionError(f"no live planning worker within {timeout} s")

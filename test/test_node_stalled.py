@@ -2,7 +2,6 @@
 (fault injection, worker.FAULT_DELAY_ENV): the node must answer in time however long the planner
 takes, and end the worker when it does not stop by itself."""
 import os
-import re
 import signal
 import time
 
@@ -12,7 +11,7 @@ pytest.importorskip("segman_msgs.srv")
 
 from segman_ros.core.errors import ErrorCode  # noqa: E402
 
-from rosgraph import running_node  # noqa: E402
+from rosgraph import live_worker_pid, running_node  # noqa: E402
 
 STALL = 5.0  # s each plan stalls in the worker, deaf to cancel
 
@@ -22,10 +21,6 @@ def stalled(tmp_path_factory):
     bag_dir = tmp_path_factory.mktemp("stalled") / "bags"
     with running_node(bag_dir, fault_delay=STALL) as (client, proc, log):
         yield client, proc, log, bag_dir
-
-
-def _worker_pids(log) -> list[int]:
-    return [int(p) for p in re.findall(r"planning worker started \(pid (\d+)\)", log.read_text())]
 
 
 def test_timeout_with_a_tiny_time_limit(stalled):
@@ -60,16 +55,16 @@ def test_action_cancel_ends_a_deaf_worker(stalled):
 
 def test_worker_killed_mid_plan_gives_internal_then_serves(stalled):
     client, proc, log, _ = stalled
+    pid = live_worker_pid(log)
     future = client.plan_async(scene_name="corner", time_limit=30.0)
     time.sleep(1.0)
-    pid = _worker_pids(log)[-1]
     os.kill(pid, signal.SIGKILL)  # the worker of the node this test started
     r = client.wait(future, 30)
     assert r.error_code == ErrorCode.INTERNAL and "signal 9" in r.error_msg
     assert proc.poll() is None
     again = client.plan(scene_name="corner", seed=1, time_limit=STALL + 30)
     assert again.success, again.error_msg
-    assert _worker_pids(log)[-1] != pid
+    assert live_worker_pid(log) != pid
 
 
 def test_killing_the_node_mid_plan_leaves_no_bag_under_a_final_name(tmp_path):

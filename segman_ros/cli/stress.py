@@ -50,6 +50,20 @@ def _worker_pid(log: Path) -> int | None:
     return int(pids[-1]) if pids else None
 
 
+def _live_worker_pid(log: Path, timeout: float = 30.0) -> int | None:
+    """The current worker's pid once it runs (after a kill the node starts a new one)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        pid = _worker_pid(log)
+        try:
+            if pid and Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z":
+                return pid
+        except OSError:
+            pass  # not started yet, or just ended
+        time.sleep(0.1)
+    return _worker_pid(log)
+
+
 def _wait_log(log: Path, text: str, proc, timeout: float = 60.0) -> None:
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -163,9 +177,9 @@ def main(args: argparse.Namespace) -> int:
         figures["deadlines_stalled_worker"] = deadlines(client, args.scene)
 
         # 5. the worker killed mid-plan
+        pid = _live_worker_pid(stall_log)
         f = client.plan_async(scene_name=args.scene, time_limit=20.0)
         time.sleep(1.0)
-        pid = _worker_pid(stall_log)
         os.kill(pid, signal.SIGKILL)  # the worker of the node we started
         killed = client.wait(f, 30)
         after = client.plan(scene_name=args.scene, seed=1, time_limit=0.5)

@@ -116,6 +116,18 @@ class PlanWorker:
         if conn is not None:
             conn.close()
 
+    def _replace_killed(self) -> None:
+        """End the worker now and start its successor in the background, so the next plan finds
+        a warm one (starting costs a second or two of imports)."""
+        self.stop(kill=True)
+
+        def restart() -> None:
+            try:
+                self.start()
+            except PlanningError:
+                pass  # the next plan tries again and reports why
+        threading.Thread(target=restart, name="segman-worker-restart", daemon=True).start()
+
     @property
     def pid(self) -> int | None:
         return self._proc.pid if self._proc is not None else None
@@ -139,10 +151,10 @@ class PlanWorker:
                     self._cancel.set()
                     cancel_sent_at = now
                 if cancel_sent_at is not None and now - cancel_sent_at > _CANCEL_GRACE:
-                    self.stop(kill=True)
+                    self._replace_killed()
                     raise errors.PlanningCanceled("canceled; the planning worker was ended", "canceled")
                 if now > deadline + _DEADLINE_GRACE:
-                    self.stop(kill=True)
+                    self._replace_killed()
                     raise errors.PlanningTimeout("time limit reached; the planning worker was ended",
                                                  "timeout")
                 try:
@@ -150,7 +162,7 @@ class PlanWorker:
                     message = conn.recv() if ready else None
                 except (EOFError, OSError):
                     code = proc.exitcode if proc.exitcode is not None else (proc.join(1.0) or proc.exitcode)
-                    self.stop(kill=True)
+                    self._replace_killed()
                     how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
                     raise PlanningError(f"planning worker crashed ({how})", "worker") from None
                 if message is None:
