@@ -347,6 +347,7 @@ class GridClearance:
             x0, x1, y0, y1 = field.region
             np.minimum(values, np.minimum(xs - x0, x1 - xs)[:, None], out=values)
             np.minimum(values, np.minimum(ys - y0, y1 - ys)[None, :], out=values)
+        self.array = values                     # (nx, ny), for vectorised users
         self.values = values.ravel().tolist()  # a flat Python list indexes fastest from Python
         self.band = self.cell * math.sqrt(0.5) + 1e-12
         self.grid_hits = 0

@@ -46,8 +46,9 @@ EXHAUSTED = "iteration limit"
 DEBUG = bool(os.environ.get("SEGMAN_DEBUG"))
 CONTACT_SPACING = 0.005   # m between candidate contacts around an object
 BACKOFF_EXTRA = 0.001     # m beyond twice the RRT clearance when backing off a contact
-RUN_BUCKET = 4            # waypoints: resolution at which contacts' clear runs are compared
+RUN_SHARE = 0.25          # contacts' clear runs are compared in buckets of this share of the longest
 CENTRE_CAP = 0.15         # m: clearance beyond which the object path is not pushed further
+REACH_STEP = 0.12         # m: least RRT range of the agent's approach paths
 ESCAPE_TRIES = 4          # targets tried when an outer iteration ends stuck
 ESCAPE_MIN, ESCAPE_MAX = 0.05, 0.25  # m from the object's position
 
@@ -449,7 +450,7 @@ class PhaseOne:
         if not self._reachable(delta[None, :], o, start)[0]:
             return None
         region = rrt.region_of(scene, checker.footprint)
-        step = opts.rrt_step_sizes[0] * 4  # the agent's free space is wide: longer RRT steps
+        step = max(opts.rrt_step_sizes[0], REACH_STEP)  # the agent's free space is wide
         path = rrt.plan_with_retries(checker, head[-1], pre, region, step, opts, ctx.rng, ctx.rrt_stats(),
                                      ctx.deadline, ctx.check)
         if path is None:
@@ -509,8 +510,10 @@ class PhaseOne:
         d = heading[min(len(heading) - 1, 4)] - heading[0]
         d = d / max(np.hypot(*d), 1e-12)
         behind = np.round((cands / np.hypot(*cands.T)[:, None]) @ d * 2) / 2  # push, side, pull
-        # Runs that differ by less than RUN_BUCKET waypoints count as equal.
-        order = np.lexsort((reach, -np.round(score, 3), -(run // RUN_BUCKET), -behind))
+        # Runs within about a quarter of the longest count as equal (in open space a few waypoints
+        # more do not matter; in a tight turn every waypoint is one re-grasp less).
+        bucket = max(1, int(RUN_SHARE * run.max()))
+        order = np.lexsort((reach, -np.round(score, 3), -(run // bucket), -behind))
         return cands[order], score[order]
 
     def _reachable(self, deltas: np.ndarray, o: np.ndarray, start: np.ndarray) -> np.ndarray:
@@ -615,7 +618,8 @@ class PhaseOne:
                 continue
             if not prefix_done:
                 prefix_done = True
-                prefix, (q, o1, start, cands, score) = self._regrasp_start(opt, path, p_prev, seg, held, a0)
+                fine = seg
+                prefix, (q, o1, start, cands, score) = self._regrasp_start(opt, fine, path[p_i + 1:], held, a0)
             if kind == "regrasp":
                 if len(cands) == 0 or score[0] < -opts.prescreen_depth:
                     _debug(f"segment {p_prev}->{p_i}: regrasp skipped (no usable contact) at "
@@ -627,7 +631,7 @@ class PhaseOne:
                 if len(usable) == 0:
                     continue
                 delta = cands[usable[int(ctx.rng.integers(len(usable)))]]
-            rest = seg[q:]
+            rest = fine[q:]
             # The guided contact was chosen for the path ahead: keep it. A random one may slide.
             res = opt.solve(o1 - delta, o1, rest, delta_guess=delta, free_start=True,
                             fix_delta=(kind == "regrasp"), pull_point=o1 - delta, pull_weight=1.0)
@@ -664,25 +668,26 @@ class PhaseOne:
         wp = seg[:q + 1:max(1, (q + 1) // 40)]
         return bool(opt.agent_field.clearance_batch(wp - delta).min() >= -self.opts.prescreen_depth)
 
-    def _regrasp_start(self, opt, path, p_prev: int, seg: np.ndarray, held, a0):
+    def _regrasp_start(self, opt, seg: np.ndarray, after: np.ndarray, held, a0):
         """Where a re-grasp for ``seg`` starts: after carrying on with the current grasp as far as
         possible while a usable contact for the rest stays reachable (the agent must not end up
-        trapped, e.g. between the object and a wall). Returns (prefix result or None,
-        (index, object position, agent position, contacts, scores))."""
+        trapped, e.g. between the object and a wall). ``after`` is the path beyond ``seg``.
+        Returns (prefix result or None, (index, object position, agent position, contacts, scores))."""
         no_prefix = (0, seg[0], self.builder.position)
         options = []
         if held is not None:
             margin = self.opts.collision_margin + 2 * optimizer.EPS
             clear = opt.agent_field.clearance_batch(seg - held) >= margin
             if clear[0]:
-                q = int(np.argmin(clear)) - 1 if not clear.all() else len(seg) - 1
-                q = min(q, len(seg) - 2)
-                while q >= 1:
-                    if self._carry_possible(opt, seg, held, q):
+                top = min(int(np.argmin(clear)) - 1 if not clear.all() else len(seg) - 1, len(seg) - 2)
+                # As far as the grasp goes, a little less, then halves: a few options only (each
+                # costs a reach map).
+                for q in sorted({top, top - 1, top // 2, top // 4}, reverse=True):
+                    if q >= 1 and self._carry_possible(opt, seg, held, q):
                         options.append((q, seg[q], seg[q] - held))
-                    q //= 2
         for q, o1, start in options + [no_prefix]:
-            cands, score = self._contacts(opt, o1, seg[q:], path[p_prev + q:], start=start)
+            ahead = np.vstack([seg[q:], after]) if len(after) else seg[q:]
+            cands, score = self._contacts(opt, o1, seg[q:], ahead, start=start)
             if len(cands) == 0 or score[0] < -self.opts.prescreen_depth:
                 continue
             if q == 0:
@@ -693,7 +698,8 @@ class PhaseOne:
             if res.success:
                 return (res, q), (q, o1, res.agent[-1], cands, score)
         q, o1, start = no_prefix
-        cands, score = self._contacts(opt, o1, seg, path[p_prev:], start=start)
+        ahead = np.vstack([seg, after]) if len(after) else seg
+        cands, score = self._contacts(opt, o1, seg, ahead, start=start)
         return None, (q, o1, start, cands, score)
 
     # -------------------------------------------------------------- executing

@@ -13,17 +13,21 @@ object's position following from the grasp state at each step:
 * ``stableOn``: the object rests on the floor. In the plane this means its height and tilt never
   change and its yaw is kept; objects only translate here, so it holds by construction.
 * collisions: smooth signed distances of the agent disc to walls and other objects and of the
-  carried object to walls and other objects, as inequalities at the points 1/4 and 3/4 along each
-  step, with an extra clearance of a quarter of the step's length. Signed distance changes at most
-  1:1 with position, so the whole straight motion between steps is covered, not only the steps.
+  carried object to walls and other objects, as inequalities at the middle of each step with an
+  extra clearance of half the step's length. Signed distance changes at most 1:1 with position, so
+  the whole straight motion between steps is covered, not only the steps. (Checking at 1/4 and
+  3/4 with a quarter-step extra allows steps twice as long but costs twice the rows; per unit of
+  tight corridor both cost the same, and in open space the midpoint alone is cheaper.)
 * cost: squared accelerations of the agent (the carried object's are the same), a small
   path-length term, and optionally a pull of the grasp position toward a preferred point.
 
 Each problem structure (horizon length, obstacle slots) is built once per process and cached;
 everything that changes between calls (start, target, grasp step, obstacle boxes, bounds) is a
-parameter or a bound. Obstacles are assigned per time step: the ``n_slots`` nearest to the warm
-start, padded with far-away dummies. Every solution is verified afterwards with the exact
-geometry of ``geometry.py`` and reported infeasible if it fails.
+parameter or a bound. Obstacles are assigned per time step: the nearest ``AGENT_SLOTS`` /
+``OBJECT_SLOTS`` to the warm start, padded with far-away dummies. The Jacobian and the Hessian are
+assembled from one step's derivatives mapped over the horizon (building a horizon of 60 takes
+~50 ms instead of ~2 s for CasADi's whole-graph differentiation). Every solution is verified
+afterwards with the exact geometry of ``geometry.py`` and reported infeasible if it fails.
 """
 from __future__ import annotations
 

@@ -140,7 +140,7 @@ class ReachMap:
 
         grid = checker.grid or _walls_grid(scene, checker.footprint, GRID_CELL)
         self.grid = grid
-        values = np.asarray(grid.values).reshape(grid.nx, grid.ny)
+        values = grid.array.copy()
         xs = grid.x0 + np.arange(grid.nx) * grid.cell
         ys = grid.y0 + np.arange(grid.ny) * grid.cell
         dyn = checker.dynamic
