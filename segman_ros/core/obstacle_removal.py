@@ -77,6 +77,8 @@ CARRY_TRIES = 2          # contacts tried per placement target
 PAIR_CELL = 0.02         # m: grid of the carried agent+object pair (warm starts only)
 PAIR_CONTACTS = 3        # contacts whose pair grid is tried per placement target
 PAIR_SPREAD = 0.15       # m between the grasp offsets of those contacts (different sides)
+ROOM_SEARCH = 8          # cells (of PAIR_CELL) searched for a free node of the carried pair's disc
+SOFT_END_CANDIDATES = 400  # reachable pair positions nearest to an unreachable target considered
 LINE_STEP = 0.02         # m between clearance samples along a straight carry
 APPROACH_RRT_LIMIT = 0.5  # s per Bi-RRT call of an approach (keeps cancellation prompt)
 _CACHE_SIZE = 256
@@ -177,19 +179,24 @@ class RemovalProblem:
         self._contacts = _LRU()
         self._pairs = _LRU()
         self._object_grids = _LRU()
+        self._room = _LRU()
+        self._bare: Optional[Scene] = None   # the scene without the search's movable obstacles
+        self._bare_room = False
         self._ends: dict[tuple[int, Scene, str], list[np.ndarray]] = {}
         self._parent: dict[Scene, Scene] = {}   # configuration -> the one it was made from
-        self.tree = -1   # index of the tree being expanded (set by _Search)
+        self.tree = -1   # index of the tree being expanded and its LOG blue region (set by _Search)
+        self.blue = None
         self.calls = collections.Counter()
 
     # ------------------------------------------------------------------ sweep of the blocked path
     @property
     def sweep_radius(self) -> float:
-        """Half-width of the corridor the blocked path sweeps (for the LOG's blue cells)."""
-        if self.kind == AGENT_BLOCKED:
-            return self.scene.agent.radius
+        """Half-width of the corridor the task route sweeps (for the LOG's blue cells): the goal
+        object treated as the agent (or the agent, if larger) plus the agent's radius, since the
+        object travels with the agent beside it; an obstacle parked closer narrows the carry."""
         x0, x1, y0, y1 = rrt.object_footprint(self.scene, self.goal, True).extents()
-        return max(-x0, x1, -y0, y1)
+        r = self.scene.agent.radius
+        return max(r, -x0, x1, -y0, y1) + r
 
     # ------------------------------------------------------------------ agent reach
     def reach(self, scene: Scene) -> _Reach:
@@ -254,11 +261,25 @@ class RemovalProblem:
         return len(self.contacts(scene, object_id).deltas) > 0
 
     def path_exists(self, scene: Scene) -> Optional[np.ndarray]:
+        """The agent's path to the goal object followed by the object's path to the goal.
+
+        The blocked part must exist (and, for OBJECT_BLOCKED, the pick too); the other part is
+        appended when it exists, so that the LOG paints the whole task route blue: a relocated
+        obstacle is then neither placed on nor scored well over the route the goal object will
+        take next (on PCG 1 Hard, obj1 left in the middle corridor forced the goal object round
+        the outside in many short segments).
+        """
         self.calls["path_exists"] += 1
         self.ctx.check()
         if self.kind == AGENT_BLOCKED:
-            return self._pick_path(scene)
-        return self._object_path(scene)
+            pick = self._pick_path(scene)
+            if pick is None:
+                return None
+            carry = self._object_path(scene)
+            return pick if carry is None else np.vstack([pick, carry])
+        carry = self._object_path(scene)  # the cheap grid test first: it fails most often
+        pick = None if carry is None else self._pick_path(scene)
+        return None if pick is None else np.vstack([pick, carry])
 
     def _pick_path(self, scene: Scene) -> Optional[np.ndarray]:
         c = self.contacts(scene, self.goal)
@@ -290,8 +311,6 @@ class RemovalProblem:
             if s is not None and t is not None:
                 break
         if s is None or t is None or grid.labels[s] != grid.labels[t]:
-            return None
-        if not self.reachable(scene, self.goal):
             return None
         found = grid.path(s, [t])
         if found is None:  # pragma: no cover - same component
@@ -327,7 +346,7 @@ class RemovalProblem:
             place = Pose2D(float(end[0]), float(end[1]), body.pose.yaw)
             new = scene.with_object_pose(object_id, place).with_agent_pose(
                 Pose2D(float(res.agent[-1, 0]), float(res.agent[-1, 1])))
-            if self._undoes(scene, new):
+            if self._undoes(scene, new) or self._narrows_route(object_id, place):
                 return None
             self._parent[new] = scene
             pending = PendingRelocation(object_id, scene, tuple(map(float, c.deltas[k])),
@@ -335,6 +354,40 @@ class RemovalProblem:
                                         np.array(res.agent, dtype=float), body.pose, place)
             return new, pending
         return None
+
+    def _narrows_route(self, object_id: str, place: Pose2D) -> bool:
+        """Whether ``object_id`` at ``place`` would by itself cut the goal object's carry route.
+
+        The route is judged with every movable obstacle of the search taken away except this one:
+        the goal object, with the agent beside it, must keep room from where it is now to the
+        goal, if it has room with all of them away. Otherwise an obstacle parked beside the route
+        leaves a path for the object alone, and phase I carries it through in many short segments
+        (Slot: 17 pick-and-places instead of 4 when obj5 was left by the slot). The pair is a disc
+        of the object's half-extent plus the agent's radius (the two side by side).
+        """
+        if self._bare is None:
+            gone = set(self.scene.relocatable)
+            self._bare = dataclasses.replace(
+                self.scene, objects=tuple(b for b in self.scene.objects if b.id not in gone))
+            self._bare_room = self._carry_room(self._bare)
+        if not self._bare_room:
+            return False
+        body = self.scene.object(object_id).moved_to(place)
+        alone = dataclasses.replace(self._bare, objects=self._bare.objects + (body,))
+        return not self._carry_room(alone)
+
+    def _carry_room(self, scene: Scene) -> bool:
+        return self._room.get_or(scene, lambda: self._make_carry_room(scene))
+
+    def _make_carry_room(self, scene: Scene) -> bool:
+        x0, x1, y0, y1 = rrt.object_footprint(scene, self.goal, False).extents()
+        disc = Footprint.disc(max(-x0, x1, -y0, y1) + scene.agent.radius)
+        others = [b for o in scene.objects if o.id != self.goal for b in o.world_boxes()]
+        grid = FreeGrid.build(scene, disc, others, self.clearance, cell=PAIR_CELL)
+        body = scene.object(self.goal)
+        s = grid.free_node_near((body.pose.x, body.pose.y), ROOM_SEARCH)
+        t = grid.free_node_near((scene.goal.x, scene.goal.y), ROOM_SEARCH)
+        return s is not None and t is not None and grid.labels[s] == grid.labels[t]
 
     def _undoes(self, scene: Scene, new: Scene) -> bool:
         """Whether ``new`` is, up to ``SAME_PLACE``, a configuration on the way to ``scene``
@@ -405,10 +458,15 @@ class RemovalProblem:
         lab = grid.labels[s]
         t = grid.free_node_near(tgt, 1)
         if t is None or grid.labels[t] != lab:
+            # The reachable point nearest to the target, off the task route when one of the
+            # nearest few is (the LOG offers only green cells; a soft end must not undo that).
             ii, jj = np.nonzero(grid.labels == lab)
             pts = grid.point(ii, jj)
-            k = int(np.argmin(np.hypot(*(pts - tgt).T)))
-            t = (int(ii[k]), int(jj[k]))
+            near = np.argsort(np.hypot(*(pts - tgt).T), kind="stable")[:SOFT_END_CANDIDATES]
+            if self.blue is not None:
+                green = near[~self.blue.mask(pts[near])]
+                near = green if len(green) else near
+            t = (int(ii[near[0]]), int(jj[near[0]]))
         end = grid.point(*t)[0]
         if float(np.hypot(*(end - o))) < MIN_MOVE:
             return None
@@ -488,7 +546,7 @@ class _Search(forest.ForestSearch):
         self.problem = problem
 
     def expand(self, node: forest.Node):
-        self.problem.tree = node.tree.index
+        self.problem.tree, self.problem.blue = node.tree.index, node.tree.blue
         before = len(self.nodes)
         result = super().expand(node)
         if len(self.nodes) == before:
