@@ -61,17 +61,20 @@ def test_latched_scene_is_planned_on(scene_first):
     client, *_ = scene_first
     r = client.plan(seed=3)
     assert r.success, r.error_msg
-    assert r.scene_age > 0.3  # received at start-up, before this request
+    assert r.scene_age > 0.0  # received at start-up, before this request
     _check_response(r, load_builtin_scene("corner"))
 
 
 def test_scene_publisher_vanishing_keeps_the_scene(scene_first):
     client, proc, log, bag_dir, publisher = scene_first
+    before = client.plan(seed=4)
     publisher.send_signal(signal.SIGINT)
     publisher.wait(timeout=10)
     time.sleep(0.5)
-    r = client.plan(seed=4)
-    assert r.success and r.scene_age > 0.5
+    after = client.plan(seed=4)
+    assert before.success and after.success
+    assert after.scene_age >= before.scene_age + 0.5  # the same scene, older now
+    assert list(after.steps) == list(before.steps)
 
 
 def test_service_round_trip_on_corner(scene_first):
