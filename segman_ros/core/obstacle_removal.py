@@ -9,7 +9,8 @@ returns the winning node's relocations as executed pick-and-places:
   usable contact of the goal object. OBJECT_BLOCKED: the goal object treated as the agent (the
   agent removed, the object inflated to the agent's size when smaller, as phase I does) from where
   it is to the goal, and the agent still able to reach the object (otherwise the relocations would
-  only trade one blockage for the other).
+  only trade one blockage for the other). The returned path is the whole task route (pick path,
+  then the object's path when it exists), so the LOG's blue cells cover both.
 * ``reachable(scene, object_id)``: some contact of the object that is clear of everything else is
   connected to the agent.
 * ``relocate(scene, object_id, target, rng)``: a real pick-and-place. A contact on the object's
@@ -17,9 +18,10 @@ returns the winning node's relocations as executed pick-and-places:
   by phase I's segment optimizer with the grasp offset fixed and ``positionDiff`` SOFT
   (``options.position_weight``): the object may end near a LOG placement that cannot be reached
   exactly. Its warm start is the straight line when the rigid agent+object pair clears it, else a
-  path of that pair on a grid (to the target, or to the reachable point nearest to it). The
-  object must end collision free, inside the bounds, and at least ``MIN_MOVE`` from where it was.
-  A composite body (Lock's obj1) is one footprint of all its boxes and moves as one rigid body.
+  path of that pair on a grid (to the target, or to the reachable point nearest to it and off the
+  task route). The object must end collision free, inside the bounds, at least ``MIN_MOVE`` from
+  where it was, and not where it alone would cut the goal object's carry route. A composite body
+  (Lock's obj1) is one footprint of all its boxes and moves as one rigid body.
 
 The path and reachability questions are answered on free-space grids (``freegrid``) rather than
 by a Bi-RRT: a failed Bi-RRT costs its whole time limit, and the search asks hundreds of them. A
@@ -186,7 +188,6 @@ class RemovalProblem:
         self._parent: dict[Scene, Scene] = {}   # configuration -> the one it was made from
         self.tree = -1   # index of the tree being expanded and its LOG blue region (set by _Search)
         self.blue = None
-        self.calls = collections.Counter()
 
     # ------------------------------------------------------------------ sweep of the blocked path
     @property
@@ -256,7 +257,6 @@ class RemovalProblem:
 
     # ------------------------------------------------------------------ the callables
     def reachable(self, scene: Scene, object_id: str) -> bool:
-        self.calls["reachable"] += 1
         self.ctx.check()
         return len(self.contacts(scene, object_id).deltas) > 0
 
@@ -269,7 +269,6 @@ class RemovalProblem:
         take next (on PCG 1 Hard, obj1 left in the middle corridor forced the goal object round
         the outside in many short segments).
         """
-        self.calls["path_exists"] += 1
         self.ctx.check()
         if self.kind == AGENT_BLOCKED:
             pick = self._pick_path(scene)
@@ -318,7 +317,6 @@ class RemovalProblem:
         return np.vstack([o, grid.shortcut(found[0]), g])
 
     def relocate(self, scene: Scene, object_id: str, target, rng: np.random.Generator):
-        self.calls["relocate"] += 1
         self.ctx.check()
         c = self.contacts(scene, object_id)
         if not len(c.deltas):
