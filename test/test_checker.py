@@ -149,3 +149,29 @@ def test_exact_touch_is_not_a_penetration():
     plan = Plan("touch", 0, times, agent, carried, offsets, [], Statistics(), 0, goal_object="obj")
     report = check_plan(scene, plan)
     assert report.ok, report.summary()
+
+
+def test_exactly_touching_sphere_and_box_does_not_abort():
+    # This pair made fcl's signed distance throw an uncaught C++ error (the whole process died
+    # while checking a PCG 1 Hard plan); the checker must measure it as contact, not abort.
+    import subprocess
+    import sys
+    code = """
+import numpy as np
+from segman_ros.core import checker
+from segman_ros.core.plan import Plan, Statistics
+from segman_ros.core.scene import scene_from_dict
+ax, ay = -0.55140027929131352202, 1.2809474335583144189
+scene = scene_from_dict({"bounds": {"x_min": -2, "x_max": 2, "y_min": -2, "y_max": 2},
+    "agent": {"x": ax, "y": ay, "radius": 0.15}, "goal_object": "obj",
+    "goal": {"x": 1.5, "y": -1.5, "size": [0.2, 0.2]}, "walls": [],
+    "objects": [{"id": "obj", "x": -0.41733883983614949997, "y": 1.527028980451585527, "size": [0.2, 0.2]}]})
+plan = Plan("touch", 0, np.array([0.0, 1.0]), np.array([[ax, ay], [ax, ay]]), ["", ""], np.zeros((2, 2)),
+            [], Statistics(), 0)
+report = checker.check_plan(scene, plan)
+print(sorted({v.kind for v in report.violations}))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr[-2000:]
+    kinds = out.stdout.strip()
+    assert "penetration" not in kinds and "goal" in kinds  # contact is fine; the goal is not reached

@@ -94,8 +94,9 @@ class _Body:
         return [(self.pos[0] + ox, self.pos[1] + oy, yaw, sx, sy) for ox, oy, yaw, sx, sy in self.shapes]
 
 
-# Exact planar formulas, used only to confirm a penetration fcl reports: its signed distance is
-# unreliable at exact contact (a sphere touching a box face was reported 0.51 m deep).
+# Exact planar formulas, used wherever fcl reports contact or overlap: fcl's signed distance is
+# unreliable at exact contact (a sphere touching a box face was reported 0.51 m deep) and can
+# abort the process there, so the checker asks fcl for unsigned distances only.
 
 def _disc_box(px: float, py: float, r: float, box) -> float:
     cx, cy, yaw, sx, sy = box
@@ -170,22 +171,26 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
 
     r = scene.agent.radius
     sphere = fcl.CollisionObject(fcl.Sphere(r), fcl.Transform())
-    req = fcl.DistanceRequest(enable_signed_distance=True)
+    # Unsigned distances only: fcl's signed distance (libccd's EPA, whatever solver is asked for)
+    # aborts the whole process on some exactly touching sphere-box pairs ("The origin is outside
+    # of the polytope", an uncaught std::logic_error). Contact and overlap (fcl says 0 or -1) are
+    # measured by this module's own exact planar formulas instead.
+    req = fcl.DistanceRequest(enable_signed_distance=False)
     walls = [_Body(w.id, _local_boxes(w), (w.pose.x, w.pose.y), Z_WALL) for w in scene.walls]
     objects = {o.id: _Body(o.id, _local_boxes(o), (o.pose.x, o.pose.y), Z_OBJECT) for o in scene.objects}
     b = scene.bounds
 
     def dist(a_obj, body: _Body) -> float:
         d = min(fcl.distance(a_obj, part, req, fcl.DistanceResult()) for part, _ in body.parts)
-        if d < -tol:
+        if d <= tol:
             t = a_obj.getTranslation()
-            d = max(d, min(_disc_box(t[0], t[1], r, box) for box in body.world_shapes()))
+            d = min(_disc_box(t[0], t[1], r, box) for box in body.world_shapes())
         return d
 
     def body_dist(x: _Body, y: _Body) -> float:
         d = min(fcl.distance(p, q, req, fcl.DistanceResult()) for p, _ in x.parts for q, _ in y.parts)
-        if d < -tol:
-            d = max(d, min(_box_box(a, c) for a in x.world_shapes() for c in y.world_shapes()))
+        if d <= tol:
+            d = min(_box_box(a, c) for a in x.world_shapes() for c in y.world_shapes())
         return d
 
     def inside_bounds(pts: np.ndarray) -> bool:
