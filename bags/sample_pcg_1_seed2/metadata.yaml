@@ -2,11 +2,11 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   relative_file_paths:
-  - plan_0002_20261213_185720_907688016_0.mcap
+  - plan_0002_20261213_195515_975258058_0.mcap
   duration:
     nanoseconds: 4
   starting_time:
-    nanoseconds_since_epoch: 1797188240907441389
+    nanoseconds_since_epoch: 1797191715975075847
   message_count: 5
   topics_with_message_count:
   - topic_metadata:
@@ -62,9 +62,9 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   files:
-  - path: plan_0002_20261213_185720_907688016_0.mcap
+  - path: plan_0002_20261213_195515_975258058_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797188240907441389
+      nanoseconds_since_epoch: 1797191715975075847
     duration:
       nanoseconds: 4
     message_count: 5
@@ -73,17 +73,17 @@ rosbag2_bagfile_information:
     request_id: '2'
     seed: '2'
     parameters: '{"seed": 0, "time_limit": 60.0, "max_outer_iterations": 20, "subgoal_threshold":
-      3, "subgoal_attempts": 3, "pick_attempts": 10, "rrt_step_sizes": [0.03, 0.02,
-      0.01], "rrt_step_divisors": [1.0, 2.0, 6.0], "rrt_time_limit": 2.0, "rrt_clearance":
+      3, "subgoal_attempts": 3, "pick_attempts": 10, "rrt_step_sizes": [0.1, 0.05,
+      0.03], "rrt_step_divisors": [1.0, 2.0, 6.0], "rrt_time_limit": 1.0, "rrt_clearance":
       0.002, "path_resolution": 0.05, "prescreen_depth": 0.05, "resample_factor":
-      2, "optimizer_step_length": 0.05, "optimizer_max_steps": 60, "optimizer_max_iterations":
-      200, "optimizer_tolerance": 1e-06, "collision_margin": 0.005, "position_weight":
+      2, "optimizer_step_length": 0.1, "optimizer_max_steps": 60, "optimizer_max_iterations":
+      200, "optimizer_tolerance": 1e-06, "collision_margin": 0.002, "position_weight":
       10.0, "subsets_per_batch": 2, "depth_threshold": 3, "max_subset_size": 4, "cluster_margin":
       0.5, "dtw_threshold": 0.25, "alpha": 0.3, "gamma": 0.8, "max_expansions": 50,
       "children_kept": 3, "log_window": 3.0, "log_cell": 0.1, "placement_samples":
-      8, "reference_node_score": false, "check_resolution": 0.005, "check_tolerance":
+      8, "reference_node_score": true, "check_resolution": 0.005, "check_tolerance":
       0.001}'
     node_parameters: '{"joint_names": ["agent_x", "agent_y"], "max_velocity": 0.5,
-      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_1f6ye60h/bags",
+      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_93w1qnv8/bags",
       "queue_size": 0, "worker_start_timeout": 20.0}'
   ros_distro: jazzy
