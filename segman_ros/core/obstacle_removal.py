@@ -34,10 +34,11 @@ Node score: the forest implements the paper's eq. 2 and the authors' code's vari
 node by its own visit count only, so a tree that keeps producing fresh children (V = 1) outranks
 the roots of every other tree forever: on Wall Hard the {obj3, obj4} tree kept moving obj3 about
 for all 50 expansions and {obj1, obj2} (the subset that works) was never expanded; on Lock
-the {obj1, obj2, obj3} tree was never reached. The authors' per-tree weight, multiplied by gamma
+the {obj1, obj2, obj3} tree, once planted, was never expanded. The authors' per-tree weight, multiplied by gamma
 at each expansion of the tree, hands the turn to the other trees. Measured with
-``benchmarks/obstacle_tasks.py --runs 3`` (seeds 0-2): eq. 2 solved Wall Hard 0/3 and Lock 0/3,
-the reference variant 3/3 and 3/3, with the same times and counts on the other five tasks.
+``benchmarks/obstacle_tasks.py --runs 5`` (seeds 0-4): eq. 2 solved Wall Hard 0/5 and Lock 0/5,
+the reference variant 5/5 and 5/5 (10/10 each with ``segman bench --runs 10``), with the same
+times and counts on the other five tasks.
 
 Where this follows the authors' code rather than the paper: the node score (above); the
 termination test is only the blocked path of the kind phase I reported (plus the agent's reach
