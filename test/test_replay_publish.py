@@ -1,6 +1,5 @@
 """`segman replay BAG --publish` republishes a recorded bag into a live graph with its timing."""
 import subprocess
-import sys
 import time
 
 import pytest
