@@ -215,7 +215,6 @@ def c_space_rects(footprint: Footprint, obstacles) -> tuple[np.ndarray, np.ndarr
     rects, radii = [], []
     for ob in obstacles:
         cx, cy, yaw, sx, sy = ob
-        c, s = math.cos(yaw), math.sin(yaw)
         for x, y, r in footprint.discs:
             rects.append((cx - x, cy - y, yaw, sx, sy))
             radii.append(r)

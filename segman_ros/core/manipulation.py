@@ -27,13 +27,12 @@ import math
 import os
 import sys
 import time
-from typing import Callable, Optional, Sequence
+from typing import Callable, Optional
 
 import numpy as np
 
 from . import geometry, optimizer, rrt
 from .errors import PlanningCanceled, PlanningTimeout
-from .geometry import ClearanceField, Footprint
 from .options import PlannerOptions
 from .plan import Statistics, TrajectoryBuilder
 from .scene import Pose2D, Scene

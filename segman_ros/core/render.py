@@ -6,7 +6,6 @@ import math
 from pathlib import Path
 from typing import Optional
 
-import numpy as np
 
 from .plan import Plan
 from .scene import Scene
