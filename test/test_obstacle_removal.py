@@ -41,7 +41,7 @@ def test_two_blocks_plan_relocates_an_obstacle_and_passes_the_checker():
     assert plan.statistics.relocations == len(moved)
     # The search's feedback went through the plan's progress callback, counted in the statistics.
     search = [p for p in seen if isinstance(p, obstacle_removal.SearchProgress)]
-    assert search and {p.phase for p in search} == {"obstacle removal"}
+    assert search and {p.phase for p in search} == {"obstacle_removal"}
     assert [p.nodes_expanded for p in search] == sorted(p.nodes_expanded for p in search)
     assert plan.statistics.search_nodes_expanded == search[-1].nodes_expanded >= 1
     assert all(math.isfinite(p.best_score) and p.search_elapsed >= 0.0 for p in search)
@@ -72,7 +72,7 @@ def test_hook_with_nothing_relocatable_reports_why():
     ctx = Context(PlannerOptions(), 0, 30.0)
     with pytest.raises(NoSolutionError) as err:
         obstacle_removal.remove_obstacles(ctx, closed, OBJECT_BLOCKED)
-    assert err.value.phase == "obstacle removal"
+    assert err.value.phase == "obstacle_removal"
     assert "no relocatable obstacle" in err.value.message
     # Through the planner the request fails before any search, naming phase I's blockage.
     with pytest.raises(NoSolutionError) as err:

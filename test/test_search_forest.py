@@ -170,7 +170,7 @@ def test_expansion_limit_is_no_solution_and_progress_is_reported():
         forward_search(blocked_world(), TwoRoutes(), lambda *a: None, not_c, opts,
                        np.random.default_rng(0), progress=lambda **kw: calls.append(kw))
     assert [c["nodes_expanded"] for c in calls] == [1, 2, 3, 4, 5]
-    assert {c["phase"] for c in calls} == {"obstacle removal"}
+    assert {c["phase"] for c in calls} == {"obstacle_removal"}
     assert all(c["best_score"] > 0 for c in calls)
     elapsed = [c["elapsed"] for c in calls]
     assert elapsed == sorted(elapsed)
@@ -199,7 +199,7 @@ def test_cancel_stops_the_search_within_a_second():
     finally:
         timer.cancel()
     assert time.monotonic() - stamp["t"] < 1.0
-    assert info.value.phase == "obstacle removal"
+    assert info.value.phase == "obstacle_removal"
 
 
 def test_deadline_stops_the_search_within_a_second():

@@ -49,7 +49,7 @@ or returning to a configuration on the way to the current one, are dropped; a no
 expansion produced no child is not selected again.
 
 Feedback: after every expansion ``ctx.progress`` receives a ``SearchProgress`` (phase
-"obstacle removal", nodes expanded, best score, elapsed) and ``ctx.stats.search_nodes_expanded``
+"obstacle_removal", nodes expanded, best score, elapsed) and ``ctx.stats.search_nodes_expanded``
 is kept current. Cancellation and the deadline are polled before every callable and inside
 every Bi-RRT retry loop (each call capped at ``APPROACH_RRT_LIMIT``).
 """

@@ -42,7 +42,7 @@ from .clustering import ScoredSubset, cluster_subsets, obstacle_region
 from .occupancy import BlueRegion, ConfigurationScorer, sample_placements
 from .subsets import SubsetGenerator, SurvivingSubset
 
-PHASE = "obstacle removal"
+PHASE = "obstacle_removal"  # the planner's phase name (ctx.enter), so feedback shows one name
 
 
 # ----------------------------------------------------------------------------- scores
