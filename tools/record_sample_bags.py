@@ -25,6 +25,7 @@ SAMPLES = {
     "sample_pcg_1_seed2": dict(scene_name="pcg_1", seed=2),
     "sample_wall_easy_override": dict(scene_name="wall_easy", seed=1,
                                       overrides=[KeyValue(key="subgoal_threshold", value="2")]),
+    "sample_two_blocks_seed0": dict(scene_name="two_blocks", seed=0),  # obstacle relocations
     "sample_unknown_object": dict(scene_name="corner", goal_object_id="ghost"),
 }
 

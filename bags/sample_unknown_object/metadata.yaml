@@ -2,11 +2,11 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   relative_file_paths:
-  - plan_0004_20261213_195516_447602580_0.mcap
+  - plan_0005_20261213_195900_604626818_0.mcap
   duration:
     nanoseconds: 2
   starting_time:
-    nanoseconds_since_epoch: 1797191716447424975
+    nanoseconds_since_epoch: 1797191940604541721
   message_count: 3
   topics_with_message_count:
   - topic_metadata:
@@ -48,18 +48,18 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   files:
-  - path: plan_0004_20261213_195516_447602580_0.mcap
+  - path: plan_0005_20261213_195900_604626818_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797191716447424975
+      nanoseconds_since_epoch: 1797191940604541721
     duration:
       nanoseconds: 2
     message_count: 3
   custom_data:
     segman_version: 0.1.0
-    request_id: '4'
+    request_id: '5'
     seed: '-1'
     parameters: '{}'
     node_parameters: '{"joint_names": ["agent_x", "agent_y"], "max_velocity": 0.5,
-      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_93w1qnv8/bags",
+      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_524pe2y3/bags",
       "queue_size": 0, "worker_start_timeout": 20.0}'
   ros_distro: jazzy
