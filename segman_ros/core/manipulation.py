@@ -45,7 +45,9 @@ EXHAUSTED = "iteration limit"
 DEBUG = bool(os.environ.get("SEGMAN_DEBUG"))
 CONTACT_SPACING = 0.005   # m between candidate contacts around an object
 BACKOFF_EXTRA = 0.001     # m beyond twice the RRT clearance when backing off a contact
+BACKOFF_TURNS = (0, 30, -30, 60, -60)  # degrees from the object's normal tried when backing off
 RUN_SHARE = 0.25          # contacts' clear runs are compared in buckets of this share of the longest
+RUN_FINE = 60             # points of the path ahead (CONTACT_SPACING apart) checked one by one
 CENTRE_CAP = 0.15         # m: clearance beyond which the object path is not pushed further
 REACH_STEP = 0.12         # m: least RRT range of the agent's approach paths
 ESCAPE_TRIES = 4          # targets tried when an outer iteration ends stuck
@@ -440,8 +442,8 @@ class PhaseOne:
         head = [start]
         if not checker(*start):
             # Touching the object (after a release): back off along its normal first.
-            out = start + backoff * _normal_away(scene, _nearest_object(scene, start), start)
-            if not checker(*out):
+            out = self._back_off(scene, checker, start)
+            if out is None:
                 return None
             head.append(out)
         if not checker(*pre):
@@ -496,12 +498,23 @@ class PhaseOne:
         pts = (wp[None, :, :] - cands[:, None, :]).reshape(-1, 2)
         score = field.clearance_batch(pts).reshape(len(cands), len(wp)).min(axis=1)
         run = np.zeros(len(cands))
+        bucket = 1.0
         if ahead is not None and len(ahead) > 1:
             stride = max(1, len(ahead) // 60)
             wa = ahead[::stride]
             clr = field.clearance_batch((wa[None, :, :] - cands[:, None, :]).reshape(-1, 2))
             blocked = clr.reshape(len(cands), len(wa)) < margin
             run = np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(wa)) * stride
+            bucket = max(1, int(RUN_SHARE * run.max()))
+            # In a tight spot (every carry blocked within RUN_FINE points CONTACT_SPACING apart,
+            # e.g. a turn into a gap) every few millimetres are one re-grasp less: compare the
+            # runs finely there, as lengths.
+            dense = geometry.densify(ahead, CONTACT_SPACING)[:RUN_FINE]
+            clr = field.clearance_batch((dense[None, :, :] - cands[:, None, :]).reshape(-1, 2))
+            blocked = clr.reshape(len(cands), len(dense)) < margin
+            if blocked.any(axis=1).all():
+                run = blocked.argmax(axis=1) * CONTACT_SPACING
+                bucket = max(CONTACT_SPACING, RUN_SHARE * run.max())
         reach = np.hypot(*((o - cands) - start).T)
         # Pushing (agent behind the object) before pulling: an agent ahead of the object in a
         # corridor ends up trapped beyond it.
@@ -511,7 +524,6 @@ class PhaseOne:
         behind = np.round((cands / np.hypot(*cands.T)[:, None]) @ d * 2) / 2  # push, side, pull
         # Runs within about a quarter of the longest count as equal (in open space a few waypoints
         # more do not matter; in a tight turn every waypoint is one re-grasp less).
-        bucket = max(1, int(RUN_SHARE * run.max()))
         order = np.lexsort((reach, -np.round(score, 3), -(run // bucket), -behind))
         return cands[order], score[order]
 
@@ -522,7 +534,9 @@ class PhaseOne:
             scene, o, start = self._state(o, start)
             checker = self._agent_checker(scene)
             if not checker(*start):
-                start = start + self._backoff() * _normal_away(scene, _nearest_object(scene, start), start)
+                out = self._back_off(scene, checker, start)
+                start = out if out is not None else start + self._backoff() * _normal_away(
+                    scene, _nearest_object(scene, start), start)
             self._reach_map = rrt.ReachMap(checker, scene, start)
             self._reach_key = key
         contacts = o - deltas
@@ -532,6 +546,18 @@ class PhaseOne:
 
     def _backoff(self) -> float:
         return 2 * self.opts.rrt_clearance + BACKOFF_EXTRA
+
+    def _back_off(self, scene: Scene, checker, start: np.ndarray) -> Optional[np.ndarray]:
+        """A free point ``_backoff()`` from ``start`` (the agent touching an object after a
+        release) away from the object: along its normal, else turned from it by up to 60 degrees
+        (the agent may also be close to a wall), else None."""
+        n = _normal_away(scene, _nearest_object(scene, start), start)
+        for deg in BACKOFF_TURNS:
+            c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+            out = start + self._backoff() * np.array([c * n[0] - s * n[1], s * n[0] + c * n[1]])
+            if checker(*out):
+                return out
+        return None
 
     def _plan_pick(self, path: Optional[np.ndarray]) -> bool:
         ctx, opts = self.ctx, self.opts
@@ -617,7 +643,9 @@ class PhaseOne:
                 continue
             if not prefix_done:
                 prefix_done = True
-                fine = seg
+                # A one-waypoint step (Alg. 1 at its smallest, e.g. in a tight turn) is densified so
+                # that the carry before the re-grasp goes as far as the current grasp allows.
+                fine = geometry.densify(seg, CONTACT_SPACING) if len(seg) == 2 else seg
                 prefix, (q, o1, start, cands, score) = self._regrasp_start(opt, fine, path[p_i + 1:], held, a0)
             if kind == "regrasp":
                 if len(cands) == 0 or score[0] < -opts.prescreen_depth:
