@@ -205,6 +205,13 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
             seg_reported.add((kind, i))
             add(kind, i, message)
 
+    def overlap(d: float, i: int, what: str) -> None:
+        """Record a signed distance ``d`` between ``what`` (a pair): report it past the tolerance."""
+        if d < -tol:
+            once("penetration", i, f"{what} penetrate by {-d * 1000:.2f} mm")
+        if d < 0.0:
+            report.max_penetration = max(report.max_penetration, -d)
+
     for i in range(n - 1):
         a0, a1 = agent[i], agent[i + 1]
         c0, c1 = carried[i], carried[i + 1]
@@ -242,11 +249,7 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
                 once("bounds", i, f"the agent leaves the bounds at {tuple(np.round(p, 4))}")
             for w in walls:
                 if math.hypot(*(p - w.pos)) - w.radius - r <= tol:
-                    d = dist(sphere, w)
-                    if d < -tol:
-                        once("penetration", i, f"agent and wall '{w.id}' penetrate by {-d * 1000:.2f} mm")
-                    if d < 0.0:
-                        report.max_penetration = max(report.max_penetration, -d)
+                    overlap(dist(sphere, w), i, f"agent and wall '{w.id}'")
             if moving:
                 objects[moving].place(p + offsets[i])
             for oid, body in objects.items():
@@ -255,34 +258,20 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
                         once("contact", i, f"the agent lets go of '{oid}' while carrying it")
                     continue
                 d = dist(sphere, body)
-                if oid == moving:
-                    if d > tol:
-                        once("contact", i, f"the agent is {d * 1000:.2f} mm away from '{oid}' while carrying it")
-                    if d < -tol:
-                        once("penetration", i, f"agent and carried '{oid}' penetrate by {-d * 1000:.2f} mm")
-                elif d < -tol:
-                    once("penetration", i, f"agent and '{oid}' penetrate by {-d * 1000:.2f} mm")
-                if d < 0.0:
-                    report.max_penetration = max(report.max_penetration, -d)
+                if oid == moving and d > tol:
+                    once("contact", i, f"the agent is {d * 1000:.2f} mm away from '{oid}' while carrying it")
+                overlap(d, i, f"agent and {'carried ' if oid == moving else ''}'{oid}'")
             if moving:
                 mb = objects[moving]
                 if not inside_bounds(mb.corners()):
                     once("bounds", i, f"'{moving}' leaves the bounds")
                 for w in walls:
                     if math.hypot(*(mb.pos - w.pos)) - w.radius - mb.radius <= tol:
-                        d = body_dist(mb, w)
-                        if d < -tol:
-                            once("penetration", i, f"'{moving}' and wall '{w.id}' penetrate by {-d * 1000:.2f} mm")
-                        if d < 0.0:
-                            report.max_penetration = max(report.max_penetration, -d)
+                        overlap(body_dist(mb, w), i, f"'{moving}' and wall '{w.id}'")
                 for oid, body in objects.items():
                     if oid == moving or math.hypot(*(mb.pos - body.pos)) - body.radius - mb.radius > tol:
                         continue
-                    d = body_dist(mb, body)
-                    if d < -tol:
-                        once("penetration", i, f"'{moving}' and '{oid}' penetrate by {-d * 1000:.2f} mm")
-                    if d < 0.0:
-                        report.max_penetration = max(report.max_penetration, -d)
+                    overlap(body_dist(mb, body), i, f"'{moving}' and '{oid}'")
     # Objects where they were left.
     for oid, body in objects.items():
         if not inside_bounds(body.corners()):
