@@ -205,3 +205,22 @@ def test_same_seed_same_plan():
     a = planner.plan(scene, seed=11).to_dict(timing=False)
     b = planner.plan(scene, seed=11).to_dict(timing=False)
     assert a == b
+
+
+def test_straight_means_forward_along_one_line():
+    assert manipulation._straight(np.array([[0.0, 0.0], [0.5, 0.5], [1.0, 1.0]]))
+    assert not manipulation._straight(np.array([[0.0, 0.0], [0.5, 0.6], [1.0, 1.0]]))
+    assert not manipulation._straight(np.array([[0.0, 0.0], [1.0, 1.0], [0.5, 0.5], [1.0, 1.0]]))
+    assert not manipulation._straight(np.array([[0.3, 0.3], [0.3, 0.3]]))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_maze_hard_within_the_authors_pick_and_place_count(seed):
+    # The turn into the goal room takes a re-grasp every ~3 cm; the authors' code takes 14
+    # pick-and-place actions on this task (shared/notes/segman-reference-behaviour.md).
+    scene = load_builtin_scene("maze_hard")
+    plan = planner.plan(scene, seed=seed)
+    report = check_plan(scene, plan)
+    assert report.ok, report.summary()
+    assert plan.pick_and_place_count <= 14
+    assert plan.statistics.straight_carries > 0

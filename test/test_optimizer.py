@@ -166,3 +166,33 @@ def test_smooth_distance_is_close_and_conservative_outside():
         assert abs(smooth - exact) <= 1.5 * optimizer.EPS
         if exact > 0.01:
             assert smooth <= exact
+
+
+def test_straight_carry_is_exact_and_keeps_every_constraint():
+    opt = _opt()
+    o0, target = np.array([-0.8, 0.0]), np.array([0.6, 0.05])
+    delta = np.array([0.1 + R, 0.0])
+    res = opt.straight_carry(o0, target, delta)
+    assert res is not None and res.success and res.status == optimizer.STRAIGHT
+    assert res.iterations == 0 and np.allclose(res.obj[-1], target, atol=1e-12)
+    # Every point on the straight line, evenly spaced.
+    u = (target - o0) / np.hypot(*(target - o0))
+    rel = res.obj - o0
+    assert np.abs(rel[:, 0] * u[1] - rel[:, 1] * u[0]).max() < 1e-12
+    assert np.ptp(np.hypot(*np.diff(res.obj, axis=0).T)) < 1e-9
+    assert res.min_clearance >= OPTS.collision_margin
+    _check_solution(opt, res, o0, target)
+
+
+def test_straight_carry_declines_what_comes_within_the_margin():
+    opt = _opt()
+    delta = np.array([0.1 + R, 0.0])
+    o0 = np.array([-0.8, 0.0])
+    # The corridor's inner faces are at y = +-0.25 and the agent (radius 0.15) rides level with
+    # the object: ending at y = 0.1 it touches the wall, at 0.098 it is exactly the margin off
+    # (which the bound between checks cannot confirm), at 0.095 5 mm off.
+    assert opt.straight_carry(o0, np.array([0.5, 0.1]), delta) is None
+    assert opt.straight_carry(o0, np.array([0.5, 0.098]), delta) is None
+    assert opt.straight_carry(o0, np.array([0.5, 0.095]), delta) is not None
+    # A grasp offset that does not touch the object is no grasp.
+    assert opt.straight_carry(o0, np.array([0.5, 0.0]), delta * 1.1) is None

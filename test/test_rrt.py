@@ -110,3 +110,27 @@ def test_centred_path_gains_clearance_and_stays_valid():
     after = checker.all.clearance_batch(geometry.densify(centred, 0.005))
     assert after.min() >= OPTS.rrt_clearance * 0.5
     assert np.median(after) > np.median(before)
+
+
+def test_a_finer_reach_map_finds_a_passage_the_coarse_one_misses():
+    # The agent's centre fits the gap within a 6 mm band (x = 0.002 .. 0.008 m beyond the
+    # clearance): between two columns of the 1 cm grid, but around one of the 5 mm grid.
+    r, clearance = 0.1, OPTS.rrt_clearance
+    band = 0.006
+    wall_w = 0.05
+    half = r + clearance + band / 2
+    scene = scene_from_dict({
+        "name": "slit", "bounds": {"x_min": -1, "x_max": 1, "y_min": -1, "y_max": 1},
+        "agent": {"x": 0.005, "y": -0.6, "radius": r},
+        "goal_object": "obj", "goal": {"x": 0.7, "y": -0.6, "size": [0.1, 0.1]},
+        "walls": [{"id": "left", "x": 0.005 - half - 0.5, "y": 0.0, "size": [1.0, wall_w]},
+                  {"id": "right", "x": 0.005 + half + 0.5, "y": 0.0, "size": [1.0, wall_w]}],
+        "objects": [{"id": "obj", "x": 0.7, "y": -0.6, "size": [0.1, 0.1]}],
+    })
+    checker = rrt.scene_checker(scene, None, [], clearance)
+    start, beyond = (0.005, -0.6), (0.005, 0.6)
+    assert not rrt.ReachMap(checker, scene, start).reachable([beyond])[0]
+    assert rrt.ReachMap(checker, scene, start, cell=0.005).reachable([beyond])[0]
+    # A window keeps only its own nodes: what lies outside it is not reached through it.
+    local = rrt.ReachMap(checker, scene, start, cell=0.005, window=(-0.3, 0.3, -0.9, 0.3))
+    assert local.reachable([(0.005, 0.25)])[0] and not local.reachable([beyond])[0]

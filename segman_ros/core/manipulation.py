@@ -44,9 +44,13 @@ EXHAUSTED = "iteration limit"
 
 DEBUG = bool(os.environ.get("SEGMAN_DEBUG"))
 CONTACT_SPACING = 0.005   # m between candidate contacts around an object
+FINE_SPACING = 0.001      # m between contacts, and between path points, where every millimetre counts
 BACKOFF_EXTRA = 0.001     # m beyond twice the RRT clearance when backing off a contact
 BACKOFF_TURNS = (0, 30, -30, 60, -60)  # degrees from the object's normal tried when backing off
 RUN_SHARE = 0.25          # contacts' clear runs are compared in buckets of this share of the longest
+REACH_FINE = 0.005        # m: cell of the finer reachability grid
+REACH_MARGIN = 0.3        # m it reaches beyond the object and the agent
+REFINE_STEP = 0.005       # m: runs ending in the same waypoint are compared to this
 RUN_FINE = 60             # points of the path ahead (CONTACT_SPACING apart) checked one by one
 CENTRE_CAP = 0.15         # m: clearance beyond which the object path is not pushed further
 REACH_STEP = 0.12         # m: least RRT range of the agent's approach paths
@@ -112,6 +116,9 @@ class Context:
         return _StatsAdapter(self.stats)
 
     def record_opt(self, res: optimizer.OptResult) -> None:
+        if res.status == optimizer.STRAIGHT:
+            self.stats.straight_carries += 1
+            return
         self.stats.optimizer_calls += 1
         self.stats.optimizer_iterations += res.iterations
         self.stats.optimizer_seconds += res.seconds
@@ -230,6 +237,20 @@ def _normals_away(scene: Scene, object_id: str, points) -> np.ndarray:
     return np.where(n > 0, g / np.where(n > 0, n, 1.0), [1.0, 0.0])
 
 
+def _straight(points: np.ndarray, tol: float = 1e-7) -> bool:
+    """Whether ``points`` run forward along the straight line from the first to the last."""
+    p = np.asarray(points, dtype=float)
+    d = p[-1] - p[0]
+    n = float(np.hypot(*d))
+    if len(p) < 2 or n == 0.0:
+        return False
+    u = d / n
+    rel = p - p[0]
+    off = np.abs(rel[:, 0] * u[1] - rel[:, 1] * u[0])
+    along = rel @ u
+    return bool(off.max() <= tol and np.all(np.diff(along) >= -tol))
+
+
 def _nearest_object(scene: Scene, point) -> str:
     """The movable object nearest to ``point``: the one a released agent touches (after obstacle
     removal that need not be the goal object)."""
@@ -267,8 +288,9 @@ class PhaseOne:
         self.scene = scene
         self.pending = None
         self._ring = contact_ring(scene, oid)
+        self._ring_fine = None
         self._reach_key = None
-        self._reach_map = None
+        self._reach_maps = None
         while ctx.stats.outer_iterations < opts.max_outer_iterations:
             ctx.check()
             ctx.stats.outer_iterations += 1
@@ -499,6 +521,8 @@ class PhaseOne:
         score = field.clearance_batch(pts).reshape(len(cands), len(wp)).min(axis=1)
         run = np.zeros(len(cands))
         bucket = 1.0
+        fine_key = np.zeros(len(cands))
+        tight = False
         if ahead is not None and len(ahead) > 1:
             stride = max(1, len(ahead) // 60)
             wa = ahead[::stride]
@@ -513,8 +537,16 @@ class PhaseOne:
             clr = field.clearance_batch((dense[None, :, :] - cands[:, None, :]).reshape(-1, 2))
             blocked = clr.reshape(len(cands), len(dense)) < margin
             if blocked.any(axis=1).all():
+                tight = True
                 run = blocked.argmax(axis=1) * CONTACT_SPACING
                 bucket = max(CONTACT_SPACING, RUN_SHARE * run.max())
+            else:
+                top = run // bucket == (run // bucket).max()
+                ends = top & (run < len(ahead) - 1)
+                if ends.sum() > 1:
+                    further = self._refined_runs(field, cands[ends], ahead, run[ends], stride, margin)
+                    fine_key = np.zeros(len(cands))
+                    fine_key[ends] = np.floor(further / REFINE_STEP)
         reach = np.hypot(*((o - cands) - start).T)
         # Pushing (agent behind the object) before pulling: an agent ahead of the object in a
         # corridor ends up trapped beyond it.
@@ -524,11 +556,58 @@ class PhaseOne:
         behind = np.round((cands / np.hypot(*cands.T)[:, None]) @ d * 2) / 2  # push, side, pull
         # Runs within about a quarter of the longest count as equal (in open space a few waypoints
         # more do not matter; in a tight turn every waypoint is one re-grasp less).
-        order = np.lexsort((reach, -np.round(score, 3), -(run // bucket), -behind))
-        return cands[order], score[order]
+        order = np.lexsort((reach, -np.round(score, 3), -fine_key, -(run // bucket), -behind))
+        cands, score = cands[order], score[order]
+        if tight:
+            best = self._sharpen(field, o, seg, ahead, cands[0], margin, start)
+            if best is not None:
+                cands = np.vstack([best[0][None, :], cands])
+                score = np.concatenate([[best[1]], score])
+        return cands, score
+
+    def _sharpen(self, field, o, seg, ahead, best, margin, start):
+        """In a tight spot the contacts around ``best``, FINE_SPACING apart: the one whose rigid
+        carry goes furthest along ``ahead`` (the ring's spacing alone loses millimetres of each
+        re-grasp's reach), with its score; None when none is usable."""
+        if self._ring_fine is None:
+            self._ring_fine = contact_ring(self.scene, self.scene.goal_object, FINE_SPACING)
+        ring = self._ring_fine
+        near = ring[np.hypot(*(ring - best).T) <= CONTACT_SPACING]
+        near = near[(field.clearance_batch(o - near) >= margin) & (field.clearance_batch(seg[-1] - near) >= margin)]
+        if len(near):
+            # _reach backs off from the contact along the object's normal: that point must be free.
+            contacts = o - near
+            normals = _normals_away(self.scene, self.scene.goal_object, contacts - (o - self._object_pos()))
+            pre = contacts + self._backoff() * normals
+            near = near[field.clearance_batch(pre) >= self.opts.rrt_clearance]
+        if len(near):
+            near = near[self._reachable(near, o, start)]
+        if len(near) == 0:
+            return None
+        dense = geometry.densify(ahead, FINE_SPACING)[:int(RUN_FINE * CONTACT_SPACING / FINE_SPACING)]
+        clr = field.clearance_batch((dense[None, :, :] - near[:, None, :]).reshape(-1, 2))
+        blocked = clr.reshape(len(near), len(dense)) < margin
+        run = np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(dense))
+        i = int(np.argmax(run))
+        wp = seg[::max(1, len(seg) // 40)]
+        return near[i], float(field.clearance_batch(wp - near[i]).min())
+
+    @staticmethod
+    def _refined_runs(field, cands, ahead, run, stride, margin) -> np.ndarray:
+        """How far (m along ``ahead``) each contact's rigid carry stays clear, measured every
+        REFINE_STEP around where the coarse ``run`` (in waypoints) ended."""
+        lo = max(0, int(run.min()) - stride)
+        hi = min(len(ahead) - 1, int(run.max()) + stride)
+        window = geometry.densify(ahead[lo:hi + 1], REFINE_STEP)
+        clr = field.clearance_batch((window[None, :, :] - cands[:, None, :]).reshape(-1, 2))
+        blocked = clr.reshape(len(cands), len(window)) < margin
+        return np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(window)) * REFINE_STEP
 
     def _reachable(self, deltas: np.ndarray, o: np.ndarray, start: np.ndarray) -> np.ndarray:
-        """Whether the agent can get from ``start`` to each contact ``o - delta``."""
+        """Whether the agent can get from ``start`` to each contact ``o - delta``: on the 1 cm
+        grid, then on a REACH_FINE grid for the contacts it rules out (it misses passages a
+        centimetre or two wider than the agent, such as the one that opens under an object
+        pushed up into a gap)."""
         key = (tuple(np.round(o, 9)), tuple(np.round(start, 9)))
         if self._reach_key != key:
             scene, o, start = self._state(o, start)
@@ -537,12 +616,23 @@ class PhaseOne:
                 out = self._back_off(scene, checker, start)
                 start = out if out is not None else start + self._backoff() * _normal_away(
                     scene, _nearest_object(scene, start), start)
-            self._reach_map = rrt.ReachMap(checker, scene, start)
+            # The finer look covers what the agent can do around the object, built when needed.
+            body = scene.object(scene.goal_object)
+            span = body.bounding_radius + 2 * scene.agent.radius + REACH_MARGIN
+            lo, hi = np.minimum(o, start) - span, np.maximum(o, start) + span
+            self._reach_maps = [rrt.ReachMap(checker, scene, start),
+                                (checker, scene, start, REACH_FINE, (lo[0], hi[0], lo[1], hi[1]))]
             self._reach_key = key
         contacts = o - deltas
         normals = _normals_away(self.scene, self.scene.goal_object, contacts - (o - self._object_pos()))
-        out = contacts + (self._backoff() + self._reach_map.grid.cell) * normals
-        return self._reach_map.reachable(out)
+        coarse = self._reach_maps[0]
+        ok = coarse.reachable(contacts + (self._backoff() + coarse.cell) * normals)
+        if not ok.all():
+            if isinstance(self._reach_maps[1], tuple):
+                self._reach_maps[1] = rrt.ReachMap(*self._reach_maps[1])
+            fine = self._reach_maps[1]
+            ok[~ok] = fine.reachable(contacts[~ok] + (self._backoff() + fine.cell) * normals[~ok])
+        return ok
 
     def _backoff(self) -> float:
         return 2 * self.opts.rrt_clearance + BACKOFF_EXTRA
@@ -635,7 +725,7 @@ class PhaseOne:
                 if not self._carry_possible(opt, seg, held, len(seg) - 1):
                     _debug(f"segment {p_prev}->{p_i}: carry skipped (prescreen)")
                     continue
-                res = opt.solve(a0, o, seg, delta_guess=held, fix_delta=True)
+                res = self._rigid_carry(opt, a0, o, seg, held)
                 self._log(p_prev, p_i, path, kind, res)
                 if res.success:
                     self._execute_carry(res)
@@ -645,7 +735,7 @@ class PhaseOne:
                 prefix_done = True
                 # A one-waypoint step (Alg. 1 at its smallest, e.g. in a tight turn) is densified so
                 # that the carry before the re-grasp goes as far as the current grasp allows.
-                fine = geometry.densify(seg, CONTACT_SPACING) if len(seg) == 2 else seg
+                fine = geometry.densify(seg, FINE_SPACING) if len(seg) == 2 else seg
                 prefix, (q, o1, start, cands, score) = self._regrasp_start(opt, fine, path[p_i + 1:], held, a0)
             if kind == "regrasp":
                 if len(cands) == 0 or score[0] < -opts.prescreen_depth:
@@ -660,8 +750,11 @@ class PhaseOne:
                 delta = cands[usable[int(ctx.rng.integers(len(usable)))]]
             rest = fine[q:]
             # The guided contact was chosen for the path ahead: keep it. A random one may slide.
-            res = opt.solve(o1 - delta, o1, rest, delta_guess=delta, free_start=True,
-                            fix_delta=(kind == "regrasp"), pull_point=o1 - delta, pull_weight=1.0)
+            if kind == "regrasp":
+                res = self._rigid_carry(opt, o1 - delta, o1, rest, delta, free_start=True)
+            else:
+                res = opt.solve(o1 - delta, o1, rest, delta_guess=delta, free_start=True,
+                                pull_point=o1 - delta, pull_weight=1.0)
             self._log(p_prev, p_i, path, kind, res)
             if not res.success:
                 continue
@@ -674,6 +767,15 @@ class PhaseOne:
             self._execute_regrasp(res, reach)
             return self._feasible()
         return False
+
+    def _rigid_carry(self, opt, a0, o, seg: np.ndarray, delta, free_start: bool = False) -> optimizer.OptResult:
+        """Carry with the grasp offset fixed along ``seg``: in closed form when ``seg`` is a
+        straight line and clear (then that is the optimum), else by the optimizer."""
+        if _straight(seg):
+            res = opt.straight_carry(o, seg[-1], delta)
+            if res is not None:
+                return res
+        return opt.solve(a0, o, seg, delta_guess=delta, fix_delta=True, free_start=free_start)
 
     def _feasible(self) -> bool:
         self.ctx.stats.feasible_segments += 1
@@ -719,7 +821,7 @@ class PhaseOne:
                 continue
             if q == 0:
                 return None, (q, o1, start, cands, score)
-            res = opt.solve(a0, seg[0], seg[:q + 1], delta_guess=held, fix_delta=True)
+            res = self._rigid_carry(opt, a0, seg[0], seg[:q + 1], held)
             self.ctx.record_opt(res)
             _debug(f"  carry before the re-grasp to {q}/{len(seg) - 1}: {res.status}")
             if res.success:

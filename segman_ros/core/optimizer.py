@@ -57,6 +57,9 @@ AGENT_SLOTS = 4
 OBJECT_SLOTS = 4
 COST_SCALE = 100.0
 HESSIAN = "exact"
+STRAIGHT = "straight carry"  # status of a carry solved in closed form
+STRAIGHT_SPACING = 0.01  # m between the points of a straight carry (re-timed later)
+CHECK_STEP = 0.001       # m between the exact clearance checks of a straight carry
 
 
 def _sabs(z, eps):
@@ -466,6 +469,30 @@ class SegmentOptimizer:
             res.status = f"verification failed: {why}"
         res.seconds = time.perf_counter() - t_start
         return res
+
+    def straight_carry(self, object_start, target, delta) -> Optional[OptResult]:
+        """eq. 1 in closed form for a rigid carry along a straight line: with the grasp offset
+        fixed and the straight motion clear by the margin, no constraint binds and the straight
+        line (zero acceleration between its ends) is the optimum. None when it is not clear;
+        the caller then asks IPOPT. Exact where IPOPT keeps half a step of extra clearance: in a
+        tight turn those millimetres decide how many re-grasps it takes."""
+        t0 = time.perf_counter()
+        o0 = np.asarray(object_start, dtype=float)
+        g = np.asarray(target, dtype=float)
+        d = np.asarray(delta, dtype=float)
+        length = float(np.hypot(*(g - o0)))
+        n = max(1, int(math.ceil(length / STRAIGHT_SPACING)))
+        obj = o0 + np.linspace(0.0, 1.0, n + 1)[:, None] * (g - o0)
+        if abs(self.contact_distance(d)) > 0.5 * self.options.check_tolerance:
+            return None
+        # Clearance is 1-Lipschitz: points CHECK_STEP apart bound it between them to half of that.
+        fine = geometry.densify(obj, CHECK_STEP)
+        clr = min(float(self.agent_field.clearance_batch(fine - d).min()),
+                  float(self.object_field.clearance_batch(fine).min())) - 0.5 * CHECK_STEP
+        if clr < self.options.collision_margin:
+            return None
+        return OptResult(True, STRAIGHT, seconds=time.perf_counter() - t0, agent=obj - d, obj=obj,
+                         grasp_index=0, delta=d.copy(), min_clearance=clr)
 
     def _touch_params(self, delta) -> np.ndarray:
         """Touch the object box nearest to the agent at ``-delta``."""

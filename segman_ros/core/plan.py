@@ -58,6 +58,7 @@ class Statistics:
     optimizer_iterations: int = 0
     optimizer_seconds: float = 0.0
     optimizer_build_seconds: float = 0.0   # building problem structures (once per process)
+    straight_carries: int = 0              # rigid straight carries solved in closed form
     search_nodes_expanded: int = 0
     outer_iterations: int = 0
     feasible_segments: int = 0

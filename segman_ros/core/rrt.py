@@ -133,16 +133,29 @@ class StateChecker:
 class ReachMap:
     """Which points the agent can reach from a start: 4-connected components of the grid nodes
     whose exact clearance is at least the checker's (walls from the cached grid, movable boxes
-    computed here). A cheap filter before asking the Bi-RRT for a path."""
+    computed here). A cheap filter before asking the Bi-RRT for a path. ``cell`` picks another
+    grid than the checker's; ``window`` (x0, x1, y0, y1) keeps only the nodes inside it (paths
+    that leave it are missed: a finer look at a neighbourhood)."""
 
-    def __init__(self, checker: StateChecker, scene: Scene, start):
+    def __init__(self, checker: StateChecker, scene: Scene, start, cell: Optional[float] = None,
+                 window: Optional[tuple[float, float, float, float]] = None):
         from scipy import ndimage
 
-        grid = checker.grid or _walls_grid(scene, checker.footprint, GRID_CELL)
-        self.grid = grid
-        values = grid.array.copy()
+        if cell is not None:
+            grid = _walls_grid(scene, checker.footprint, cell)
+        else:
+            grid = checker.grid or _walls_grid(scene, checker.footprint, GRID_CELL)
+        self.cell = grid.cell
         xs = grid.x0 + np.arange(grid.nx) * grid.cell
         ys = grid.y0 + np.arange(grid.ny) * grid.cell
+        ia, ib, ja, jb = 0, grid.nx, 0, grid.ny
+        if window is not None:
+            ia, ib = np.searchsorted(xs, [window[0], window[1]])
+            ja, jb = np.searchsorted(ys, [window[2], window[3]])
+            ib, jb = max(ib, ia + 1), max(jb, ja + 1)
+        xs, ys = xs[ia:ib], ys[ja:jb]
+        self.x0, self.y0, self.nx, self.ny = float(xs[0]), float(ys[0]), len(xs), len(ys)
+        values = grid.array[ia:ib, ja:jb].copy()
         dyn = checker.dynamic
         for (cx, cy, yaw, sx, sy), r in zip(dyn.rects.tolist(), dyn.radii.tolist()):
             # Only the window the box can affect matters; elsewhere its distance is large.
@@ -160,9 +173,8 @@ class ReachMap:
         self.start_label = self.label_at(start)
 
     def _cell(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        g = self.grid
-        i = np.round((pts[:, 0] - g.x0) / g.cell).astype(int)
-        j = np.round((pts[:, 1] - g.y0) / g.cell).astype(int)
+        i = np.round((pts[:, 0] - self.x0) / self.cell).astype(int)
+        j = np.round((pts[:, 1] - self.y0) / self.cell).astype(int)
         return i, j
 
     def label_at(self, p) -> int:
@@ -172,7 +184,7 @@ class ReachMap:
         for di in range(-2, 3):
             for dj in range(-2, 3):
                 a, b = int(i[0]) + di, int(j[0]) + dj
-                if 0 <= a < self.grid.nx and 0 <= b < self.grid.ny and self.labels[a, b]:
+                if 0 <= a < self.nx and 0 <= b < self.ny and self.labels[a, b]:
                     if di * di + dj * dj < best_d:
                         best, best_d = int(self.labels[a, b]), di * di + dj * dj
         return best
@@ -184,11 +196,12 @@ class ReachMap:
         if self.start_label == 0:
             return out
         i, j = self._cell(pts)
+        inside = (i >= -1) & (i <= self.nx) & (j >= -1) & (j <= self.ny)
         for di in (-1, 0, 1):
             for dj in (-1, 0, 1):
-                a = np.clip(i + di, 0, self.grid.nx - 1)
-                b = np.clip(j + dj, 0, self.grid.ny - 1)
-                out |= self.labels[a, b] == self.start_label
+                a = np.clip(i + di, 0, self.nx - 1)
+                b = np.clip(j + dj, 0, self.ny - 1)
+                out |= inside & (self.labels[a, b] == self.start_label)
         return out
 
 
