@@ -251,6 +251,12 @@ def _straight(points: np.ndarray, tol: float = 1e-7) -> bool:
     return bool(off.max() <= tol and np.all(np.diff(along) >= -tol))
 
 
+def _head(path: np.ndarray, length: float) -> np.ndarray:
+    """The start of the polyline ``path`` up to the first point ``length`` or more along it."""
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    return path[:int(np.searchsorted(s, length)) + 1]
+
+
 def _nearest_object(scene: Scene, point) -> str:
     """The movable object nearest to ``point``: the one a released agent touches (after obstacle
     removal that need not be the goal object)."""
@@ -533,7 +539,7 @@ class PhaseOne:
             # In a tight spot (every carry blocked within RUN_FINE points CONTACT_SPACING apart,
             # e.g. a turn into a gap) every few millimetres are one re-grasp less: compare the
             # runs finely there, as lengths.
-            dense = geometry.densify(ahead, CONTACT_SPACING)[:RUN_FINE]
+            dense = geometry.densify(_head(ahead, RUN_FINE * CONTACT_SPACING), CONTACT_SPACING)[:RUN_FINE]
             clr = field.clearance_batch((dense[None, :, :] - cands[:, None, :]).reshape(-1, 2))
             blocked = clr.reshape(len(cands), len(dense)) < margin
             if blocked.any(axis=1).all():
@@ -584,7 +590,7 @@ class PhaseOne:
             near = near[self._reachable(near, o, start)]
         if len(near) == 0:
             return None
-        dense = geometry.densify(ahead, FINE_SPACING)[:int(RUN_FINE * CONTACT_SPACING / FINE_SPACING)]
+        dense = geometry.densify(_head(ahead, RUN_FINE * CONTACT_SPACING), FINE_SPACING)
         clr = field.clearance_batch((dense[None, :, :] - near[:, None, :]).reshape(-1, 2))
         blocked = clr.reshape(len(near), len(dense)) < margin
         run = np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(dense))
@@ -733,9 +739,9 @@ class PhaseOne:
                 continue
             if not prefix_done:
                 prefix_done = True
-                # A one-waypoint step (Alg. 1 at its smallest, e.g. in a tight turn) is densified so
-                # that the carry before the re-grasp goes as far as the current grasp allows.
-                fine = geometry.densify(seg, FINE_SPACING) if len(seg) == 2 else seg
+                # Densified, so that the carry before the re-grasp goes as far as the current
+                # grasp allows, not only to a waypoint (in a tight turn every millimetre counts).
+                fine = geometry.densify(seg, FINE_SPACING)
                 prefix, (q, o1, start, cands, score) = self._regrasp_start(opt, fine, path[p_i + 1:], held, a0)
             if kind == "regrasp":
                 if len(cands) == 0 or score[0] < -opts.prescreen_depth:
@@ -809,9 +815,9 @@ class PhaseOne:
             clear = opt.agent_field.clearance_batch(seg - held) >= margin
             if clear[0]:
                 top = min(int(np.argmin(clear)) - 1 if not clear.all() else len(seg) - 1, len(seg) - 2)
-                # As far as the grasp goes, a little less, then halves: a few options only (each
-                # costs a reach map).
-                for q in sorted({top, top - 1, top // 2, top // 4}, reverse=True):
+                # As far as the grasp goes (to the millimetre), then halves: a few options only
+                # (each costs a reach map).
+                for q in sorted({top, top // 2, top // 4}, reverse=True):
                     if q >= 1 and self._carry_possible(opt, seg, held, q):
                         options.append((q, seg[q], seg[q] - held))
         for q, o1, start in options + [no_prefix]:
