@@ -311,6 +311,9 @@ class ClearanceField:
         return float(self.clearance_batch(pts).min()) if len(pts) else math.inf
 
 
+GRID_CAP = 0.5  # m: clearance grids store min(clearance, GRID_CAP)
+
+
 class GridClearance:
     """A precomputed clearance grid with an exact fallback, for fast validity checks.
 
@@ -320,7 +323,7 @@ class GridClearance:
     """
 
     def __init__(self, field: ClearanceField, x_min: float, x_max: float, y_min: float,
-                 y_max: float, cell: float):
+                 y_max: float, cell: float, lookup: bool = True):
         self.field = field
         self.cell = float(cell)
         self.x0, self.y0 = float(x_min), float(y_min)
@@ -328,26 +331,40 @@ class GridClearance:
         self.ny = int(math.ceil((y_max - y_min) / cell)) + 1
         xs = self.x0 + np.arange(self.nx) * cell
         ys = self.y0 + np.arange(self.ny) * cell
-        values = np.full((self.nx, self.ny), math.inf)
+        # Values are min(clearance, GRID_CAP): every user asks "at least c?" for c far below the
+        # cap, and each box then only touches the nodes within the cap of it.
+        values = np.full((self.nx, self.ny), GRID_CAP)
         for (cx, cy, yaw, sx, sy), r in zip(field.rects.tolist(), field.radii.tolist()):
             c, s = math.cos(yaw), math.sin(yaw)
-            if abs(s) < 1e-12 or abs(c) < 1e-12:
-                # Axis-aligned: the per-axis terms are 1-D, only their combination is 2-D.
+            axis = abs(s) < 1e-12 or abs(c) < 1e-12
+            if axis:
                 hx, hy = (sx / 2, sy / 2) if abs(s) < 1e-12 else (sy / 2, sx / 2)
-                qx = (np.abs(xs - cx) - hx)[:, None]
-                qy = (np.abs(ys - cy) - hy)[None, :]
+            else:
+                hx = hy = math.hypot(sx, sy) / 2
+            i0, i1 = np.searchsorted(xs, [cx - hx - r - GRID_CAP, cx + hx + r + GRID_CAP])
+            j0, j1 = np.searchsorted(ys, [cy - hy - r - GRID_CAP, cy + hy + r + GRID_CAP])
+            if i1 <= i0 or j1 <= j0:
+                continue
+            bx, by = xs[i0:i1], ys[j0:j1]
+            if axis:
+                # Axis-aligned: the per-axis terms are 1-D, only their combination is 2-D.
+                qx = (np.abs(bx - cx) - hx)[:, None]
+                qy = (np.abs(by - cy) - hy)[None, :]
                 d = np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0)) + np.minimum(np.maximum(qx, qy), 0.0)
             else:
-                gx, gy = np.meshgrid(xs, ys, indexing="ij")
+                gx, gy = np.meshgrid(bx, by, indexing="ij")
                 d = points_boxes_signed_distance(np.column_stack([gx.ravel(), gy.ravel()]),
-                                                 [(cx, cy, yaw, sx, sy)]).reshape(self.nx, self.ny)
-            np.minimum(values, d - r, out=values)
+                                                 [(cx, cy, yaw, sx, sy)]).reshape(len(bx), len(by))
+            block = values[i0:i1, j0:j1]
+            np.minimum(block, d - r, out=block)
         if field.region is not None:
             x0, x1, y0, y1 = field.region
             np.minimum(values, np.minimum(xs - x0, x1 - xs)[:, None], out=values)
             np.minimum(values, np.minimum(ys - y0, y1 - ys)[None, :], out=values)
         self.array = values                     # (nx, ny), for vectorised users
-        self.values = values.ravel().tolist()  # a flat Python list indexes fastest from Python
+        # A flat Python list indexes fastest from Python (lower_bound, is_free); vectorised users
+        # of a one-off grid skip building it.
+        self.values = values.ravel().tolist() if lookup else None
         self.band = self.cell * math.sqrt(0.5) + 1e-12
         self.grid_hits = 0
         self.exact_calls = 0
@@ -367,7 +384,7 @@ class GridClearance:
             v = self.values[i * self.ny + j]
             if v - self.band >= min_clearance:
                 return True
-            if v + self.band < min_clearance:
+            if v + self.band < min_clearance and v < GRID_CAP:  # (a capped value says nothing)
                 return False
         self.exact_calls += 1
         return self.field.clearance(x, y) >= min_clearance
