@@ -119,6 +119,22 @@ def test_grid_decisions_equal_exact_ones():
     assert 0 < grid.exact_calls < len(pts)  # the band is used, but rarely
 
 
+def test_grid_values_are_clearance_capped_and_large_thresholds_stay_exact():
+    boxes = [(0, 0, 0, 1, 0.1), (0.7, 0.5, 0.6, 0.3, 0.3)]
+    bounds = Bounds(-3, 3, -3, 3)
+    field = ClearanceField.build(Footprint.disc(0.18), boxes, bounds)
+    grid = GridClearance(field, -3, 3, -3, 3, 0.02)
+    xs = grid.x0 + np.arange(grid.nx) * grid.cell
+    ys = grid.y0 + np.arange(grid.ny) * grid.cell
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    exact = field.clearance_batch(np.column_stack([gx.ravel(), gy.ravel()])).reshape(gx.shape)
+    assert np.allclose(grid.array, np.minimum(exact, g.GRID_CAP), atol=1e-9)
+    assert (exact > g.GRID_CAP).any()  # the cap is exercised
+    # Far from everything the grid cannot say "no" for a threshold beyond its cap.
+    assert grid.is_free(-2.0, 2.0, 0.7) == (field.clearance(-2.0, 2.0) >= 0.7)
+    assert grid.is_free(-2.0, 2.0, 0.9) == (field.clearance(-2.0, 2.0) >= 0.9)
+
+
 def test_grown_boundary_points_touch():
     boxes = [(0.2, -0.1, 0.3, 0.4, 0.25)]
     pts = g.grown_boundary_points(boxes, 0.17, 0.01)
