@@ -224,3 +224,14 @@ def test_maze_hard_within_the_authors_pick_and_place_count(seed):
     assert report.ok, report.summary()
     assert plan.pick_and_place_count <= 14
     assert plan.statistics.straight_carries > 0
+
+
+def test_densified_segments_keep_their_waypoints():
+    path = np.array([[0.0, 0.0], [0.0503, 0.0], [0.0503, 0.1], [0.2, 0.13]])
+    dense, marks = manipulation._densify_marked(path, 0.001)
+    assert np.array_equal(dense[marks], path)
+    assert np.hypot(*np.diff(dense, axis=0).T).max() <= 0.001 + 1e-12
+    # A stretch from inside the first segment: its start, then the waypoints, then its end.
+    part = manipulation._waypoints_between(dense, marks, 10, 60)
+    assert np.array_equal(part, np.vstack([dense[10], path[1], dense[60]]))
+    assert np.array_equal(manipulation._waypoints_between(dense, marks, 0), path)

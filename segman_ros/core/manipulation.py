@@ -251,6 +251,24 @@ def _straight(points: np.ndarray, tol: float = 1e-7) -> bool:
     return bool(off.max() <= tol and np.all(np.diff(along) >= -tol))
 
 
+def _densify_marked(path: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """``geometry.densify(path, step)`` and which of its points are ``path``'s own."""
+    dense = geometry.densify(path, step)
+    n = [max(1, int(math.ceil(float(np.hypot(*(b - a))) / step))) for a, b in zip(path[:-1], path[1:])]
+    marks = np.zeros(len(dense), dtype=bool)
+    marks[np.concatenate([[0], np.cumsum(n)]).astype(int)] = True
+    return dense, marks
+
+
+def _waypoints_between(dense: np.ndarray, marks: np.ndarray, a: int, b: Optional[int] = None) -> np.ndarray:
+    """``dense[a..b]`` (b: the end) through the original waypoints only: the millimetres decide
+    where a carry ends; the optimizer and the contact scores need only the waypoints."""
+    b = len(dense) - 1 if b is None else b
+    keep = marks[a:b + 1].copy()
+    keep[0] = keep[-1] = True
+    return dense[a:b + 1][keep]
+
+
 def _head(path: np.ndarray, length: float) -> np.ndarray:
     """The start of the polyline ``path`` up to the first point ``length`` or more along it."""
     s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
@@ -741,8 +759,9 @@ class PhaseOne:
                 prefix_done = True
                 # Densified, so that the carry before the re-grasp goes as far as the current
                 # grasp allows, not only to a waypoint (in a tight turn every millimetre counts).
-                fine = geometry.densify(seg, FINE_SPACING)
-                prefix, (q, o1, start, cands, score) = self._regrasp_start(opt, fine, path[p_i + 1:], held, a0)
+                fine, marks = _densify_marked(seg, FINE_SPACING)
+                prefix, (q, o1, start, cands, score) = self._regrasp_start(opt, fine, marks, path[p_i + 1:],
+                                                                           held, a0)
             if kind == "regrasp":
                 if len(cands) == 0 or score[0] < -opts.prescreen_depth:
                     _debug(f"segment {p_prev}->{p_i}: regrasp skipped (no usable contact) at "
@@ -754,7 +773,7 @@ class PhaseOne:
                 if len(usable) == 0:
                     continue
                 delta = cands[usable[int(ctx.rng.integers(len(usable)))]]
-            rest = fine[q:]
+            rest = _waypoints_between(fine, marks, q)
             # The guided contact was chosen for the path ahead: keep it. A random one may slide.
             if kind == "regrasp":
                 res = self._rigid_carry(opt, o1 - delta, o1, rest, delta, free_start=True)
@@ -803,10 +822,11 @@ class PhaseOne:
         wp = seg[:q + 1:max(1, (q + 1) // 40)]
         return bool(opt.agent_field.clearance_batch(wp - delta).min() >= -self.opts.prescreen_depth)
 
-    def _regrasp_start(self, opt, seg: np.ndarray, after: np.ndarray, held, a0):
+    def _regrasp_start(self, opt, seg: np.ndarray, marks: np.ndarray, after: np.ndarray, held, a0):
         """Where a re-grasp for ``seg`` starts: after carrying on with the current grasp as far as
         possible while a usable contact for the rest stays reachable (the agent must not end up
-        trapped, e.g. between the object and a wall). ``after`` is the path beyond ``seg``.
+        trapped, e.g. between the object and a wall). ``seg`` is densified, ``marks`` its original
+        waypoints; ``after`` is the path beyond it.
         Returns (prefix result or None, (index, object position, agent position, contacts, scores))."""
         no_prefix = (0, seg[0], self.builder.position)
         options = []
@@ -821,20 +841,22 @@ class PhaseOne:
                     if q >= 1 and self._carry_possible(opt, seg, held, q):
                         options.append((q, seg[q], seg[q] - held))
         for q, o1, start in options + [no_prefix]:
-            ahead = np.vstack([seg[q:], after]) if len(after) else seg[q:]
-            cands, score = self._contacts(opt, o1, seg[q:], ahead, start=start)
+            rest = _waypoints_between(seg, marks, q)
+            ahead = np.vstack([rest, after]) if len(after) else rest
+            cands, score = self._contacts(opt, o1, rest, ahead, start=start)
             if len(cands) == 0 or score[0] < -self.opts.prescreen_depth:
                 continue
             if q == 0:
                 return None, (q, o1, start, cands, score)
-            res = self._rigid_carry(opt, a0, seg[0], seg[:q + 1], held)
+            res = self._rigid_carry(opt, a0, seg[0], _waypoints_between(seg, marks, 0, q), held)
             self.ctx.record_opt(res)
             _debug(f"  carry before the re-grasp to {q}/{len(seg) - 1}: {res.status}")
             if res.success:
                 return (res, q), (q, o1, res.agent[-1], cands, score)
         q, o1, start = no_prefix
-        ahead = np.vstack([seg, after]) if len(after) else seg
-        cands, score = self._contacts(opt, o1, seg, ahead, start=start)
+        rest = _waypoints_between(seg, marks, 0)
+        ahead = np.vstack([rest, after]) if len(after) else rest
+        cands, score = self._contacts(opt, o1, rest, ahead, start=start)
         return None, (q, o1, start, cands, score)
 
     # -------------------------------------------------------------- executing
