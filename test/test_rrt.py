@@ -134,3 +134,20 @@ def test_a_finer_reach_map_finds_a_passage_the_coarse_one_misses():
     # A window keeps only its own nodes: what lies outside it is not reached through it.
     local = rrt.ReachMap(checker, scene, start, cell=0.005, window=(-0.3, 0.3, -0.9, 0.3))
     assert local.reachable([(0.005, 0.25)])[0] and not local.reachable([beyond])[0]
+
+
+def test_a_clear_straight_motion_is_returned_without_a_tree():
+    scene = _gap_scene(0.4)
+    checker = rrt.scene_checker(scene, None, [], OPTS.rrt_clearance)
+    region = rrt.region_of(scene, checker.footprint)
+    start, goal = (-0.7, 0.6), (-0.3, -0.3)
+    path, simplified = rrt.bi_rrt(checker, start, goal, region, 0.03, 1.0, 5, OPTS.path_resolution,
+                                  OPTS.rrt_clearance)
+    assert simplified and tuple(path[0]) == start and tuple(path[-1]) == goal
+    d = np.subtract(goal, start)
+    rel = path - start
+    assert np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0]).max() < 1e-12   # on the line
+    assert np.hypot(*np.diff(path, axis=0).T).max() <= OPTS.path_resolution + 1e-12
+    # Through the wall the tree is still grown (and finds the gap).
+    _, through = _plan(scene, seed=3)
+    assert through is not None and len(through) > 2

@@ -49,6 +49,7 @@ BACKOFF_EXTRA = 0.001     # m beyond twice the RRT clearance when backing off a 
 BACKOFF_TURNS = (0, 30, -30, 60, -60)  # degrees from the object's normal tried when backing off
 RUN_SHARE = 0.25          # contacts' clear runs are compared in buckets of this share of the longest
 REACH_FINE = 0.005        # m: cell of the finer reachability grid
+REACH_CACHE = 8           # reach maps kept (by object and agent position)
 REACH_MARGIN = 0.3        # m it reaches beyond the object and the agent
 REFINE_STEP = 0.005       # m: runs ending in the same waypoint are compared to this
 RUN_FINE = 60             # points of the path ahead (CONTACT_SPACING apart) checked one by one
@@ -313,8 +314,7 @@ class PhaseOne:
         self.pending = None
         self._ring = contact_ring(scene, oid)
         self._ring_fine = None
-        self._reach_key = None
-        self._reach_maps = None
+        self._reach_cache: dict = {}   # (object, agent start) -> [coarse map, fine map or its arguments]
         while ctx.stats.outer_iterations < opts.max_outer_iterations:
             ctx.check()
             ctx.stats.outer_iterations += 1
@@ -633,7 +633,8 @@ class PhaseOne:
         centimetre or two wider than the agent, such as the one that opens under an object
         pushed up into a gap)."""
         key = (tuple(np.round(o, 9)), tuple(np.round(start, 9)))
-        if self._reach_key != key:
+        maps = self._reach_cache.get(key)
+        if maps is None:
             scene, o, start = self._state(o, start)
             checker = self._agent_checker(scene)
             if not checker(*start):
@@ -644,17 +645,20 @@ class PhaseOne:
             body = scene.object(scene.goal_object)
             span = body.bounding_radius + 2 * scene.agent.radius + REACH_MARGIN
             lo, hi = np.minimum(o, start) - span, np.maximum(o, start) + span
-            self._reach_maps = [rrt.ReachMap(checker, scene, start),
-                                (checker, scene, start, REACH_FINE, (lo[0], hi[0], lo[1], hi[1]))]
-            self._reach_key = key
+            maps = [rrt.ReachMap(checker, scene, start),
+                    (checker, scene, start, REACH_FINE, (lo[0], hi[0], lo[1], hi[1]))]
+            # Alg. 1's halvings and the re-grasp options come back to the same configurations.
+            if len(self._reach_cache) >= REACH_CACHE:
+                self._reach_cache.pop(next(iter(self._reach_cache)))
+            self._reach_cache[key] = maps
         contacts = o - deltas
         normals = _normals_away(self.scene, self.scene.goal_object, contacts - (o - self._object_pos()))
-        coarse = self._reach_maps[0]
+        coarse = maps[0]
         ok = coarse.reachable(contacts + (self._backoff() + coarse.cell) * normals)
         if not ok.all():
-            if isinstance(self._reach_maps[1], tuple):
-                self._reach_maps[1] = rrt.ReachMap(*self._reach_maps[1])
-            fine = self._reach_maps[1]
+            if isinstance(maps[1], tuple):
+                maps[1] = rrt.ReachMap(*maps[1])
+            fine = maps[1]
             ok[~ok] = fine.reachable(contacts[~ok] + (self._backoff() + fine.cell) * normals[~ok])
         return ok
 

@@ -243,6 +243,9 @@ def bi_rrt(valid: Validity, start, goal, region, step: float, time_limit: float,
     for x, y in ((sx, sy), (gx, gy)):
         if not (x0 <= x <= x1 and y0 <= y <= y1) or not valid(x, y):
             return None, False
+    if isinstance(valid, StateChecker) and valid.motion_free(sx, sy, gx, gy, motion_check):
+        # What RRTConnect's first connection and the simplifier would return, without them.
+        return geometry.densify(np.array([[sx, sy], [gx, gy]]), resolution), True
     space = ob.RealVectorStateSpace(2)
     bounds = ob.RealVectorBounds(2)
     bounds.setLow(0, x0)
