@@ -245,7 +245,9 @@ def bi_rrt(valid: Validity, start, goal, region, step: float, time_limit: float,
             return None, False
     if isinstance(valid, StateChecker) and valid.motion_free(sx, sy, gx, gy, motion_check):
         # What RRTConnect's first connection and the simplifier would return, without them.
-        return geometry.densify(np.array([[sx, sy], [gx, gy]]), resolution), True
+        line = geometry.densify(np.array([[sx, sy], [gx, gy]]), resolution)
+        line[-1] = (gx, gy)
+        return line, True
     space = ob.RealVectorStateSpace(2)
     bounds = ob.RealVectorBounds(2)
     bounds.setLow(0, x0)
