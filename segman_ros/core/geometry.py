@@ -362,9 +362,9 @@ class GridClearance:
             np.minimum(values, np.minimum(xs - x0, x1 - xs)[:, None], out=values)
             np.minimum(values, np.minimum(ys - y0, y1 - ys)[None, :], out=values)
         self.array = values                     # (nx, ny), for vectorised users
-        # A flat Python list indexes fastest from Python (lower_bound, is_free); vectorised users
-        # of a one-off grid skip building it.
-        self.values = values.ravel().tolist() if lookup else None
+        # Scalar lookups (lower_bound, is_free) through a memoryview: Python floats at list speed
+        # without converting the whole grid to a list first.
+        self.values = memoryview(np.ascontiguousarray(values).reshape(-1)) if lookup else None
         self.band = self.cell * math.sqrt(0.5) + 1e-12
         self.grid_hits = 0
         self.exact_calls = 0
