@@ -59,7 +59,8 @@ def _summary(plan, report) -> str:
         f"{plan.pick_and_place_count} pick-and-place (authors' count {plan.reference_pick_and_place_count}), "
         f"{len(plan)} trajectory points, {plan.times[-1]:.1f} s of motion",
         f"  optimizer: {s.optimizer_calls} calls, {s.optimizer_iterations} iterations, "
-        f"{s.optimizer_seconds:.2f} s (building {s.optimizer_build_seconds:.2f} s); "
+        f"{s.optimizer_seconds:.2f} s (building {s.optimizer_build_seconds:.2f} s), "
+        f"{s.straight_carries} straight carries in closed form; "
         f"Bi-RRT: {s.rrt_calls} calls, {s.rrt_seconds:.2f} s; outer iterations {s.outer_iterations}",
         "  time per phase: " + ", ".join(f"{k} {v:.2f} s" for k, v in s.phase_times.items() if v >= 0.005),
     ]
