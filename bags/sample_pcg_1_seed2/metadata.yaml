@@ -2,11 +2,11 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   relative_file_paths:
-  - plan_0002_20261213_211006_389736664_0.mcap
+  - plan_0002_20261213_213226_460191932_0.mcap
   duration:
     nanoseconds: 4
   starting_time:
-    nanoseconds_since_epoch: 1797196206389452671
+    nanoseconds_since_epoch: 1797197546459902651
   message_count: 5
   topics_with_message_count:
   - topic_metadata:
@@ -62,9 +62,9 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   files:
-  - path: plan_0002_20261213_211006_389736664_0.mcap
+  - path: plan_0002_20261213_213226_460191932_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797196206389452671
+      nanoseconds_since_epoch: 1797197546459902651
     duration:
       nanoseconds: 4
     message_count: 5
@@ -84,6 +84,6 @@ rosbag2_bagfile_information:
       8, "reference_node_score": true, "check_resolution": 0.005, "check_tolerance":
       0.001}'
     node_parameters: '{"joint_names": ["agent_x", "agent_y"], "max_velocity": 0.5,
-      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_jm2_lkwh/bags",
+      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_uwrk_82u/bags",
       "queue_size": 0, "worker_start_timeout": 20.0}'
   ros_distro: jazzy
