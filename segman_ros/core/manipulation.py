@@ -565,11 +565,12 @@ class PhaseOne:
                 run = blocked.argmax(axis=1) * CONTACT_SPACING
                 bucket = max(CONTACT_SPACING, RUN_SHARE * run.max())
             else:
+                # Runs that end together in the top bucket: the one going a little further wins
+                # (before a tight turn that is the height the turn starts from).
                 top = run // bucket == (run // bucket).max()
                 ends = top & (run < len(ahead) - 1)
                 if ends.sum() > 1:
                     further = self._refined_runs(field, cands[ends], ahead, run[ends], stride, margin)
-                    fine_key = np.zeros(len(cands))
                     fine_key[ends] = np.floor(further / REFINE_STEP)
         reach = np.hypot(*((o - cands) - start).T)
         # Pushing (agent behind the object) before pulling: an agent ahead of the object in a
@@ -618,8 +619,8 @@ class PhaseOne:
 
     @staticmethod
     def _refined_runs(field, cands, ahead, run, stride, margin) -> np.ndarray:
-        """How far (m along ``ahead``) each contact's rigid carry stays clear, measured every
-        REFINE_STEP around where the coarse ``run`` (in waypoints) ended."""
+        """How far each contact's rigid carry stays clear beyond a common point of ``ahead`` just
+        before the earliest coarse ``run`` end (m, every REFINE_STEP): for comparing them."""
         lo = max(0, int(run.min()) - stride)
         hi = min(len(ahead) - 1, int(run.max()) + stride)
         window = geometry.densify(ahead[lo:hi + 1], REFINE_STEP)
