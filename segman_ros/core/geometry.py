@@ -323,7 +323,7 @@ class GridClearance:
     """
 
     def __init__(self, field: ClearanceField, x_min: float, x_max: float, y_min: float,
-                 y_max: float, cell: float, lookup: bool = True):
+                 y_max: float, cell: float):
         self.field = field
         self.cell = float(cell)
         self.x0, self.y0 = float(x_min), float(y_min)
@@ -364,7 +364,7 @@ class GridClearance:
         self.array = values                     # (nx, ny), for vectorised users
         # Scalar lookups (lower_bound, is_free) through a memoryview: Python floats at list speed
         # without converting the whole grid to a list first.
-        self.values = memoryview(np.ascontiguousarray(values).reshape(-1)) if lookup else None
+        self.values = memoryview(np.ascontiguousarray(values).reshape(-1))
         self.band = self.cell * math.sqrt(0.5) + 1e-12
         self.grid_hits = 0
         self.exact_calls = 0

@@ -480,11 +480,10 @@ class SegmentOptimizer:
         o0 = np.asarray(object_start, dtype=float)
         g = np.asarray(target, dtype=float)
         d = np.asarray(delta, dtype=float)
-        length = float(np.hypot(*(g - o0)))
-        n = max(1, int(math.ceil(length / STRAIGHT_SPACING)))
-        obj = o0 + np.linspace(0.0, 1.0, n + 1)[:, None] * (g - o0)
         if abs(self.contact_distance(d)) > 0.5 * self.options.check_tolerance:
-            return None
+            return None  # not touching: no grasp
+        n = max(1, int(math.ceil(float(np.hypot(*(g - o0))) / STRAIGHT_SPACING)))
+        obj = o0 + np.linspace(0.0, 1.0, n + 1)[:, None] * (g - o0)
         # Clearance is 1-Lipschitz: points CHECK_STEP apart bound it between them to half of that.
         fine = geometry.densify(obj, CHECK_STEP)
         clr = min(float(self.agent_field.clearance_batch(fine - d).min()),
