@@ -81,6 +81,14 @@ def test_non_finite_numbers(value):
     assert err.code == ErrorCode.INVALID_SCENE
 
 
+@pytest.mark.parametrize("value", [1e300, -2e6])
+def test_absurdly_large_numbers(value):
+    # Finite, but its box corners would overflow: rejected by name before any geometry.
+    err = _error(lambda d: d["objects"][1].__setitem__("x", value))
+    assert err.field == "objects[1].x" and "within" in err.reason
+    assert err.code == ErrorCode.INVALID_SCENE
+
+
 @pytest.mark.parametrize("size", [[0.0, 0.2], [0.2, -0.1]])
 def test_zero_or_negative_sizes(size):
     err = _error(lambda d: d["walls"][0].__setitem__("size", size))

@@ -214,11 +214,16 @@ def validate_scene(scene: Scene) -> None:
             raise StartInCollisionError("agent", f"overlaps the goal object '{goal_body.id}'")
 
 
+MAX_MAGNITUDE = 1.0e6  # m (or rad): beyond this a number is a mistake, and its geometry overflows
+
+
 def _finite(field: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise SceneError(field, f"must be a number (got {value!r})")
     if not math.isfinite(value):
         raise SceneError(field, f"must be finite (got {value})")
+    if abs(value) > MAX_MAGNITUDE:
+        raise SceneError(field, f"must be within +-{MAX_MAGNITUDE:g} (got {value})")
     return float(value)
 
 
