@@ -18,7 +18,7 @@ segman_planner:
     subgoal_threshold: 3  # Alg. 1 theta: consecutive feasible subgoals before the step doubles.
     subgoal_attempts: 3  # Optimizer attempts per subgoal (the last from a random start).
     pick_attempts: 10  # Contact configurations tried for one pick before giving up.
-    rrt_step_sizes: [0.1, 0.05, 0.03]  # RRT range per object-path level (m); the authors use 0.03, 0.02 and a third 0.0 that never plans. Motions are checked exactly (conservative advancement), so longer steps are as safe and faster.
+    rrt_step_sizes: [0.2, 0.05, 0.03]  # RRT range per object-path level (m); the authors use 0.03, 0.02 and a third 0.0 that never plans. Motions are checked exactly (conservative advancement), so longer steps are as safe and faster.
     rrt_step_divisors: [1.0, 2.0, 6.0]  # A failed Bi-RRT call is retried with its step divided by each of these.
     rrt_time_limit: 1.0  # Time for one Bi-RRT call, s.
     rrt_clearance: 0.002  # Extra clearance kept by RRT paths (discrete checks graze by 0.24 mm), m.

@@ -2,11 +2,11 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   relative_file_paths:
-  - plan_0001_20261213_213225_681537708_0.mcap
+  - plan_0001_20261213_215418_671409212_0.mcap
   duration:
     nanoseconds: 4
   starting_time:
-    nanoseconds_since_epoch: 1797197545681156700
+    nanoseconds_since_epoch: 1797198858671206510
   message_count: 5
   topics_with_message_count:
   - topic_metadata:
@@ -62,9 +62,9 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   files:
-  - path: plan_0001_20261213_213225_681537708_0.mcap
+  - path: plan_0001_20261213_215418_671409212_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797197545681156700
+      nanoseconds_since_epoch: 1797198858671206510
     duration:
       nanoseconds: 4
     message_count: 5
@@ -73,7 +73,7 @@ rosbag2_bagfile_information:
     request_id: '1'
     seed: '0'
     parameters: '{"seed": 0, "time_limit": 60.0, "max_outer_iterations": 20, "subgoal_threshold":
-      3, "subgoal_attempts": 3, "pick_attempts": 10, "rrt_step_sizes": [0.1, 0.05,
+      3, "subgoal_attempts": 3, "pick_attempts": 10, "rrt_step_sizes": [0.2, 0.05,
       0.03], "rrt_step_divisors": [1.0, 2.0, 6.0], "rrt_time_limit": 1.0, "rrt_clearance":
       0.002, "path_resolution": 0.05, "prescreen_depth": 0.05, "resample_factor":
       2, "optimizer_step_length": 0.1, "optimizer_max_steps": 60, "optimizer_max_iterations":
@@ -84,6 +84,6 @@ rosbag2_bagfile_information:
       8, "reference_node_score": true, "check_resolution": 0.005, "check_tolerance":
       0.001}'
     node_parameters: '{"joint_names": ["agent_x", "agent_y"], "max_velocity": 0.5,
-      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_uwrk_82u/bags",
+      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_p2zj5kes/bags",
       "queue_size": 0, "worker_start_timeout": 20.0}'
   ros_distro: jazzy

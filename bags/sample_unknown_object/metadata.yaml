@@ -2,11 +2,11 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   relative_file_paths:
-  - plan_0005_20261213_213227_627385287_0.mcap
+  - plan_0005_20261213_215420_223603029_0.mcap
   duration:
     nanoseconds: 2
   starting_time:
-    nanoseconds_since_epoch: 1797197547627217227
+    nanoseconds_since_epoch: 1797198860223480457
   message_count: 3
   topics_with_message_count:
   - topic_metadata:
@@ -48,9 +48,9 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   files:
-  - path: plan_0005_20261213_213227_627385287_0.mcap
+  - path: plan_0005_20261213_215420_223603029_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797197547627217227
+      nanoseconds_since_epoch: 1797198860223480457
     duration:
       nanoseconds: 2
     message_count: 3
@@ -60,6 +60,6 @@ rosbag2_bagfile_information:
     seed: '-1'
     parameters: '{}'
     node_parameters: '{"joint_names": ["agent_x", "agent_y"], "max_velocity": 0.5,
-      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_uwrk_82u/bags",
+      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_p2zj5kes/bags",
       "queue_size": 0, "worker_start_timeout": 20.0}'
   ros_distro: jazzy

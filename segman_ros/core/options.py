@@ -32,7 +32,7 @@ class PlannerOptions:
     subgoal_attempts: int = _opt(3, "Optimizer attempts per subgoal (the last from a random start).", 1, 20)
     pick_attempts: int = _opt(10, "Contact configurations tried for one pick before giving up.", 1, 200)
     rrt_step_sizes: tuple[float, ...] = _opt(
-        (0.1, 0.05, 0.03),
+        (0.2, 0.05, 0.03),
         "RRT range per object-path level (m); the authors use 0.03, 0.02 and a third 0.0 that never plans. "
         "Motions are checked exactly (conservative advancement), so longer steps are as safe and faster.", 0.001, 1.0)
     rrt_step_divisors: tuple[float, ...] = _opt(
