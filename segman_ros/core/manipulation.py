@@ -113,9 +113,6 @@ class Context:
             self.stats.add_phase_time(self.phase, time.monotonic() - self._phase_t0)
             self._phase_t0 = time.monotonic()
 
-    def rrt_stats(self) -> rrt.RRTStats:
-        return _StatsAdapter(self.stats)
-
     def record_opt(self, res: optimizer.OptResult) -> None:
         if res.status == optimizer.STRAIGHT:
             self.stats.straight_carries += 1
@@ -124,27 +121,6 @@ class Context:
         self.stats.optimizer_iterations += res.iterations
         self.stats.optimizer_seconds += res.seconds
         self.stats.optimizer_build_seconds += res.build_seconds
-
-
-class _StatsAdapter(rrt.RRTStats):
-    def __init__(self, stats: Statistics):
-        self._s = stats
-
-    @property
-    def calls(self):
-        return self._s.rrt_calls
-
-    @calls.setter
-    def calls(self, v):
-        self._s.rrt_calls = v
-
-    @property
-    def seconds(self):
-        return self._s.rrt_seconds
-
-    @seconds.setter
-    def seconds(self, v):
-        self._s.rrt_seconds = v
 
 
 def _debug(msg: str) -> None:
@@ -434,7 +410,7 @@ class PhaseOne:
             _debug("object path: the goal is not connected to the object (grid)")
             return None
         region = rrt.region_of(scene, checker.footprint)
-        path = rrt.plan_with_retries(checker, start, goal, region, step, opts, ctx.rng, ctx.rrt_stats(),
+        path = rrt.plan_with_retries(checker, start, goal, region, step, opts, ctx.rng, ctx.stats,
                                      ctx.deadline, ctx.check)
         if path is None:
             return None
@@ -498,7 +474,7 @@ class PhaseOne:
             return None
         region = rrt.region_of(scene, checker.footprint)
         step = max(opts.rrt_step_sizes[0], REACH_STEP)  # the agent's free space is wide
-        path = rrt.plan_with_retries(checker, head[-1], pre, region, step, opts, ctx.rng, ctx.rrt_stats(),
+        path = rrt.plan_with_retries(checker, head[-1], pre, region, step, opts, ctx.rng, ctx.stats,
                                      ctx.deadline, ctx.check)
         if path is None:
             return None

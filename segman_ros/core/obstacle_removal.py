@@ -510,7 +510,7 @@ class RemovalProblem:
         if checker(*reach.head[-1]) and checker(*outside):
             region = rrt.region_of(scene, checker.footprint)
             path = rrt.plan_with_retries(checker, reach.head[-1], outside, region, step, opts,
-                                         self.ctx.rng, self.ctx.rrt_stats(), self.ctx.deadline,
+                                         self.ctx.rng, self.ctx.stats, self.ctx.deadline,
                                          self.ctx.check)
         if path is None:
             grid = reach.grid

@@ -65,6 +65,10 @@ class Statistics:
     relocations: int = 0
     phase_times: dict[str, float] = dataclasses.field(default_factory=dict)
 
+    def add_rrt_call(self, seconds: float) -> None:
+        self.rrt_calls += 1
+        self.rrt_seconds += seconds
+
     def add_phase_time(self, phase: str, seconds: float) -> None:
         self.phase_times[phase] = self.phase_times.get(phase, 0.0) + seconds
 

@@ -37,8 +37,13 @@ GRID_CELL = 0.01  # m; the trade-off is measured by benchmarks/bench_geometry.py
 
 @dataclasses.dataclass
 class RRTStats:
+    """Bi-RRT calls and their time; anything with ``add_rrt_call`` will do (``plan.Statistics``)."""
     calls: int = 0
     seconds: float = 0.0
+
+    def add_rrt_call(self, seconds: float) -> None:
+        self.calls += 1
+        self.seconds += seconds
 
 
 def agent_footprint(scene: Scene) -> Footprint:
@@ -322,8 +327,7 @@ def plan_with_retries(valid: Validity, start, goal, region, step: float, options
         path, _ = bi_rrt(valid, start, goal, region, step / divisor, limit, seed,
                          options.path_resolution, motion_check=max(1e-4, options.rrt_clearance))
         if stats is not None:
-            stats.calls += 1
-            stats.seconds += time.perf_counter() - t0
+            stats.add_rrt_call(time.perf_counter() - t0)
         if path is not None:
             return path
     return None
