@@ -20,8 +20,91 @@ def _opt(default: Any, description: str, lo: float | None = None, hi: float | No
         "description": description, "min": lo, "max": hi, "read_only": read_only})
 
 
+def _group(cls: type, description: str):
+    """A nested, read-only group of tuning numbers (a frozen dataclass whose fields use ``_opt``).
+
+    Its fields are named ``<group>.<field>`` everywhere outside Python: ROS parameters, the YAML
+    file, overrides, bags."""
+    return dataclasses.field(default_factory=cls, metadata={
+        "description": description, "group": True, "read_only": True})
+
+
+def leaf_fields(cls: type, prefix: str = "") -> dict[str, dataclasses.Field]:
+    """Every option of ``cls`` by dotted name, groups flattened (``phase1.ring_points``)."""
+    out: dict[str, dataclasses.Field] = {}
+    for f in dataclasses.fields(cls):
+        if f.metadata.get("group"):
+            out.update(leaf_fields(f.default_factory, f"{prefix}{f.name}."))
+        else:
+            out[prefix + f.name] = f
+    return out
+
+
+class _OptionsMixin:
+    """``replace``, nested ``as_dict`` / ``flat_dict`` and ``from_dict`` for an options dataclass."""
+
+    def replace(self, **changes: Any):
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Nested plain data (groups as dicts; tuples stay tuples)."""
+        out = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            out[f.name] = value.as_dict() if f.metadata.get("group") else value
+        return out
+
+    def flat_dict(self) -> dict[str, Any]:
+        """``dotted name -> value`` for every leaf option."""
+        return {name: self.get(name) for name in leaf_fields(type(self))}
+
+    def get(self, dotted: str) -> Any:
+        value: Any = self
+        for part in dotted.split("."):
+            value = getattr(value, part)
+        return value
+
+    def with_values(self, values: dict[str, Any]):
+        """A copy with ``dotted name -> value`` changes, each parsed and range-checked;
+        raises ``InvalidOverrideError`` naming the option."""
+        fields = leaf_fields(type(self))
+        nested: dict[str, Any] = {}
+        for key, raw in values.items():
+            if key not in fields:
+                raise InvalidOverrideError(f"unknown option '{key}' (known: {', '.join(sorted(fields))})")
+            parts = key.split(".")
+            node = nested
+            for part in parts[:-1]:
+                node = node.setdefault(part, {})
+            node[parts[-1]] = _parse(key, fields[key], raw)
+        return _apply_nested(self, nested)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]):
+        """Options from plain data: nested dicts (as ``as_dict`` gives, or JSON of it) or dotted
+        keys; lists become tuples; every value is checked as an override would be. Missing keys
+        keep their defaults."""
+        return cls().with_values(_flatten(data))
+
+
+def _flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, dict):
+            flat.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            flat[prefix + key] = value
+    return flat
+
+
+def _apply_nested(obj: Any, changes: dict[str, Any]) -> Any:
+    resolved = {k: (_apply_nested(getattr(obj, k), v) if isinstance(v, dict) else v)
+                for k, v in changes.items()}
+    return dataclasses.replace(obj, **resolved) if resolved else obj
+
+
 @dataclasses.dataclass(frozen=True)
-class PlannerOptions:
+class PlannerOptions(_OptionsMixin):
     # --- request defaults
     seed: int = _opt(0, "Seed of a request that gives none (seed < 0); same seed, same plan.", 0, 2**31 - 1)
     time_limit: float = _opt(60.0, "Planning time of a request that gives none (time_limit <= 0), s.", 0.1, 3600.0)
@@ -72,31 +155,37 @@ class PlannerOptions:
     check_resolution: float = _opt(0.005, "Step of the plan checker's walk along the trajectory, m.", 0.0005, 0.1)
     check_tolerance: float = _opt(0.001, "Penetration the plan checker tolerates, m.", 0.0, 0.05)
 
-    def replace(self, **changes: Any) -> "PlannerOptions":
-        return dataclasses.replace(self, **changes)
-
     def with_overrides(self, overrides: dict[str, str]) -> "PlannerOptions":
         """Apply ``key: text`` overrides (as in a request); raise ``InvalidOverrideError``."""
-        changes = {}
-        for key, text in overrides.items():
-            changes[key] = parse_option(key, text)
-        return self.replace(**changes)
-
-    def as_dict(self) -> dict[str, Any]:
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        for key in overrides:
+            if key not in FIELDS:
+                raise InvalidOverrideError(
+                    f"unknown planner option '{key}' (known: {', '.join(sorted(FIELDS))})")
+        return self.with_values(dict(overrides))
 
 
-FIELDS = {f.name: f for f in dataclasses.fields(PlannerOptions)}
+# Every planner option by dotted name (groups flattened); the ROS node declares one parameter each.
+FIELDS = leaf_fields(PlannerOptions)
 
 
 def parse_option(key: str, value: Any) -> Any:
     """Convert and range-check one option value given as text or a native value."""
     if key not in FIELDS:
         raise InvalidOverrideError(f"unknown planner option '{key}' (known: {', '.join(sorted(FIELDS))})")
-    field = FIELDS[key]
+    return _parse(key, FIELDS[key], value)
+
+
+def _parse(key: str, field: dataclasses.Field, value: Any) -> Any:
     default = field.default
     try:
-        if isinstance(default, tuple):
+        if isinstance(default, str):
+            if not isinstance(value, str):
+                raise ValueError("not a string")
+            parsed, numbers = value, ()
+        elif isinstance(default, tuple) and default and isinstance(default[0], str):
+            parsed = tuple(str(v) for v in value)
+            numbers = ()
+        elif isinstance(default, tuple):
             items = value
             if isinstance(value, str):
                 items = [v for v in value.strip().strip("[]").split(",") if v.strip()]
@@ -128,7 +217,7 @@ def parse_option(key: str, value: Any) -> Any:
 
 
 @dataclasses.dataclass(frozen=True)
-class NodeOptions:
+class NodeOptions(_OptionsMixin):
     """Parameters of the ROS node itself (the planner's are PlannerOptions)."""
 
     joint_names: tuple[str, ...] = _opt(("agent_x", "agent_y"), "Names of the agent's two prismatic joints in the published trajectory.", read_only=True)
@@ -141,4 +230,4 @@ class NodeOptions:
     worker_start_timeout: float = _opt(20.0, "Time allowed for a planning worker process to start, s.", 1.0, 600.0)
 
 
-NODE_FIELDS = {f.name: f for f in dataclasses.fields(NodeOptions)}
+NODE_FIELDS = leaf_fields(NodeOptions)
