@@ -25,7 +25,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from dtaidistance import dtw_ndim  # noqa: E402
 
-from segman_ros.core.search.clustering import dtw_c, dtw_numpy  # noqa: E402
+from segman_ros.core.phase2.search.clustering import dtw_c, dtw_numpy  # noqa: E402
 
 
 def pairs(count: int, n: int = 50, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:

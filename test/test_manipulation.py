@@ -3,11 +3,12 @@ time limit / cancel / progress, and end-to-end plans that pass the independent c
 import numpy as np
 import pytest
 
-from segman_ros.core import manipulation, planner
+from segman_ros.core import planner
 from segman_ros.core.checker import check_plan
 from segman_ros.core.errors import NoSolutionError, PlanningCanceled, PlanningError, PlanningTimeout
-from segman_ros.core.manipulation import AGENT_BLOCKED, OBJECT_BLOCKED, adaptive_subgoals
-from segman_ros.core.planner import RelocationSegment
+from segman_ros.core.phase1 import adaptive_subgoals, paths
+from segman_ros.core.phases import Outcome
+from segman_ros.core.phases import RelocationSegment
 from segman_ros.core.scene import Pose2D, load_builtin_scene, scene_from_dict
 
 
@@ -95,18 +96,29 @@ def test_open_gap_is_solved_and_checked():
     assert plan.reference_pick_and_place_count >= plan.statistics.outer_iterations + plan.statistics.feasible_segments - 1
 
 
-def test_object_blocked_without_a_hook():
+def test_object_blocked_with_nothing_relocatable():
     scene = _scene(gap=0.16)  # the object (0.2 wide) cannot pass; it and the agent stay left
     with pytest.raises(NoSolutionError) as info:
-        planner.plan(scene, seed=0, obstacle_removal=None)
-    assert OBJECT_BLOCKED in info.value.message and info.value.phase == "manipulation"
+        planner.plan(scene, seed=0)
+    assert Outcome.OBJECT_BLOCKED in info.value.message and info.value.phase == "manipulation"
+    assert "no object is relocatable" in info.value.message
 
 
-def test_agent_blocked_without_a_hook():
+def test_object_blocked_without_obstacle_removal():
+    # The block in the gap is relocatable: phase II would move it; None means no phase II at all.
+    with pytest.raises(NoSolutionError) as info:
+        planner.plan(_scene(gap_blocker=True), seed=0, obstacle_removal=None)
+    assert Outcome.OBJECT_BLOCKED in info.value.message and info.value.phase == "manipulation"
+    assert "no obstacle removal" in info.value.message
+    assert planner.Planner().plan(_scene(gap_blocker=True), seed=0,
+                                  obstacle_removal=Hook()).pick_and_place_count >= 2
+
+
+def test_agent_blocked_with_nothing_relocatable():
     scene = _scene(enclose_agent=True, agent=(-0.8, 0.9))
     with pytest.raises(NoSolutionError) as info:
         planner.plan(scene, seed=0)
-    assert AGENT_BLOCKED in info.value.message
+    assert Outcome.AGENT_BLOCKED in info.value.message
 
 
 class Hook:
@@ -132,7 +144,7 @@ def test_hook_relocates_and_phase_one_resumes():
     scene = _scene(gap_blocker=True)
     hook = Hook()
     plan = planner.plan(scene, seed=2, obstacle_removal=hook)
-    assert hook.calls == [OBJECT_BLOCKED]
+    assert hook.calls == [Outcome.OBJECT_BLOCKED]
     report = check_plan(scene, plan)
     assert report.ok, report.summary()
     assert plan.steps[0].object_id == "block" and plan.steps[0].obstacle_relocation
@@ -208,10 +220,10 @@ def test_same_seed_same_plan():
 
 
 def test_straight_means_forward_along_one_line():
-    assert manipulation._straight(np.array([[0.0, 0.0], [0.5, 0.5], [1.0, 1.0]]))
-    assert not manipulation._straight(np.array([[0.0, 0.0], [0.5, 0.6], [1.0, 1.0]]))
-    assert not manipulation._straight(np.array([[0.0, 0.0], [1.0, 1.0], [0.5, 0.5], [1.0, 1.0]]))
-    assert not manipulation._straight(np.array([[0.3, 0.3], [0.3, 0.3]]))
+    assert paths.is_straight(np.array([[0.0, 0.0], [0.5, 0.5], [1.0, 1.0]]))
+    assert not paths.is_straight(np.array([[0.0, 0.0], [0.5, 0.6], [1.0, 1.0]]))
+    assert not paths.is_straight(np.array([[0.0, 0.0], [1.0, 1.0], [0.5, 0.5], [1.0, 1.0]]))
+    assert not paths.is_straight(np.array([[0.3, 0.3], [0.3, 0.3]]))
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -228,10 +240,10 @@ def test_maze_hard_within_the_authors_pick_and_place_count(seed):
 
 def test_densified_segments_keep_their_waypoints():
     path = np.array([[0.0, 0.0], [0.0503, 0.0], [0.0503, 0.1], [0.2, 0.13]])
-    dense, marks = manipulation._densify_marked(path, 0.001)
+    dense, marks = paths.densify_marked(path, 0.001)
     assert np.array_equal(dense[marks], path)
     assert np.hypot(*np.diff(dense, axis=0).T).max() <= 0.001 + 1e-12
     # A stretch from inside the first segment: its start, then the waypoints, then its end.
-    part = manipulation._waypoints_between(dense, marks, 10, 60)
+    part = paths.waypoints_between(dense, marks, 10, 60)
     assert np.array_equal(part, np.vstack([dense[10], path[1], dense[60]]))
-    assert np.array_equal(manipulation._waypoints_between(dense, marks, 0), path)
+    assert np.array_equal(paths.waypoints_between(dense, marks, 0), path)

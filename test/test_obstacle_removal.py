@@ -8,16 +8,18 @@ import time
 import numpy as np
 import pytest
 
-from segman_ros.core import checker, obstacle_removal, planner
+from segman_ros.core import checker, planner
+from segman_ros.core.phase2 import obstacle_removal
 from segman_ros.core.errors import NoSolutionError, PlanningCanceled, PlanningTimeout
-from segman_ros.core.freegrid import FreeGrid
+from segman_ros.core.phase2.freegrid import FreeGrid
 from segman_ros.core.geometry import ClearanceField, Footprint
-from segman_ros.core.manipulation import AGENT_BLOCKED, OBJECT_BLOCKED, Context
+from segman_ros.core.context import RunContext
+from segman_ros.core.phases import Outcome
 from segman_ros.core.options import PlannerOptions
 from segman_ros.core.plan import Plan, Statistics, TrajectoryBuilder
 from segman_ros.core.scene import load_builtin_scene
-from segman_ros.core.search.forest import Relocation
-from segman_ros.core.search.occupancy import sample_placements
+from segman_ros.core.phase2.search.forest import Relocation
+from segman_ros.core.phase2.search.occupancy import sample_placements
 
 from search_fixtures import box_body, make_scene
 
@@ -69,9 +71,9 @@ def test_lock_moves_the_composite_as_one_body():
 def test_hook_with_nothing_relocatable_reports_why():
     scene = load_builtin_scene("two_blocks")
     closed = dataclasses.replace(scene, relocatable=())
-    ctx = Context(PlannerOptions(), 0, 30.0)
+    ctx = RunContext(PlannerOptions(), 0, 30.0)
     with pytest.raises(NoSolutionError) as err:
-        obstacle_removal.remove_obstacles(ctx, closed, OBJECT_BLOCKED)
+        obstacle_removal.remove_obstacles(ctx, closed, Outcome.OBJECT_BLOCKED)
     assert err.value.phase == "obstacle_removal"
     assert "no relocatable obstacle" in err.value.message
     # Through the planner the request fails before any search, naming phase I's blockage.
@@ -129,12 +131,12 @@ def _single_step_plan(scene, segment):
     return Plan(scene.name, 0, times, agent, carried, offsets, list(b.steps), Statistics(), 1)
 
 
-@pytest.mark.parametrize("name, object_id, kind", [("lock", "obj3", AGENT_BLOCKED),
-                                                    ("lock", "obj1", AGENT_BLOCKED),
-                                                    ("slot", "obj5", AGENT_BLOCKED)])
+@pytest.mark.parametrize("name, object_id, kind", [("lock", "obj3", Outcome.AGENT_BLOCKED),
+                                                    ("lock", "obj1", Outcome.AGENT_BLOCKED),
+                                                    ("slot", "obj5", Outcome.AGENT_BLOCKED)])
 def test_relocated_objects_never_end_in_collision(name, object_id, kind):
     scene = load_builtin_scene(name)
-    ctx = Context(PlannerOptions(), 0, 60.0)
+    ctx = RunContext(PlannerOptions(), 0, 60.0)
     rng = np.random.default_rng(7)
     body = scene.object(object_id)
     # LOG placements, plus points where the object cannot go at all (inside the other bodies and

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from segman_ros.core import geometry, optimizer
+from segman_ros.core import geometry
+from segman_ros.core.motion import optimizer
 from segman_ros.core.options import PlannerOptions
 from segman_ros.core.scene import Bounds
 
@@ -126,9 +127,9 @@ def test_structures_are_built_once_and_reused():
     assert first.success and again.success
     assert len(first.agent) == len(again.agent)
     assert again.build_seconds == 0.0
-    key = (len(again.agent) - 1, optimizer.AGENT_SLOTS, optimizer.OBJECT_SLOTS,
-           OPTS.optimizer_max_iterations, OPTS.optimizer_tolerance)
-    assert key in optimizer._CACHE
+    key = (len(again.agent) - 1, OPTS.optimizer.agent_slots, OPTS.optimizer.object_slots,
+           OPTS.optimizer_max_iterations, OPTS.optimizer_tolerance, OPTS.optimizer.cost_scale)
+    assert key in opt.caches.optimizer_structures
 
 
 def test_too_long_segments_are_rejected_without_solving():

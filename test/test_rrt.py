@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from segman_ros.core import geometry, rrt
+from segman_ros.core import geometry
+from segman_ros.core.motion import rrt
 from segman_ros.core.options import PlannerOptions
 from segman_ros.core.scene import scene_from_dict
 

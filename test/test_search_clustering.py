@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from segman_ros.core.search import clustering as cl
-from segman_ros.core.search.subsets import SurvivingSubset
+from segman_ros.core.phase2.search import clustering as cl
+from segman_ros.core.phase2.search.subsets import SurvivingSubset
 
 from search_fixtures import box_body, make_scene
 

@@ -7,7 +7,7 @@ import pytest
 from segman_ros.core import geometry
 from segman_ros.core.options import PlannerOptions
 from segman_ros.core.scene import Body, Box, Pose2D
-from segman_ros.core.search import occupancy as og
+from segman_ros.core.phase2.search import occupancy as og
 
 from search_fixtures import box_body, make_scene
 

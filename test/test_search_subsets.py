@@ -4,7 +4,7 @@ import pytest
 
 from segman_ros.core.errors import PlanningCanceled, SceneError, UnknownObjectError
 from segman_ros.core.options import PlannerOptions
-from segman_ros.core.search.subsets import (SubsetGenerator, candidate_subsets, resolve_obstacles,
+from segman_ros.core.phase2.search.subsets import (SubsetGenerator, candidate_subsets, resolve_obstacles,
                                             without_objects)
 
 from search_fixtures import TwoRoutes, box_body, make_scene

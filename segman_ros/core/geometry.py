@@ -125,6 +125,35 @@ def discs_clearance(points, radius: float, boxes) -> np.ndarray:
     return points_boxes_signed_distance(points, b).min(axis=1) - radius
 
 
+def central_difference(f, points, h: float) -> np.ndarray:
+    """Central differences ``f(p + h e_i) - f(p - h e_i)`` of ``f`` (points (N, 2) -> values (N,))
+    at ``points``, shape (N, 2) (not divided by 2h: callers normalise)."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    return np.column_stack([f(p + [h, 0.0]) - f(p - [h, 0.0]), f(p + [0.0, h]) - f(p - [0.0, h])])
+
+
+def unit_gradient(f, points, h: float) -> np.ndarray:
+    """Unit gradients of ``f`` by central differences of step ``h``; (1, 0) where the difference
+    vanishes. Shape (N, 2)."""
+    g = central_difference(f, points, h)
+    n = np.hypot(*g.T)[:, None]
+    return np.where(n > 0, g / np.where(n > 0, n, 1.0), [1.0, 0.0])
+
+
+def outward_normals(boxes, points, one_by_one: bool = False) -> np.ndarray:
+    """Unit outward normals of a body (union of ``boxes``) at points outside it, shape (N, 2):
+    the gradient of its signed distance. ``one_by_one`` evaluates the distance point by point
+    (``point_box_signed_distance``), which differs from the batched one in the last bit for some
+    points; phase I's single-point uses keep it so that plans stay bit-identical."""
+    if one_by_one:
+        def f(q):
+            return np.array([min(point_box_signed_distance(x, y, b) for b in boxes) for x, y in q])
+    else:
+        def f(q):
+            return points_boxes_signed_distance(q, boxes).min(axis=1)
+    return unit_gradient(f, points, 1e-6)
+
+
 def densify(path, step: float) -> np.ndarray:
     """The polyline ``path`` with points inserted so that no gap exceeds ``step``."""
     path = np.asarray(path, dtype=float).reshape(-1, 2)

@@ -121,6 +121,15 @@ class Scene:
                 return body
         raise UnknownObjectError("objects", f"no movable object with id '{object_id}'")
 
+    def wall_boxes(self) -> list[geometry.BoxTuple]:
+        """World boxes of every wall."""
+        return [b for w in self.walls for b in w.world_boxes()]
+
+    def object_boxes(self, excluding: Iterable[str] = ()) -> list[geometry.BoxTuple]:
+        """World boxes of the movable objects (in scene order) other than those in ``excluding``."""
+        skip = set(excluding)
+        return [b for o in self.objects if o.id not in skip for b in o.world_boxes()]
+
     @property
     def obstacles(self) -> tuple[Body, ...]:
         """Movable objects other than the goal object."""

@@ -11,7 +11,7 @@ from typing import Any, Optional, Protocol
 
 import numpy as np
 
-from ..scene import Scene
+from ...scene import Scene
 
 
 class PathExists(Protocol):

@@ -15,10 +15,11 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from . import geometry
-from .geometry import ClearanceField, Footprint, GridClearance
-from .options import PlannerOptions
-from .scene import Scene
+from .. import geometry
+from ..geometry import ClearanceField, Footprint, GridClearance
+from ..caches import PlannerCaches, default_caches
+from ..options import PlannerOptions
+from ..scene import Scene
 
 try:  # OMPL is a hard dependency of planning, but the geometry helpers here work without it.
     import ompl.base as ob
@@ -30,8 +31,6 @@ except ImportError:  # pragma: no cover - depends on the install
 
 Validity = Callable[[float, float], bool]
 
-# Grids of the walls are cached per (walls, footprint, bounds, cell): walls never move.
-_GRID_CACHE: dict = {}
 GRID_CELL = 0.01  # m; the trade-off is measured by benchmarks/bench_geometry.py
 
 
@@ -63,18 +62,17 @@ def object_footprint(scene: Scene, object_id: str, inflate_to_agent: bool) -> Fo
     return fp
 
 
-def _walls_grid(scene: Scene, footprint: Footprint, cell: float) -> GridClearance:
+def _walls_grid(scene: Scene, footprint: Footprint, cell: float, caches: PlannerCaches) -> GridClearance:
+    """The clearance grid of the walls (cached per walls, footprint, bounds, cell: walls never move)."""
     walls = tuple(tuple(b) for w in scene.walls for b in w.world_boxes())
     b = scene.bounds
     key = (walls, footprint, (b.x_min, b.x_max, b.y_min, b.y_max), cell)
-    grid = _GRID_CACHE.get(key)
-    if grid is None:
+
+    def make() -> GridClearance:
         field = ClearanceField.build(footprint, walls, b)
-        grid = GridClearance(field, b.x_min, b.x_max, b.y_min, b.y_max, cell)
-        if len(_GRID_CACHE) > 16:
-            _GRID_CACHE.clear()
-        _GRID_CACHE[key] = grid
-    return grid
+        return GridClearance(field, b.x_min, b.x_max, b.y_min, b.y_max, cell)
+
+    return caches.wall_grids.get_or_make(key, make)
 
 
 class StateChecker:
@@ -82,12 +80,13 @@ class StateChecker:
     movable boxes analytically. ``__call__`` returns a Python bool, as OMPL requires."""
 
     def __init__(self, scene: Scene, footprint: Footprint, obstacles: Sequence, clearance: float,
-                 use_grid: bool = True, cell: float = GRID_CELL):
+                 use_grid: bool = True, cell: float = GRID_CELL, caches: Optional[PlannerCaches] = None):
         self.clearance = float(clearance)
         self.footprint = footprint
+        self.caches = caches if caches is not None else default_caches()
         walls = [b for w in scene.walls for b in w.world_boxes()]
         self.static = ClearanceField.build(footprint, walls, scene.bounds)
-        self.grid = _walls_grid(scene, footprint, cell) if use_grid else None
+        self.grid = _walls_grid(scene, footprint, cell, self.caches) if use_grid else None
         self.dynamic = ClearanceField.build(footprint, list(obstacles))
         self.all = self.static.with_obstacles(footprint, list(obstacles))
         self.checks = 0
@@ -147,9 +146,9 @@ class ReachMap:
         from scipy import ndimage
 
         if cell is not None:
-            grid = _walls_grid(scene, checker.footprint, cell)
+            grid = _walls_grid(scene, checker.footprint, cell, checker.caches)
         else:
-            grid = checker.grid or _walls_grid(scene, checker.footprint, GRID_CELL)
+            grid = checker.grid or _walls_grid(scene, checker.footprint, GRID_CELL, checker.caches)
         self.cell = grid.cell
         xs = grid.x0 + np.arange(grid.nx) * grid.cell
         ys = grid.y0 + np.arange(grid.ny) * grid.cell
@@ -211,7 +210,8 @@ class ReachMap:
 
 
 def scene_checker(scene: Scene, mover: Optional[str], exclude: Sequence[str], clearance: float,
-                  inflate_to_agent: bool = True, extra_boxes: Sequence = ()) -> StateChecker:
+                  inflate_to_agent: bool = True, extra_boxes: Sequence = (),
+                  caches: Optional[PlannerCaches] = None) -> StateChecker:
     """A checker for the agent (``mover`` None) or for object ``mover`` treated as the agent.
 
     Movable objects other than the mover and ``exclude`` are obstacles; ``extra_boxes`` adds
@@ -222,9 +222,9 @@ def scene_checker(scene: Scene, mover: Optional[str], exclude: Sequence[str], cl
     else:
         fp = object_footprint(scene, mover, inflate_to_agent)
     skip = set(exclude) | ({mover} if mover else set())
-    obstacles = [b for o in scene.objects if o.id not in skip for b in o.world_boxes()]
+    obstacles = scene.object_boxes(excluding=skip)
     obstacles += list(extra_boxes)
-    return StateChecker(scene, fp, obstacles, clearance)
+    return StateChecker(scene, fp, obstacles, clearance, caches=caches)
 
 
 def region_of(scene: Scene, footprint: Footprint) -> tuple[float, float, float, float]:

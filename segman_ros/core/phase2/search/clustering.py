@@ -36,7 +36,7 @@ from typing import Optional, Sequence
 import numpy as np
 from scipy.sparse import csgraph, csr_matrix
 
-from ..scene import Scene
+from ...scene import Scene
 from .subsets import SurvivingSubset
 
 DEFAULT_POINTS = 50

@@ -15,9 +15,9 @@ from typing import Callable, Iterator, Optional, Sequence
 
 import numpy as np
 
-from ..errors import SceneError, UnknownObjectError
-from ..options import PlannerOptions
-from ..scene import Scene
+from ...errors import SceneError, UnknownObjectError
+from ...options import PlannerOptions
+from ...scene import Scene
 from .callbacks import PathExists
 
 

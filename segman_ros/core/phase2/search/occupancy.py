@@ -30,9 +30,9 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from ..geometry import BoxTuple
-from ..options import PlannerOptions
-from ..scene import Body, Pose2D, Scene
+from ...geometry import BoxTuple
+from ...options import PlannerOptions
+from ...scene import Body, Pose2D, Scene
 
 FREE, OCCUPIED, BLUE = 0, 1, 2
 

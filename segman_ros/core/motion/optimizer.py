@@ -23,8 +23,8 @@ object's position following from the grasp state at each step:
 
 Each problem structure (horizon length, obstacle slots) is built once per process and cached;
 everything that changes between calls (start, target, grasp step, obstacle boxes, bounds) is a
-parameter or a bound. Obstacles are assigned per time step: the nearest ``AGENT_SLOTS`` /
-``OBJECT_SLOTS`` to the warm start, padded with far-away dummies. The Jacobian and the Hessian are
+parameter or a bound. Obstacles are assigned per time step: the nearest ``options.optimizer.agent_slots`` /
+``object_slots`` to the warm start, padded with far-away dummies. The Jacobian and the Hessian are
 assembled from one step's derivatives mapped over the horizon (building a horizon of 60 takes
 ~50 ms instead of ~2 s for CasADi's whole-graph differentiation). Every solution is verified
 afterwards with the exact geometry of ``geometry.py`` and reported infeasible if it fails.
@@ -38,28 +38,30 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from . import geometry
-from .geometry import ClearanceField, Footprint
-from .options import PlannerOptions
+from .. import geometry
+from ..geometry import ClearanceField, Footprint
+from ..caches import PlannerCaches, default_caches
+from ..options import PlannerOptions
 
 try:
     import casadi as ca
 except ImportError:  # pragma: no cover - depends on the install
     ca = None
 
+# The model's constants (its tuning numbers are ``options.optimizer``): the smoothing of the
+# distances is part of the constraint functions themselves, the rest is layout.
 EPS = 5e-4          # smoothing length of the collision distances (they under-estimate by ~EPS)
 EPS_TOUCH = 2e-4    # sharper smoothing for the touch equality (corrected by +EPS_TOUCH)
-TOUCH_BAND = 0.2    # touch holds within this fraction of options.check_tolerance
 RECT_WIDTH = 7      # cx, cy, cos, sin, half x, half y, radius
 DUMMY = (1.0e3, 1.0e3, 1.0, 0.0, 1.0e-3, 1.0e-3, 0.0)
-HORIZONS = (12, 24, 48)  # structure sizes tried before options.optimizer_max_steps
-AGENT_SLOTS = 4
-OBJECT_SLOTS = 4
-COST_SCALE = 100.0
 HESSIAN = "exact"
 STRAIGHT = "straight carry"  # status of a carry solved in closed form
-STRAIGHT_SPACING = 0.01  # m between the points of a straight carry (re-timed later)
-CHECK_STEP = 0.001       # m between the exact clearance checks of a straight carry
+
+
+def clear_margin(options: PlannerOptions) -> float:
+    """The clearance a position must have to be clear for the optimizer: the collision margin plus
+    twice the smoothing length (the smooth distances under-estimate by up to ``EPS``)."""
+    return options.collision_margin + 2 * EPS
 
 
 def _sabs(z, eps):
@@ -104,8 +106,6 @@ class _Structure:
     build_seconds: float
 
 
-_CACHE: dict[tuple, _Structure] = {}
-
 
 def _assemble(nrow: int, ncol: int, rows, cols, values):
     """A sparse MX matrix from triplets (duplicates are summed)."""
@@ -133,36 +133,35 @@ def _step_function(na: int, no: int):
     return [p0, p1, dl, sa, so], ca.vertcat(*rows)
 
 
-_STEP_CACHE: dict = {}
-
-
-def _step_functions(na: int, no: int):
+def _step_functions(na: int, no: int, caches: PlannerCaches):
     """The step constraints and their Jacobian and Hessian blocks (shared by every horizon)."""
-    key = (na, no)
-    if key not in _STEP_CACHE:
-        (p0, p1, dl, sa, so), rows = _step_function(na, no)
-        z6 = ca.vertcat(p0, p1, dl)
-        n_step = rows.shape[0]
-        lam = ca.SX.sym("lam", n_step)
-        jac6 = ca.jacobian(rows, z6)
-        hes6 = ca.triu(ca.hessian(ca.dot(lam, rows), z6)[0])
-        _STEP_CACHE[key] = (
-            n_step,
-            ca.Function("g_step", [p0, p1, dl, sa, so], [rows]),
-            ca.Function("j_step", [p0, p1, dl, sa, so], [jac6.nz[:]]),
-            ca.Function("h_step", [p0, p1, dl, sa, so, lam], [hes6.nz[:]]),
-            jac6.sparsity().get_triplet(), hes6.sparsity().get_triplet())
-    return _STEP_CACHE[key]
+    return caches.optimizer_steps.get_or_make((na, no), lambda: _make_step_functions(na, no))
 
 
-def _build(T: int, na: int, no: int, max_iter: int, tol: float) -> _Structure:
+def _make_step_functions(na: int, no: int):
+    (p0, p1, dl, sa, so), rows = _step_function(na, no)
+    z6 = ca.vertcat(p0, p1, dl)
+    n_step = rows.shape[0]
+    lam = ca.SX.sym("lam", n_step)
+    jac6 = ca.jacobian(rows, z6)
+    hes6 = ca.triu(ca.hessian(ca.dot(lam, rows), z6)[0])
+    return (
+        n_step,
+        ca.Function("g_step", [p0, p1, dl, sa, so], [rows]),
+        ca.Function("j_step", [p0, p1, dl, sa, so], [jac6.nz[:]]),
+        ca.Function("h_step", [p0, p1, dl, sa, so, lam], [hes6.nz[:]]),
+        jac6.sparsity().get_triplet(), hes6.sparsity().get_triplet())
+
+
+def _build(T: int, na: int, no: int, max_iter: int, tol: float, cost_scale: float,
+           caches: PlannerCaches) -> _Structure:
     t0 = time.perf_counter()
     SX = ca.SX
     # Variables per step: agent position a_t and grasp offset d_t (object minus agent). The
     # offsets are chained (d_t = d_{t-1}) instead of sharing one variable, so every constraint
     # touches neighbouring steps only. Derivatives are formed once for a single step and mapped
     # over the horizon; differentiating the whole graph instead costs seconds for long horizons.
-    n_step, f_g, f_j, f_h, (j_rows, j_cols), (h_rows, h_cols) = _step_functions(na, no)
+    n_step, f_g, f_j, f_h, (j_rows, j_cols), (h_rows, h_cols) = _step_functions(na, no, caches)
 
     # The small parts (offset chain, grasp, touch, target, cost) in SX, differentiated directly.
     nx = 4 * (T + 1)
@@ -185,7 +184,7 @@ def _build(T: int, na: int, no: int, max_iter: int, tol: float) -> _Structure:
                       A[:, -1] + dT - P_g)            # positionDiff (bounds: equality or free)
     acc = A[:, 2:] - 2 * A[:, 1:-1] + A[:, :-2]
     vel = A[:, 1:] - A[:, :-1]
-    f = (COST_SCALE * ca.sumsqr(acc) + P_w[0] * ca.sumsqr(A[:, -1] + dT - P_g)
+    f = (cost_scale * ca.sumsqr(acc) + P_w[0] * ca.sumsqr(A[:, -1] + dT - P_g)
          + P_w[1] * ca.sumsqr(A[:, 0] - P_pref) + P_w[2] * ca.sumsqr(vel))
     n_tail = tail.shape[0]
     sigma = SX.sym("lam_f")
@@ -262,16 +261,20 @@ def _build(T: int, na: int, no: int, max_iter: int, tol: float) -> _Structure:
     return _Structure(T, na, no, solver, n_step, nx, time.perf_counter() - t0)
 
 
-def structure(T: int, na: int, no: int, options: PlannerOptions) -> tuple[_Structure, bool]:
+def structure(T: int, na: int, no: int, options: PlannerOptions,
+              caches: Optional[PlannerCaches] = None) -> tuple[_Structure, bool]:
     """The cached problem structure; second value: whether it was built by this call."""
     if ca is None:  # pragma: no cover
         raise RuntimeError("CasADi (package 'casadi') is not installed")
-    key = (T, na, no, options.optimizer_max_iterations, options.optimizer_tolerance)
-    s = _CACHE.get(key)
+    caches = caches if caches is not None else default_caches()
+    cost_scale = options.optimizer.cost_scale
+    key = (T, na, no, options.optimizer_max_iterations, options.optimizer_tolerance, cost_scale)
+    s = caches.optimizer_structures.get(key)
     if s is not None:
         return s, False
-    s = _build(T, na, no, options.optimizer_max_iterations, options.optimizer_tolerance)
-    _CACHE[key] = s
+    s = _build(T, na, no, options.optimizer_max_iterations, options.optimizer_tolerance, cost_scale,
+               caches)
+    caches.optimizer_structures.put(key, s)
     return s, True
 
 
@@ -305,9 +308,10 @@ class SegmentOptimizer:
     def __init__(self, agent_radius: float, object_boxes: Sequence[geometry.BoxTuple],
                  object_origin: tuple[float, float], agent_obstacles: Sequence[geometry.BoxTuple],
                  object_obstacles: Sequence[geometry.BoxTuple], options: PlannerOptions,
-                 bounds=None):
+                 bounds=None, caches: Optional[PlannerCaches] = None):
         self.r = float(agent_radius)
         self.options = options
+        self.caches = caches if caches is not None else default_caches()
         ox, oy = object_origin
         self.footprint = Footprint.of_boxes(list(object_boxes), ox, oy)
         self.obstacles = list(agent_obstacles)
@@ -372,7 +376,7 @@ class SegmentOptimizer:
         else:
             reach_pts, reach_w = None, 0.0
         need = int(math.ceil(carry_w + reach_w))
-        T = horizon or next((h for h in HORIZONS if h >= need and h <= opts.optimizer_max_steps),
+        T = horizon or next((h for h in opts.optimizer.horizons if h >= need and h <= opts.optimizer_max_steps),
                             opts.optimizer_max_steps)
         if reach_pts is not None:
             K = int(round(T * reach_w / max(carry_w + reach_w, 1e-9)))
@@ -385,7 +389,8 @@ class SegmentOptimizer:
             pass
         if not free_start and reach_pts is None:
             agent_ws[0] = a_start
-        st, built = structure(T, AGENT_SLOTS, OBJECT_SLOTS, opts)
+        na, no = opts.optimizer.agent_slots, opts.optimizer.object_slots
+        st, built = structure(T, na, no, opts, self.caches)
         res = OptResult(False, "", build_seconds=st.build_seconds if built else 0.0, grasp_index=K)
 
         # Long steps: more than the velocity bound allows even when spread evenly.
@@ -397,17 +402,17 @@ class SegmentOptimizer:
 
         # Obstacle slots per step from the warm start.
         own = self._own_rows(o0)
-        sa = np.zeros((T, AGENT_SLOTS, RECT_WIDTH))
-        so = np.zeros((T, OBJECT_SLOTS, RECT_WIDTH))
+        sa = np.zeros((T, na, RECT_WIDTH))
+        so = np.zeros((T, no, RECT_WIDTH))
         a_rows_carry = self.agent_rows
         a_rows_reach = np.vstack([self.agent_rows, own]) if len(own) else self.agent_rows
         mids = 0.5 * (agent_ws[:-1] + agent_ws[1:])
         for t in range(T):
             rows = a_rows_reach if t < K else a_rows_carry
             pts = np.vstack([agent_ws[t], mids[t], agent_ws[t + 1]])
-            sa[t] = _nearest(rows, pts, AGENT_SLOTS)
+            sa[t] = _nearest(rows, pts, na)
             if t >= K:
-                so[t] = _nearest(self.object_rows, pts + delta0, OBJECT_SLOTS)
+                so[t] = _nearest(self.object_rows, pts + delta0, no)
             else:
                 so[t] = DUMMY
         # Bounds on the constraints: per step the agent slots, the object slots, the step length.
@@ -415,14 +420,14 @@ class SegmentOptimizer:
         n = st.n_step
         lbg_step = np.zeros((T, n))
         ubg_step = np.full((T, n), np.inf)
-        lbg_step[:, :AGENT_SLOTS] = np.where(sa[:, :, 0] >= DUMMY[0], -np.inf, margin)
-        lbg_step[:, AGENT_SLOTS:AGENT_SLOTS + OBJECT_SLOTS] = np.where(
+        lbg_step[:, :na] = np.where(sa[:, :, 0] >= DUMMY[0], -np.inf, margin)
+        lbg_step[:, na:na + no] = np.where(
             (so[:, :, 0] >= DUMMY[0]) | (np.arange(T) < K)[:, None], -np.inf, margin)
         ubg_step[:, -1] = opts.optimizer_step_length ** 2
         if K > 0:
             # The approach step ends touching the object it reaches for: that slot needs no
             # margin beyond the checker's tolerance.
-            for k in range(AGENT_SLOTS):
+            for k in range(na):
                 if _is_own(sa[K - 1, k], own):
                     lbg_step[K - 1, k] = -0.5 * opts.check_tolerance
         # Tail: stable chain (2T), grasp continuity (2), touch (1), positionDiff (2).
@@ -430,7 +435,7 @@ class SegmentOptimizer:
         tail_ub = np.zeros(2 * T + 5)
         # touch within a band: the smooth distance differs from the exact one by ~1e-7, which a
         # fixed grasp offset could not make up.
-        tail_lb[-3], tail_ub[-3] = -TOUCH_BAND * opts.check_tolerance, TOUCH_BAND * opts.check_tolerance
+        tail_lb[-3], tail_ub[-3] = -opts.optimizer.touch_band * opts.check_tolerance, opts.optimizer.touch_band * opts.check_tolerance
         if soft_weight > 0.0:
             tail_lb[-2:], tail_ub[-2:] = -np.inf, np.inf
         lbg = np.concatenate([lbg_step.ravel(), tail_lb])
@@ -482,12 +487,13 @@ class SegmentOptimizer:
         d = np.asarray(delta, dtype=float)
         if abs(self.contact_distance(d)) > 0.5 * self.options.check_tolerance:
             return None  # not touching: no grasp
-        n = max(1, int(math.ceil(float(np.hypot(*(g - o0))) / STRAIGHT_SPACING)))
+        tuning = self.options.optimizer
+        n = max(1, int(math.ceil(float(np.hypot(*(g - o0))) / tuning.straight_spacing)))
         obj = o0 + np.linspace(0.0, 1.0, n + 1)[:, None] * (g - o0)
-        # Clearance is 1-Lipschitz: points CHECK_STEP apart bound it between them to half of that.
-        fine = geometry.densify(obj, CHECK_STEP)
+        # Clearance is 1-Lipschitz: points a check step apart bound it between them to half of that.
+        fine = geometry.densify(obj, tuning.straight_check_step)
         clr = min(float(self.agent_field.clearance_batch(fine - d).min()),
-                  float(self.object_field.clearance_batch(fine).min())) - 0.5 * CHECK_STEP
+                  float(self.object_field.clearance_batch(fine).min())) - 0.5 * tuning.straight_check_step
         if clr < self.options.collision_margin:
             return None
         return OptResult(True, STRAIGHT, seconds=time.perf_counter() - t0, agent=obj - d, obj=obj,
@@ -505,13 +511,15 @@ class SegmentOptimizer:
         clearance left beyond the margin (then the half-step extra still fits; 80 % of that for
         room), capped by the step length. Returns the densified path and the fractional step count."""
         opts = self.options
-        pts = geometry.densify(path, 0.01)
+        tuning = opts.optimizer
+        pts = geometry.densify(path, tuning.timing_spacing)
         if grasped:
             clr = np.minimum(self.agent_field.clearance_batch(pts - delta),
                              self.object_field.clearance_batch(pts))
         else:
             clr = self.agent_field.clearance_batch(pts)
-        allowed = np.clip(1.6 * (clr - opts.collision_margin - 2 * EPS), 0.01, opts.optimizer_step_length)
+        allowed = np.clip(tuning.step_clearance_factor * (clr - opts.collision_margin - 2 * EPS),
+                          tuning.min_step_length, opts.optimizer_step_length)
         seg = np.hypot(*np.diff(pts, axis=0).T)
         need = seg / np.minimum(allowed[:-1], allowed[1:])
         weights = np.concatenate([[0.0], np.cumsum(need)])
@@ -520,13 +528,14 @@ class SegmentOptimizer:
     def _verify(self, agent, obj, K, delta, o0, target, soft, a_start):
         """Exact checks of a solution: clearance along the densified motion, touch, target."""
         tol = self.options.check_tolerance
-        ca_ = self.agent_field.clearance_batch(geometry.densify(agent, 0.005))
+        step = self.options.optimizer.verify_step
+        ca_ = self.agent_field.clearance_batch(geometry.densify(agent, step))
         clr = float(ca_.min())
         # Before the grasp the agent must also stay off the object it is about to take.
         if K > 0:
             own = ClearanceField.build(Footprint.disc(self.r), self.footprint.world_boxes(*o0))
-            clr = min(clr, float(own.clearance_batch(geometry.densify(agent[:K + 1], 0.005)).min()))
-        carried = geometry.densify(obj[K:], 0.005)
+            clr = min(clr, float(own.clearance_batch(geometry.densify(agent[:K + 1], step)).min()))
+        carried = geometry.densify(obj[K:], step)
         clr = min(clr, float(self.object_field.clearance_batch(carried).min()))
         if clr < -0.5 * tol:
             return False, f"penetration {-clr * 1000:.2f} mm", clr
@@ -589,29 +598,26 @@ def _retime(pts_w: np.ndarray, n: int) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- contact configuration
 
-_CONTACT_CACHE: dict = {}
-CONTACT_SLOTS = 8
-
-
-def _contact_solver(n_slots: int, options: PlannerOptions):
+def _contact_solver(n_slots: int, options: PlannerOptions, caches: PlannerCaches):
     key = (n_slots, options.optimizer_max_iterations, options.optimizer_tolerance)
-    s = _CONTACT_CACHE.get(key)
-    if s is None:
-        d = ca.SX.sym("delta", 2)
-        P_o0, P_pref = ca.SX.sym("o0", 2), ca.SX.sym("pref", 2)
-        P_touch = ca.SX.sym("touch", 7)
-        P_s = ca.SX.sym("S", RECT_WIDTH * n_slots)
-        a = P_o0 - d
-        rows = [smooth_rect_distance(a[0], a[1], P_s[RECT_WIDTH * k:RECT_WIDTH * (k + 1)]) for k in range(n_slots)]
-        rel = -d
-        touch = smooth_rect_distance(rel[0], rel[1], P_touch, EPS_TOUCH) + EPS_TOUCH
-        g = ca.vertcat(touch, *rows)
-        f = ca.sumsqr(d - P_pref)
-        s = ca.nlpsol("contact", "ipopt", {"x": d, "p": ca.vertcat(P_o0, P_pref, P_touch, P_s), "f": f, "g": g},
-                      {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes",
-                       "ipopt.max_iter": int(options.optimizer_max_iterations),
-                       "ipopt.tol": float(options.optimizer_tolerance)})
-        _CONTACT_CACHE[key] = s
+    return caches.contact_solvers.get_or_make(key, lambda: _make_contact_solver(n_slots, options))
+
+
+def _make_contact_solver(n_slots: int, options: PlannerOptions):
+    d = ca.SX.sym("delta", 2)
+    P_o0, P_pref = ca.SX.sym("o0", 2), ca.SX.sym("pref", 2)
+    P_touch = ca.SX.sym("touch", 7)
+    P_s = ca.SX.sym("S", RECT_WIDTH * n_slots)
+    a = P_o0 - d
+    rows = [smooth_rect_distance(a[0], a[1], P_s[RECT_WIDTH * k:RECT_WIDTH * (k + 1)]) for k in range(n_slots)]
+    rel = -d
+    touch = smooth_rect_distance(rel[0], rel[1], P_touch, EPS_TOUCH) + EPS_TOUCH
+    g = ca.vertcat(touch, *rows)
+    f = ca.sumsqr(d - P_pref)
+    s = ca.nlpsol("contact", "ipopt", {"x": d, "p": ca.vertcat(P_o0, P_pref, P_touch, P_s), "f": f, "g": g},
+                  {"ipopt.print_level": 0, "print_time": 0, "ipopt.sb": "yes",
+                   "ipopt.max_iter": int(options.optimizer_max_iterations),
+                   "ipopt.tol": float(options.optimizer_tolerance)})
     return s
 
 
@@ -619,14 +625,15 @@ def contact_configuration(opt: SegmentOptimizer, object_pos, delta_pref, delta_s
     """A grasp offset ``delta`` (object minus agent) with the agent touching the object at
     ``object_pos`` and clear of everything else, near ``delta_pref``; from ``delta_start``."""
     t0 = time.perf_counter()
-    solver = _contact_solver(CONTACT_SLOTS, opt.options)
+    n_slots = opt.options.optimizer.contact_slots
+    solver = _contact_solver(n_slots, opt.options, opt.caches)
     o0 = np.asarray(object_pos, dtype=float)
     d0 = np.asarray(delta_start, dtype=float)
-    slots = _nearest(opt.agent_rows, (o0 - d0)[None, :], CONTACT_SLOTS)
+    slots = _nearest(opt.agent_rows, (o0 - d0)[None, :], n_slots)
     p = np.concatenate([o0, np.asarray(delta_pref, dtype=float), opt._touch_params(d0), slots.ravel()])
-    band = TOUCH_BAND * opt.options.check_tolerance
-    lbg = np.concatenate([[-band], np.full(CONTACT_SLOTS, opt.options.collision_margin)])
-    ubg = np.concatenate([[band], np.full(CONTACT_SLOTS, np.inf)])
+    band = opt.options.optimizer.touch_band * opt.options.check_tolerance
+    lbg = np.concatenate([[-band], np.full(n_slots, opt.options.collision_margin)])
+    ubg = np.concatenate([[band], np.full(n_slots, np.inf)])
     sol = solver(x0=d0, p=p, lbg=lbg, ubg=ubg)
     st = solver.stats()
     d = np.asarray(sol["x"]).ravel()

@@ -1,7 +1,7 @@
 """Phase II wired to the planner: the obstacle-removal hook (``remove_obstacles``).
 
-When phase I reports that the agent cannot reach the goal object (``AGENT_BLOCKED``) or that the
-object has no path to the goal (``OBJECT_BLOCKED``), ``planner.plan`` calls this hook. It runs the
+When phase I reports that the agent cannot reach the goal object (``Outcome.AGENT_BLOCKED``) or that the
+object has no path to the goal (``Outcome.OBJECT_BLOCKED``), the planner calls this function. It runs the
 forest search of ``search.forest`` with three callables built here on phase I's machinery, and
 returns the winning node's relocations as executed pick-and-places:
 
@@ -19,7 +19,7 @@ returns the winning node's relocations as executed pick-and-places:
   (``options.position_weight``): the object may end near a LOG placement that cannot be reached
   exactly. Its warm start is the straight line when the rigid agent+object pair clears it, else a
   path of that pair on a grid (to the target, or to the reachable point nearest to it and off the
-  task route). The object must end collision free, inside the bounds, at least ``MIN_MOVE`` from
+  task route). The object must end collision free, inside the bounds, at least ``phase2.min_move`` from
   where it was, and not where it alone would cut the goal object's carry route. A composite body
   (Lock's obj1) is one footprint of all its boxes and moves as one rigid body.
 
@@ -44,50 +44,37 @@ Where this follows the authors' code rather than the paper: the node score (abov
 termination test is only the blocked path of the kind phase I reported (plus the agent's reach
 for OBJECT_BLOCKED, a deliberate addition); the object path inflates a small object to the
 agent's size; placements are soft. Choices of this module beyond both: relocations ending where
-another relocation of the same tree from the same configuration ended (within ``SAME_PLACE``),
+another relocation of the same tree from the same configuration ended (within ``phase2.same_place``),
 or returning to a configuration on the way to the current one, are dropped; a node whose
 expansion produced no child is not selected again.
 
 Feedback: after every expansion ``ctx.progress`` receives a ``SearchProgress`` (phase
 "obstacle_removal", nodes expanded, best score, elapsed) and ``ctx.stats.search_nodes_expanded``
 is kept current. Cancellation and the deadline are polled before every callable and inside
-every Bi-RRT retry loop (each call capped at ``APPROACH_RRT_LIMIT``).
+every Bi-RRT retry loop (each call capped at ``phase2.approach_rrt_limit``).
 """
 from __future__ import annotations
 
-import collections
 import dataclasses
 import math
-from typing import TYPE_CHECKING, Any, Optional, Sequence
+from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from . import geometry, optimizer, rrt
-from .errors import NoSolutionError
+from .. import geometry
+from ..caches import BoundedCache
+from ..context import ProgressInfo, RunContext
+from ..errors import NoSolutionError
+from ..geometry import ClearanceField, Footprint
+from ..motion import optimizer, rrt
+from ..phase1 import contact_ring, segment_optimizer
+from ..phases import BLOCKED, Outcome, RelocationSegment
+from ..scene import Pose2D, Scene
 from .freegrid import CELL as GRID_CELL, FreeGrid
-from .geometry import ClearanceField, Footprint
-from .manipulation import AGENT_BLOCKED, OBJECT_BLOCKED, Context, ProgressInfo, contact_ring, segment_optimizer
-from .scene import Pose2D, Scene
 from .search import forest
 from .search.occupancy import placement_mask
 
 PHASE = forest.PHASE
-MIN_MOVE = 0.03          # m: a relocation that moves its object less changes nothing worth a PnP
-CONTACT_GAP = 1e-6       # m between the agent and the object it grasps (see _make_contacts)
-SAME_PLACE = 0.02        # m: two relocations of one object from one configuration ending this close
-                         # are one configuration (soft placements pile up where the object stops)
-CARRY_TRIES = 2          # contacts tried per placement target
-PAIR_CELL = 0.02         # m: grid of the carried agent+object pair (warm starts only)
-PAIR_CONTACTS = 3        # contacts whose pair grid is tried per placement target
-PAIR_SPREAD = 0.15       # m between the grasp offsets of those contacts (different sides)
-ROOM_SEARCH = 8          # cells (of PAIR_CELL) searched for a free node of the carried pair's disc
-SOFT_END_CANDIDATES = 400  # reachable pair positions nearest to an unreachable target considered
-LINE_STEP = 0.02         # m between clearance samples along a straight carry
-APPROACH_RRT_LIMIT = 0.5  # s per Bi-RRT call of an approach (keeps cancellation prompt)
-_CACHE_SIZE = 256
-
-if TYPE_CHECKING:  # planner imports this module to install the hook: no import cycle at run time
-    from .planner import RelocationSegment
 
 
 @dataclasses.dataclass(frozen=True)
@@ -148,47 +135,42 @@ class PendingRelocation:
     place_pose: Pose2D
 
 
-class _LRU(collections.OrderedDict):
-    def get_or(self, key, make):
-        if key in self:
-            self.move_to_end(key)
-            return self[key]
-        value = make()
-        self[key] = value
-        while len(self) > _CACHE_SIZE:
-            self.popitem(last=False)
-        return value
-
-
 class RemovalProblem:
     """The phase I side of one obstacle-removal search: the three callables and the execution of
     the winning relocations. ``scene`` is where phase I got stuck, ``kind`` what it reported."""
 
-    def __init__(self, ctx: Context, scene: Scene, kind: str):
-        if kind not in (AGENT_BLOCKED, OBJECT_BLOCKED):
+    def __init__(self, ctx: RunContext, scene: Scene, kind: Outcome):
+        if kind not in BLOCKED:
             raise ValueError(f"unknown blocked kind {kind!r}")
         self.ctx = ctx
         self.opts = ctx.options
+        self.tuning = ctx.options.phase2
         self.scene = scene
         self.kind = kind
         self.goal = scene.goal_object
         r = scene.agent.radius
         self.agent_fp = Footprint.disc(r)
         self.clearance = self.opts.rrt_clearance
-        self.margin = self.opts.collision_margin + 2 * optimizer.EPS
+        self.margin = optimizer.clear_margin(self.opts)
         # Backing off a contact this far puts the nearest grid node clear of the object too.
         self.backoff = self.clearance + 2.0 * GRID_CELL
-        self._reach = _LRU()
-        self._contacts = _LRU()
-        self._pairs = _LRU()
-        self._object_grids = _LRU()
-        self._room = _LRU()
+        size = self.opts.caches.search_entries   # per-search caches, keyed by configuration
+        self._reach = BoundedCache(size)
+        self._contacts = BoundedCache(size)
+        self._pairs = BoundedCache(size)
+        self._object_grids = BoundedCache(size)
+        self._room = BoundedCache(size)
         self._bare: Optional[Scene] = None   # the scene without the search's movable obstacles
         self._bare_room = False
         self._ends: dict[tuple[int, Scene, str], list[np.ndarray]] = {}
         self._parent: dict[Scene, Scene] = {}   # configuration -> the one it was made from
-        self.tree = -1   # index of the tree being expanded and its LOG blue region (set by _Search)
+        self.tree = -1   # index of the tree being expanded and its LOG blue region (see expanding)
         self.blue = None
+
+    def expanding(self, tree: int, blue) -> None:
+        """The search expands a node of tree ``tree`` (LOG blue region ``blue``) next: relocations
+        are de-duplicated per tree and soft ends kept off its blue cells."""
+        self.tree, self.blue = tree, blue
 
     # ------------------------------------------------------------------ sweep of the blocked path
     @property
@@ -202,23 +184,20 @@ class RemovalProblem:
 
     # ------------------------------------------------------------------ agent reach
     def reach(self, scene: Scene) -> _Reach:
-        return self._reach.get_or(scene, lambda: self._make_reach(scene))
+        return self._reach.get_or_make(scene, lambda: self._make_reach(scene))
 
     def _make_reach(self, scene: Scene) -> _Reach:
-        boxes = [b for o in scene.objects for b in o.world_boxes()]
-        grid = FreeGrid.for_clearance(scene, self.agent_fp, boxes, self.clearance)
+        boxes = scene.object_boxes()
+        grid = FreeGrid.for_clearance(scene, self.agent_fp, boxes, self.clearance, caches=self.ctx.caches)
         p = np.array([scene.agent.pose.x, scene.agent.pose.y])
-        walls = [b for w in scene.walls for b in w.world_boxes()]
-        field = ClearanceField.build(self.agent_fp, walls + boxes, scene.bounds)
+        field = ClearanceField.build(self.agent_fp, scene.wall_boxes() + boxes, scene.bounds)
         here = field.clearance(*p)
         if here >= self.clearance + grid.cell:
             node = grid.free_node_near(p, 1)
             if node is not None and grid.segment_free(p, grid.point(*node)[0]):
                 return _Reach(grid, p[None, :], node)
         # Touching something (after a release): step out along the clearance gradient first.
-        h = 1e-5
-        g = np.array([field.clearance(p[0] + h, p[1]) - field.clearance(p[0] - h, p[1]),
-                      field.clearance(p[0], p[1] + h) - field.clearance(p[0], p[1] - h)])
+        g = geometry.central_difference(lambda q: np.array([field.clearance(x, y) for x, y in q]), p, 1e-5)[0]
         n = float(np.hypot(*g))
         if n > 0:
             q = p + self.backoff * g / n
@@ -231,17 +210,17 @@ class RemovalProblem:
 
     # ------------------------------------------------------------------ contacts
     def contacts(self, scene: Scene, object_id: str) -> _Contacts:
-        return self._contacts.get_or((scene, object_id), lambda: self._make_contacts(scene, object_id))
+        return self._contacts.get_or_make((scene, object_id), lambda: self._make_contacts(scene, object_id))
 
     def _make_contacts(self, scene: Scene, object_id: str) -> _Contacts:
         body = scene.object(object_id)
         o = np.array([body.pose.x, body.pose.y])
-        opt = segment_optimizer(scene, object_id, self.opts)
-        ring = contact_ring(scene, object_id)
-        normals = _normals(body.world_boxes(), o - ring)
+        opt = segment_optimizer(scene, object_id, self.ctx)
+        ring = contact_ring(scene, object_id, self.opts.phase1.contact_spacing)
+        normals = geometry.outward_normals(body.world_boxes(), o - ring)
         # A hair off the surface: fcl's signed distance (the plan checker's) is unreliable for
         # exactly touching shapes and can report deep penetration there.
-        ring = ring - CONTACT_GAP * normals
+        ring = ring - self.tuning.contact_gap * normals
         contacts = o - ring
         ok = opt.agent_field.clearance_batch(contacts) >= self.margin
         outside = contacts + self.backoff * normals
@@ -271,7 +250,7 @@ class RemovalProblem:
         the outside in many short segments).
         """
         self.ctx.check()
-        if self.kind == AGENT_BLOCKED:
+        if self.kind == Outcome.AGENT_BLOCKED:
             pick = self._pick_path(scene)
             if pick is None:
                 return None
@@ -297,9 +276,9 @@ class RemovalProblem:
     def _object_grid(self, scene: Scene, inflate: bool) -> FreeGrid:
         def make():
             fp = rrt.object_footprint(scene, self.goal, inflate)
-            others = [b for o in scene.objects if o.id != self.goal for b in o.world_boxes()]
-            return FreeGrid.for_clearance(scene, fp, others, self.clearance)
-        return self._object_grids.get_or((scene, inflate), make)
+            others = scene.object_boxes(excluding=(self.goal,))
+            return FreeGrid.for_clearance(scene, fp, others, self.clearance, caches=self.ctx.caches)
+        return self._object_grids.get_or_make((scene, inflate), make)
 
     def _object_path(self, scene: Scene) -> Optional[np.ndarray]:
         body = scene.object(self.goal)
@@ -334,12 +313,12 @@ class RemovalProblem:
             if not res.success:
                 continue
             end = res.obj[-1]
-            if float(np.hypot(*(end - o))) < MIN_MOVE:
+            if float(np.hypot(*(end - o))) < self.tuning.min_move:
                 continue
             if not placement_mask(scene, body, end[None, :], 0.0)[0]:
                 continue  # the optimizer tolerates a hair of penetration; a placement may not
             ends = self._ends.setdefault((self.tree, scene, object_id), [])
-            if any(float(np.hypot(*(end - e))) < SAME_PLACE for e in ends):
+            if any(float(np.hypot(*(end - e))) < self.tuning.same_place for e in ends):
                 return None  # another contact would end there too
             ends.append(end)
             place = Pose2D(float(end[0]), float(end[1]), body.pose.yaw)
@@ -376,24 +355,25 @@ class RemovalProblem:
         return not self._carry_room(alone)
 
     def _carry_room(self, scene: Scene) -> bool:
-        return self._room.get_or(scene, lambda: self._make_carry_room(scene))
+        return self._room.get_or_make(scene, lambda: self._make_carry_room(scene))
 
     def _make_carry_room(self, scene: Scene) -> bool:
         x0, x1, y0, y1 = rrt.object_footprint(scene, self.goal, False).extents()
         disc = Footprint.disc(max(-x0, x1, -y0, y1) + scene.agent.radius)
-        others = [b for o in scene.objects if o.id != self.goal for b in o.world_boxes()]
-        grid = FreeGrid.build(scene, disc, others, self.clearance, cell=PAIR_CELL)
+        others = scene.object_boxes(excluding=(self.goal,))
+        grid = FreeGrid.build(scene, disc, others, self.clearance, cell=self.tuning.pair_cell,
+                              caches=self.ctx.caches)
         body = scene.object(self.goal)
-        s = grid.free_node_near((body.pose.x, body.pose.y), ROOM_SEARCH)
-        t = grid.free_node_near((scene.goal.x, scene.goal.y), ROOM_SEARCH)
+        s = grid.free_node_near((body.pose.x, body.pose.y), self.tuning.room_search)
+        t = grid.free_node_near((scene.goal.x, scene.goal.y), self.tuning.room_search)
         return s is not None and t is not None and grid.labels[s] == grid.labels[t]
 
     def _undoes(self, scene: Scene, new: Scene) -> bool:
-        """Whether ``new`` is, up to ``SAME_PLACE``, a configuration on the way to ``scene``
+        """Whether ``new`` is, up to ``phase2.same_place``, a configuration on the way to ``scene``
         (every object where it was, the agent in the same free region): a step back."""
         node: Optional[Scene] = scene
         while node is not None:
-            if all(math.hypot(a.pose.x - b.pose.x, a.pose.y - b.pose.y) < SAME_PLACE
+            if all(math.hypot(a.pose.x - b.pose.x, a.pose.y - b.pose.y) < self.tuning.same_place
                    for a, b in zip(node.objects, new.objects)):
                 old = self.reach(node)
                 if old.label and old.grid.labels_at(self.reach(new).head[-1:])[0] == old.label:
@@ -404,15 +384,15 @@ class RemovalProblem:
     # ------------------------------------------------------------------ carry warm starts
     def _carry_warm_starts(self, scene: Scene, object_id: str, c: _Contacts, o: np.ndarray,
                            tgt: np.ndarray):
-        """(contact index, object path) pairs to try, best first, at most ``CARRY_TRIES``.
+        """(contact index, object path) pairs to try, best first, at most ``phase2.carry_tries``.
 
         First the contact whose rigid straight carry stays clearest, when it clears the margin.
-        Then grid paths of the carried pair for up to ``PAIR_CONTACTS`` contacts on different
+        Then grid paths of the carried pair for up to ``phase2.pair_contacts`` contacts on different
         sides, those in line with the motion first (the pair is narrowest so), preferring contacts
         whose agent is clear at the target.
         """
         opt = c.opt
-        line = geometry.densify(np.array([o, tgt]), LINE_STEP)
+        line = geometry.densify(np.array([o, tgt]), self.tuning.line_step)
         obj_clr = float(opt.object_field.clearance_batch(line).min())
         K = len(c.deltas)
         pts = (line[None, :, :] - c.deltas[:, None, :]).reshape(-1, 2)
@@ -433,10 +413,10 @@ class RemovalProblem:
         pool = pool[np.lexsort((approach[pool], -np.round(inline[pool], 2)))]
         chosen: list[np.ndarray] = []
         for k in pool:
-            if tries >= CARRY_TRIES or len(chosen) >= PAIR_CONTACTS:
+            if tries >= self.tuning.carry_tries or len(chosen) >= self.tuning.pair_contacts:
                 return
             k = int(k)
-            if any(float(np.hypot(*(c.deltas[k] - q))) < PAIR_SPREAD for q in chosen):
+            if any(float(np.hypot(*(c.deltas[k] - q))) < self.tuning.pair_spread for q in chosen):
                 continue
             chosen.append(c.deltas[k])
             path = self._pair_path(scene, object_id, c.deltas[k], o, tgt)
@@ -447,10 +427,10 @@ class RemovalProblem:
     def _pair_path(self, scene: Scene, object_id: str, delta: np.ndarray, o: np.ndarray,
                    tgt: np.ndarray) -> Optional[np.ndarray]:
         """A path of the object carried at ``delta``: to ``tgt`` or to the reachable point nearest
-        to it; None when that point is less than ``MIN_MOVE`` away, or where an earlier relocation
+        to it; None when that point is less than ``phase2.min_move`` away, or where an earlier relocation
         from this configuration already ended (the optimizer would end there again)."""
         key = (scene, object_id, round(float(delta[0]), 6), round(float(delta[1]), 6))
-        grid = self._pairs.get_or(key, lambda: self._make_pair_grid(scene, object_id, delta))
+        grid = self._pairs.get_or_make(key, lambda: self._make_pair_grid(scene, object_id, delta))
         s = grid.free_node_near(o, 2)
         if s is None:
             return None
@@ -461,15 +441,15 @@ class RemovalProblem:
             # nearest few is (the LOG offers only green cells; a soft end must not undo that).
             ii, jj = np.nonzero(grid.labels == lab)
             pts = grid.point(ii, jj)
-            near = np.argsort(np.hypot(*(pts - tgt).T), kind="stable")[:SOFT_END_CANDIDATES]
+            near = np.argsort(np.hypot(*(pts - tgt).T), kind="stable")[:self.tuning.soft_end_candidates]
             if self.blue is not None:
                 green = near[~self.blue.mask(pts[near])]
                 near = green if len(green) else near
             t = (int(ii[near[0]]), int(jj[near[0]]))
         end = grid.point(*t)[0]
-        if float(np.hypot(*(end - o))) < MIN_MOVE:
+        if float(np.hypot(*(end - o))) < self.tuning.min_move:
             return None
-        if any(float(np.hypot(*(end - e))) < SAME_PLACE for e in self._ends.get((self.tree, scene, object_id), ())):
+        if any(float(np.hypot(*(end - e))) < self.tuning.same_place for e in self._ends.get((self.tree, scene, object_id), ())):
             return None
         found = grid.path(s, [t])
         if found is None:  # pragma: no cover - same component
@@ -480,14 +460,13 @@ class RemovalProblem:
         body = scene.object(object_id)
         fp = Footprint.of_boxes(body.world_boxes(), body.pose.x, body.pose.y)
         pair = Footprint(fp.boxes, ((-float(delta[0]), -float(delta[1]), scene.agent.radius),))
-        others = [b for ob in scene.objects if ob.id != object_id for b in ob.world_boxes()]
-        return FreeGrid.for_clearance(scene, pair, others, self.margin, cell=PAIR_CELL,
+        others = scene.object_boxes(excluding=(object_id,))
+        return FreeGrid.for_clearance(scene, pair, others, self.margin, cell=self.tuning.pair_cell,
                                       cache_static=False)
 
     # ------------------------------------------------------------------ execution
-    def segments(self, relocations: Sequence[Any]) -> list["RelocationSegment"]:
+    def segments(self, relocations: Sequence[Any]) -> list[RelocationSegment]:
         """The winning relocations as executed pick-and-places, each approach planned now."""
-        from .planner import RelocationSegment
         out = []
         for reloc in relocations:
             p: PendingRelocation = reloc.segment
@@ -503,9 +482,9 @@ class RemovalProblem:
         if float(np.hypot(*(contact - start))) < 1e-9:
             return start[None, :]
         reach = self.reach(scene)
-        checker = rrt.scene_checker(scene, None, [], self.clearance)
-        opts = self.opts.replace(rrt_time_limit=min(self.opts.rrt_time_limit, APPROACH_RRT_LIMIT))
-        step = opts.rrt_step_sizes[0] * 4  # open agent space: long steps, as phase I's pick
+        checker = rrt.scene_checker(scene, None, [], self.clearance, caches=self.ctx.caches)
+        opts = self.opts.replace(rrt_time_limit=min(self.opts.rrt_time_limit, self.tuning.approach_rrt_limit))
+        step = opts.rrt_step_sizes[0] * self.tuning.approach_step_factor  # open agent space: long steps
         path = None
         if checker(*reach.head[-1]) and checker(*outside):
             region = rrt.region_of(scene, checker.footprint)
@@ -523,16 +502,6 @@ class RemovalProblem:
         return np.vstack([reach.head[:-1], path, contact])
 
 
-def _normals(boxes, points: np.ndarray) -> np.ndarray:
-    """Unit outward normals of a body (union of ``boxes``) at points outside it."""
-    h = 1e-6
-    f = lambda q: geometry.points_boxes_signed_distance(q, boxes).min(axis=1)  # noqa: E731
-    g = np.column_stack([f(points + [h, 0.0]) - f(points - [h, 0.0]),
-                         f(points + [0.0, h]) - f(points - [0.0, h])])
-    n = np.hypot(*g.T)[:, None]
-    return np.where(n > 0, g / np.where(n > 0, n, 1.0), [1.0, 0.0])
-
-
 # ----------------------------------------------------------------------------- the hook
 
 class _Search(forest.ForestSearch):
@@ -545,7 +514,7 @@ class _Search(forest.ForestSearch):
         self.problem = problem
 
     def expand(self, node: forest.Node):
-        self.problem.tree, self.problem.blue = node.tree.index, node.tree.blue
+        self.problem.expanding(node.tree.index, node.tree.blue)
         before = len(self.nodes)
         result = super().expand(node)
         if len(self.nodes) == before:
@@ -556,8 +525,8 @@ class _Search(forest.ForestSearch):
 
 
 
-def remove_obstacles(ctx: Context, scene: Scene, blocked_kind: str):
-    """The obstacle-removal hook of ``planner.plan``: ``(segments, new_scene)`` (see planner)."""
+def remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome):
+    """Phase II as ``phases.ObstacleRemoval``: ``(segments, new_scene)``."""
     problem = RemovalProblem(ctx, scene, blocked_kind)
     base = ctx.stats.search_nodes_expanded
 

@@ -34,9 +34,9 @@ from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 
-from ..errors import NoSolutionError, PlanningCanceled, PlanningTimeout
-from ..options import PlannerOptions
-from ..scene import Pose2D, Scene
+from ...errors import NoSolutionError, PlanningCanceled, PlanningTimeout
+from ...options import PlannerOptions
+from ...scene import Pose2D, Scene
 from .callbacks import Cancel, PathExists, Progress, Reachable, Relocate
 from .clustering import ScoredSubset, cluster_subsets, obstacle_region
 from .occupancy import BlueRegion, ConfigurationScorer, sample_placements

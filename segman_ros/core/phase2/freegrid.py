@@ -14,7 +14,6 @@ accepted by ``segment_free`` (sampled every quarter cell), keeps at least ``clea
 """
 from __future__ import annotations
 
-import collections
 import dataclasses
 import math
 from typing import Optional, Sequence
@@ -23,14 +22,13 @@ import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix, csgraph
 
-from . import geometry
-from .geometry import Footprint
-from .scene import Scene
+from .. import geometry
+from ..caches import PlannerCaches, default_caches
+from ..geometry import Footprint
+from ..scene import Scene
 
 CELL = 0.01              # m; as phase I's wall grids (rrt.GRID_CELL)
 _EIGHT = np.ones((3, 3), dtype=bool)
-_STATIC_CACHE: "collections.OrderedDict[tuple, np.ndarray]" = collections.OrderedDict()
-_STATIC_CACHE_SIZE = 24  # a search uses a handful of footprints (agent, goal object, carried pairs)
 
 
 @dataclasses.dataclass
@@ -50,10 +48,15 @@ class FreeGrid:
     # ------------------------------------------------------------------ construction
     @classmethod
     def build(cls, scene: Scene, footprint: Footprint, obstacles: Sequence, threshold: float,
-              cell: float = CELL, cache_static: bool = True) -> "FreeGrid":
-        """Walls and bounds of ``scene`` plus the world boxes ``obstacles`` (movable bodies)."""
+              cell: float = CELL, cache_static: bool = True,
+              caches: Optional[PlannerCaches] = None) -> "FreeGrid":
+        """Walls and bounds of ``scene`` plus the world boxes ``obstacles`` (movable bodies).
+        The walls' part is kept in ``caches.static_free_grids`` unless ``cache_static`` is False."""
         b = scene.bounds
-        static = _static_free(scene, footprint, threshold, cell, cache_static)
+        cache = None
+        if cache_static:
+            cache = (caches if caches is not None else default_caches()).static_free_grids
+        static = _static_free(scene, footprint, threshold, cell, cache)
         free = static.copy()
         _carve(free, b.x_min, b.y_min, cell, footprint, obstacles, threshold)
         labels, _ = ndimage.label(free, structure=_EIGHT)
@@ -61,9 +64,10 @@ class FreeGrid:
 
     @classmethod
     def for_clearance(cls, scene: Scene, footprint: Footprint, obstacles: Sequence,
-                      clearance: float, cell: float = CELL, cache_static: bool = True) -> "FreeGrid":
+                      clearance: float, cell: float = CELL, cache_static: bool = True,
+                      caches: Optional[PlannerCaches] = None) -> "FreeGrid":
         """A grid whose paths keep ``clearance`` (see the module docstring)."""
-        return cls.build(scene, footprint, obstacles, clearance + cell, cell, cache_static)
+        return cls.build(scene, footprint, obstacles, clearance + cell, cell, cache_static, caches)
 
     # ------------------------------------------------------------------ lookups
     @property
@@ -176,14 +180,14 @@ class FreeGrid:
 
 
 def _static_free(scene: Scene, footprint: Footprint, threshold: float, cell: float,
-                 use_cache: bool) -> np.ndarray:
-    """Free nodes against walls and bounds only (walls never move: cached)."""
+                 cache) -> np.ndarray:
+    """Free nodes against walls and bounds only (walls never move: kept in ``cache`` when given;
+    callers copy before changing them)."""
     b = scene.bounds
     walls = tuple(tuple(float(v) for v in box) for w in scene.walls for box in w.world_boxes())
     key = (walls, footprint, (b.x_min, b.x_max, b.y_min, b.y_max), round(threshold, 9), cell)
-    if use_cache and key in _STATIC_CACHE:
-        _STATIC_CACHE.move_to_end(key)
-        return _STATIC_CACHE[key]
+    if cache is not None and key in cache:
+        return cache.get(key)
     nx = int(math.ceil((b.x_max - b.x_min) / cell)) + 1
     ny = int(math.ceil((b.y_max - b.y_min) / cell)) + 1
     xs = b.x_min + np.arange(nx) * cell
@@ -193,10 +197,8 @@ def _static_free(scene: Scene, footprint: Footprint, threshold: float, cell: flo
     free = (((xs + fx0 >= b.x_min + threshold) & (xs + fx1 <= b.x_max - threshold))[:, None]
             & ((ys + fy0 >= b.y_min + threshold) & (ys + fy1 <= b.y_max - threshold))[None, :])
     _carve(free, b.x_min, b.y_min, cell, footprint, walls, threshold)
-    if use_cache:
-        _STATIC_CACHE[key] = free
-        while len(_STATIC_CACHE) > _STATIC_CACHE_SIZE:
-            _STATIC_CACHE.popitem(last=False)
+    if cache is not None:
+        cache.put(key, free)
     return free
 
 

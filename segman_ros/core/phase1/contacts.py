@@ -1,0 +1,271 @@
+"""Phase I's contacts: the contact ring around the goal object, its outward normals, backing the
+agent off a contact, the agent's reach maps, and the choice of contacts for a carry."""
+from __future__ import annotations
+
+import logging
+import math
+from typing import Optional
+
+import numpy as np
+
+from .. import geometry
+from ..caches import BoundedCache
+from ..context import RunContext
+from ..motion import optimizer, rrt
+from ..options import PlannerOptions
+from ..scene import Pose2D, Scene
+from .paths import path_head, sample_stride
+
+log = logging.getLogger(__name__)
+
+
+def contact_ring(scene: Scene, object_id: str, spacing: float) -> np.ndarray:
+    """Grasp offsets (object minus agent) of every agent position touching the object, spaced
+    ``spacing`` apart around it (independent of where the object is)."""
+    body = scene.object(object_id)
+    o = np.array([body.pose.x, body.pose.y])
+    pts = geometry.grown_boundary_points(body.world_boxes(), scene.agent.radius, spacing)
+    return o - pts
+
+
+def object_normals(scene: Scene, object_id: str, points, one_by_one: bool = False) -> np.ndarray:
+    """Unit vectors pointing from the object's nearest boundary point to each of ``points``,
+    shape (N, 2) (``geometry.outward_normals``; ``one_by_one`` as there)."""
+    return geometry.outward_normals(scene.object(object_id).world_boxes(), points, one_by_one)
+
+
+def normal_at(scene: Scene, object_id: str, point) -> np.ndarray:
+    """``object_normals`` of a single point, evaluated point by point (shape (2,))."""
+    return object_normals(scene, object_id, np.asarray(point, dtype=float)[None, :], one_by_one=True)[0]
+
+
+def nearest_object(scene: Scene, point) -> str:
+    """The movable object nearest to ``point``: the one a released agent touches (after obstacle
+    removal that need not be the goal object)."""
+    return min(scene.objects, key=lambda b: geometry.disc_body_signed_distance(
+        float(point[0]), float(point[1]), 0.0, b.world_boxes())).id
+
+
+def back_off_distance(options: PlannerOptions) -> float:
+    """How far the agent backs off a contact: twice the RRT clearance plus ``phase1.backoff_extra``."""
+    return 2 * options.rrt_clearance + options.phase1.backoff_extra
+
+
+def back_off_point(scene: Scene, checker, start: np.ndarray, options: PlannerOptions) -> Optional[np.ndarray]:
+    """A free point ``back_off_distance`` from ``start`` (the agent touching an object after a
+    release) away from the object: along its normal, else turned from it by the angles of
+    ``phase1.backoff_turns`` (the agent may also be close to a wall), else None."""
+    n = normal_at(scene, nearest_object(scene, start), start)
+    distance = back_off_distance(options)
+    for deg in options.phase1.backoff_turns:
+        c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+        out = start + distance * np.array([c * n[0] - s * n[1], s * n[0] + c * n[1]])
+        if checker(*out):
+            return out
+    return None
+
+
+def agent_checker(scene: Scene, ctx: RunContext) -> rrt.StateChecker:
+    return rrt.scene_checker(scene, None, [], ctx.options.rrt_clearance, caches=ctx.caches)
+
+
+def scene_with_object_at(scene: Scene, o) -> Scene:
+    """``scene`` with its goal object moved to ``o`` (the same scene when it is there)."""
+    o = np.asarray(o, dtype=float)
+    body = scene.object(scene.goal_object)
+    if np.hypot(*(o - np.array([body.pose.x, body.pose.y]))) > 0.0:
+        return scene.with_object_pose(scene.goal_object, Pose2D(float(o[0]), float(o[1]), body.pose.yaw))
+    return scene
+
+
+class ReachMaps:
+    """The agent's reach maps for one object position and agent start: the 1 cm map, and a finer
+    one around the object, built the first time it is asked for."""
+
+    def __init__(self, checker, scene: Scene, start: np.ndarray, fine_cell: float, window: tuple):
+        self.coarse = rrt.ReachMap(checker, scene, start)
+        self._fine: Optional[rrt.ReachMap] = None
+        self._fine_args = (checker, scene, start, fine_cell, window)
+
+    @property
+    def fine(self) -> rrt.ReachMap:
+        if self._fine is None:
+            self._fine = rrt.ReachMap(*self._fine_args)
+        return self._fine
+
+
+def _position(scene: Scene) -> np.ndarray:
+    b = scene.object(scene.goal_object)
+    return np.array([b.pose.x, b.pose.y])
+
+
+class ContactChooser:
+    """The contacts of one phase I run (the goal object's ring, its finer ring made on demand, and
+    the reach maps by object position and agent start, which Alg. 1's halvings and the re-grasp
+    options come back to)."""
+
+    def __init__(self, ctx: RunContext, scene: Scene):
+        self.ctx = ctx
+        self.opts = ctx.options
+        self.tuning = ctx.options.phase1
+        self.ring = contact_ring(scene, scene.goal_object, self.tuning.contact_spacing)
+        self._fine_ring: Optional[np.ndarray] = None
+        self._reach_maps = BoundedCache(ctx.options.caches.reach_maps)
+
+    def fine_ring(self, scene: Scene) -> np.ndarray:
+        if self._fine_ring is None:
+            self._fine_ring = contact_ring(scene, scene.goal_object, self.tuning.fine_spacing)
+        return self._fine_ring
+
+    # -------------------------------------------------------------- reach
+    def _maps(self, scene_now: Scene, o: np.ndarray, start: np.ndarray) -> ReachMaps:
+        key = (tuple(np.round(o, 9)), tuple(np.round(start, 9)))
+        maps = self._reach_maps.get(key)
+        if maps is None:
+            scene = scene_with_object_at(scene_now, o)
+            checker = agent_checker(scene, self.ctx)
+            if not checker(*start):
+                out = back_off_point(scene, checker, start, self.opts)
+                start = out if out is not None else start + back_off_distance(self.opts) * normal_at(
+                    scene, nearest_object(scene, start), start)
+            # The finer look covers what the agent can do around the object.
+            body = scene.object(scene.goal_object)
+            span = body.bounding_radius + 2 * scene.agent.radius + self.tuning.reach_margin
+            lo, hi = np.minimum(o, start) - span, np.maximum(o, start) + span
+            maps = ReachMaps(checker, scene, start, self.tuning.reach_fine_cell, (lo[0], hi[0], lo[1], hi[1]))
+            self._reach_maps.put(key, maps)
+        return maps
+
+    def reachable(self, scene_now: Scene, deltas: np.ndarray, o: np.ndarray, start: np.ndarray) -> np.ndarray:
+        """Whether the agent can get from ``start`` to each contact ``o - delta`` (``scene_now``:
+        the current configuration; the object may be elsewhere, at ``o``): on the 1 cm grid, then
+        on the ``reach_fine_cell`` grid for the contacts it rules out (it misses passages a
+        centimetre or two wider than the agent, such as the one that opens under an object pushed
+        up into a gap)."""
+        o = np.asarray(o, dtype=float)
+        start = np.asarray(start, dtype=float)
+        maps = self._maps(scene_now, o, start)
+        contacts = o - deltas
+        normals = object_normals(scene_now, scene_now.goal_object, contacts - (o - _position(scene_now)))
+        backoff = back_off_distance(self.opts)
+        coarse = maps.coarse
+        ok = coarse.reachable(contacts + (backoff + coarse.cell) * normals)
+        if not ok.all():
+            fine = maps.fine
+            ok[~ok] = fine.reachable(contacts[~ok] + (backoff + fine.cell) * normals[~ok])
+        return ok
+
+    # -------------------------------------------------------------- choice
+    def choose(self, scene_now: Scene, opt: optimizer.SegmentOptimizer, o: np.ndarray, seg: np.ndarray,
+               ahead: Optional[np.ndarray], start: np.ndarray) -> tuple:
+        """Contacts usable for carrying the object along ``seg`` from ``o``: the agent clear of
+        walls and other objects at both ends and able to get there from ``start``. Returns
+        (deltas, score), score being the smallest clearance of the agent along ``seg`` when
+        carrying rigidly.
+
+        Order: contacts whose rigid carry stays clear furthest along ``ahead`` (the rest of the
+        path; fewer re-grasps later), then by score, then by the agent's distance to them.
+        """
+        t = self.tuning
+        spacing = t.contact_spacing
+        ring = self.ring
+        margin = optimizer.clear_margin(self.opts)
+        field = opt.agent_field
+        ok = field.clearance_batch(o - ring) >= margin
+        n_start = int(ok.sum())
+        ok &= field.clearance_batch(seg[-1] - ring) >= margin
+        n_end = int(ok.sum())
+        if ok.any():
+            ok[ok] = self.reachable(scene_now, ring[ok], o, start)
+        if log.isEnabledFor(logging.DEBUG):
+            log.debug("contacts: %d ring, %d clear at start, %d also at end, %d reachable",
+                      len(ring), n_start, n_end, int(ok.sum()))
+        cands = ring[ok]
+        if len(cands) == 0:
+            return cands, np.zeros(0)
+        wp = seg[::sample_stride(len(seg), t.score_samples)]
+        pts = (wp[None, :, :] - cands[:, None, :]).reshape(-1, 2)
+        score = field.clearance_batch(pts).reshape(len(cands), len(wp)).min(axis=1)
+        run = np.zeros(len(cands))
+        bucket = 1.0
+        fine_key = np.zeros(len(cands))
+        tight = False
+        if ahead is not None and len(ahead) > 1:
+            stride = sample_stride(len(ahead), t.ahead_samples)
+            wa = ahead[::stride]
+            clr = field.clearance_batch((wa[None, :, :] - cands[:, None, :]).reshape(-1, 2))
+            blocked = clr.reshape(len(cands), len(wa)) < margin
+            run = np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(wa)) * stride
+            bucket = max(1, int(t.run_share * run.max()))
+            # In a tight spot (every carry blocked within run_fine_points points contact_spacing
+            # apart, e.g. a turn into a gap) every few millimetres are one re-grasp less: compare
+            # the runs finely there, as lengths.
+            dense = geometry.densify(path_head(ahead, t.run_fine_points * spacing), spacing)[:t.run_fine_points]
+            clr = field.clearance_batch((dense[None, :, :] - cands[:, None, :]).reshape(-1, 2))
+            blocked = clr.reshape(len(cands), len(dense)) < margin
+            if blocked.any(axis=1).all():
+                tight = True
+                run = blocked.argmax(axis=1) * spacing
+                bucket = max(spacing, t.run_share * run.max())
+            else:
+                # Runs that end together in the top bucket: the one going a little further wins
+                # (before a tight turn that is the height the turn starts from).
+                top = run // bucket == (run // bucket).max()
+                ends = top & (run < len(ahead) - 1)
+                if ends.sum() > 1:
+                    further = self._refined_runs(field, cands[ends], ahead, run[ends], stride, margin)
+                    fine_key[ends] = np.floor(further / t.refine_step)
+        reach = np.hypot(*((o - cands) - start).T)
+        # Pushing (agent behind the object) before pulling: an agent ahead of the object in a
+        # corridor ends up trapped beyond it.
+        heading = (ahead if ahead is not None and len(ahead) > 1 else seg)
+        d = heading[min(len(heading) - 1, t.heading_lookahead)] - heading[0]
+        d = d / max(np.hypot(*d), 1e-12)
+        behind = np.round((cands / np.hypot(*cands.T)[:, None]) @ d * 2) / 2  # push, side, pull
+        # Runs within about a quarter of the longest count as equal (in open space a few waypoints
+        # more do not matter; in a tight turn every waypoint is one re-grasp less).
+        order = np.lexsort((reach, -np.round(score, 3), -fine_key, -(run // bucket), -behind))
+        cands, score = cands[order], score[order]
+        if tight:
+            best = self._sharpen(scene_now, field, o, seg, ahead, cands[0], margin, start)
+            if best is not None:
+                cands = np.vstack([best[0][None, :], cands])
+                score = np.concatenate([[best[1]], score])
+        return cands, score
+
+    def _sharpen(self, scene_now: Scene, field, o, seg, ahead, best, margin, start):
+        """In a tight spot the contacts around ``best``, ``fine_spacing`` apart: the one whose
+        rigid carry goes furthest along ``ahead`` (the ring's spacing alone loses millimetres of
+        each re-grasp's reach), with its score; None when none is usable."""
+        t = self.tuning
+        ring = self.fine_ring(scene_now)
+        near = ring[np.hypot(*(ring - best).T) <= t.contact_spacing]
+        near = near[(field.clearance_batch(o - near) >= margin) & (field.clearance_batch(seg[-1] - near) >= margin)]
+        if len(near):
+            # The approach backs off from the contact along the object's normal: that point must be free.
+            contacts = o - near
+            normals = object_normals(scene_now, scene_now.goal_object, contacts - (o - _position(scene_now)))
+            pre = contacts + back_off_distance(self.opts) * normals
+            near = near[field.clearance_batch(pre) >= self.opts.rrt_clearance]
+        if len(near):
+            near = near[self.reachable(scene_now, near, o, start)]
+        if len(near) == 0:
+            return None
+        dense = geometry.densify(path_head(ahead, t.run_fine_points * t.contact_spacing), t.fine_spacing)
+        clr = field.clearance_batch((dense[None, :, :] - near[:, None, :]).reshape(-1, 2))
+        blocked = clr.reshape(len(near), len(dense)) < margin
+        run = np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(dense))
+        i = int(np.argmax(run))
+        wp = seg[::sample_stride(len(seg), t.score_samples)]
+        return near[i], float(field.clearance_batch(wp - near[i]).min())
+
+    def _refined_runs(self, field, cands, ahead, run, stride, margin) -> np.ndarray:
+        """How far each contact's rigid carry stays clear beyond a common point of ``ahead`` just
+        before the earliest coarse ``run`` end (m, every ``refine_step``): for comparing them."""
+        step = self.tuning.refine_step
+        lo = max(0, int(run.min()) - stride)
+        hi = min(len(ahead) - 1, int(run.max()) + stride)
+        window = geometry.densify(ahead[lo:hi + 1], step)
+        clr = field.clearance_batch((window[None, :, :] - cands[:, None, :]).reshape(-1, 2))
+        blocked = clr.reshape(len(cands), len(window)) < margin
+        return np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(window)) * step

@@ -1,0 +1,421 @@
+"""Phase I: hybrid manipulation of the goal object with adaptive subgoal selection.
+
+Each outer iteration (at most ``options.max_outer_iterations`` over the whole plan):
+
+1. the auxiliary path: a Bi-RRT path of the goal object treated as the agent (the agent removed,
+   an object smaller than the agent inflated to its size) from where the object is to the goal;
+2. the pick plan: a contact configuration from the optimizer (retried from new starts), then a
+   Bi-RRT path of the agent to it. No pick path: the result is ``Outcome.AGENT_BLOCKED``; no auxiliary
+   path: ``Outcome.OBJECT_BLOCKED`` (obstacle removal, phase II, takes over from there);
+3. Alg. 1 of the paper (``adaptive_subgoals``) over the path's waypoints: the first subgoal is the
+   last waypoint; after ``subgoal_threshold`` consecutive feasible subgoals the step doubles; a
+   failure halves it; a failure at step 1 ends the path and reports where the object got stuck.
+   A subgoal is feasible when one of ``subgoal_attempts`` optimizer calls succeeds: carrying on
+   with the current grasp (no new pick-and-place), a re-grasp from the contact the path direction
+   suggests, then re-grasps from random contacts;
+4. when the path fails, its remainder is resampled ``resample_factor`` times finer and tried
+   again; then a different auxiliary path is planned (the next RRT step size, the last with a
+   temporary blocker where the object got stuck); then the next outer iteration begins.
+
+Feasible segments are executed as they are found, so every later attempt starts from where the
+object got to.
+"""
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+from typing import Optional
+
+import numpy as np
+
+from .. import geometry
+from ..context import RunContext
+from ..motion import optimizer, rrt
+from ..phases import Outcome
+from ..plan import TrajectoryBuilder
+from ..scene import Pose2D, Scene
+from .carries import carry_possible, regrasp_start, rigid_carry, segment_optimizer
+from .contacts import (ContactChooser, agent_checker, back_off_distance, back_off_point, normal_at,
+                       scene_with_object_at)
+from .paths import densify_marked, waypoints_between
+from .subgoals import adaptive_subgoals
+
+log = logging.getLogger(__name__)
+
+
+@dataclasses.dataclass
+class PhaseOneResult:
+    kind: Outcome                # how the run ended
+    scene: Scene                 # the configuration reached
+    reason: str = ""
+
+
+class PhaseOne:
+    """Moves the goal object of ``scene`` to its goal; resumable after obstacle removal.
+
+    State between calls: the trajectory ``builder`` (where the agent is, what it holds) and the
+    planned pick not yet executed (``pending``); ``scene`` follows the goal object as it moves."""
+
+    def __init__(self, ctx: RunContext, builder: TrajectoryBuilder):
+        self.ctx = ctx
+        self.opts = ctx.options
+        self.tuning = ctx.options.phase1
+        self.builder = builder
+        self.scene: Optional[Scene] = None         # the current configuration (set by run)
+        self.contacts: Optional[ContactChooser] = None  # the run's contacts and reach maps
+        self.pending: Optional[tuple[np.ndarray, np.ndarray]] = None  # (path to contact, delta)
+        self.delta: Optional[np.ndarray] = None   # grasp offset while holding
+
+    # -------------------------------------------------------------- top level
+    def run(self, scene: Scene) -> PhaseOneResult:
+        ctx, opts = self.ctx, self.opts
+        oid = scene.goal_object
+        self.scene = scene
+        self.pending = None
+        self.contacts = ContactChooser(ctx, scene)
+        while ctx.stats.outer_iterations < opts.max_outer_iterations:
+            ctx.check()
+            ctx.stats.outer_iterations += 1
+            ctx.reference_count += 1
+            if self._at_goal():
+                break
+            ctx.enter("object_path")
+            path = self._object_path(opts.rrt_step_sizes[0], blocker=None)
+            ctx.enter("pick")
+            if not self._holding() and not self._plan_pick(path):
+                return PhaseOneResult(Outcome.AGENT_BLOCKED, self._release_all(), f"no path of the agent to '{oid}'")
+            if path is None:
+                return PhaseOneResult(Outcome.OBJECT_BLOCKED, self._release_all(), f"no path of '{oid}' to the goal")
+            ctx.enter("manipulation")
+            stuck = None
+            for level, step in enumerate(opts.rrt_step_sizes):
+                if level > 0:
+                    ctx.enter("object_path")
+                    blocker = stuck if level == len(opts.rrt_step_sizes) - 1 and level > 0 else None
+                    path = self._object_path(step, blocker=blocker)
+                    ctx.enter("manipulation")
+                    if path is None:
+                        continue
+                    if not self._holding() and self.pending is None and not self._plan_pick(path):
+                        return PhaseOneResult(Outcome.AGENT_BLOCKED, self._release_all(),
+                                              f"no path of the agent to '{oid}'")
+                done, stuck = self._follow(path)
+                if done:
+                    break
+                # Resample what is left of the path finer and try once more.
+                rest = self._remaining(path)
+                done, stuck2 = self._follow(rrt.resample(rest, opts.path_resolution / opts.resample_factor))
+                stuck = stuck2 if stuck2 is not None else stuck
+                if done:
+                    break
+            if self._at_goal():
+                break
+            # Stuck: move the object a little elsewhere so the next iteration starts afresh
+            # (the configuration may be a dead end for every route from here).
+            ctx.enter("manipulation")
+            self._escape(stuck)
+        if not self._at_goal():
+            self._release_all()
+            return PhaseOneResult(Outcome.EXHAUSTED, self.scene,
+                                  f"goal not reached in {opts.max_outer_iterations} outer iterations")
+        return PhaseOneResult(Outcome.SOLVED, self._release_all())
+
+    # -------------------------------------------------------------- state
+    def _object_pos(self) -> np.ndarray:
+        b = self.scene.object(self.scene.goal_object)
+        return np.array([b.pose.x, b.pose.y])
+
+    def _at_goal(self) -> bool:
+        x, y = self._object_pos()
+        g = self.scene.goal
+        return bool(np.hypot(x - g.x, y - g.y) <= 1e-4)
+
+    def _holding(self) -> bool:
+        return bool(self.builder.holding)
+
+    def _release_all(self) -> Scene:
+        if self.builder.holding:
+            b = self.scene.object(self.builder.holding)
+            self.builder.release(b.pose)
+            self.ctx.pick_and_places = len(self.builder.steps)
+        self.delta = None
+        self.pending = None
+        return self.scene.with_agent_pose(Pose2D(*self.builder.position))
+
+    def _remaining(self, path: np.ndarray) -> np.ndarray:
+        """The part of ``path`` from the waypoint nearest to the object onwards."""
+        o = self._object_pos()
+        i = int(np.argmin(np.hypot(*(path - o).T)))
+        rest = path[i:].copy()
+        rest[0] = o
+        return rest
+
+    def _escape(self, stuck) -> bool:
+        """A short segment to a random nearby free position (not part of the paper's method:
+        an outer iteration that ends stuck would otherwise start the next one from the same
+        dead end). Tries ``phase1.escape_tries`` targets; returns whether one was reached."""
+        ctx, opts, scene, t = self.ctx, self.opts, self.scene, self.tuning
+        o = self._object_pos()
+        checker = rrt.scene_checker(scene, scene.goal_object, [], opts.rrt_clearance, inflate_to_agent=False,
+                                    caches=ctx.caches)
+        tried = 0
+        for _ in range(4 * t.escape_tries):
+            if tried >= t.escape_tries:
+                break
+            ctx.check()
+            angle = float(ctx.rng.uniform(0.0, 2 * math.pi))
+            dist = float(ctx.rng.uniform(t.escape_min, t.escape_max))
+            target = o + dist * np.array([math.cos(angle), math.sin(angle)])
+            if not checker(*target) or not checker.motion_free(o[0], o[1], target[0], target[1], opts.rrt_clearance):
+                continue
+            tried += 1
+            seg = geometry.densify(np.array([o, target]), opts.path_resolution)
+            if self._try_subgoal(seg, 0, len(seg) - 1, {}):
+                log.debug("escaped to %s", np.round(target, 3))
+                return True
+        return False
+
+    # -------------------------------------------------------------- auxiliary path
+    def _object_path(self, step: float, blocker) -> Optional[np.ndarray]:
+        ctx, opts, scene = self.ctx, self.opts, self.scene
+        oid = scene.goal_object
+        extra = []
+        if blocker is not None:
+            extra = [self._blocker_box(blocker)]
+        start = self._object_pos()
+        goal = (scene.goal.x, scene.goal.y)
+        for inflate in (True, False):
+            checker = rrt.scene_checker(scene, oid, [], opts.rrt_clearance, inflate_to_agent=inflate,
+                                        extra_boxes=extra, caches=ctx.caches)
+            if checker(*start) and checker(*goal):
+                break
+        if not rrt.ReachMap(checker, scene, start).reachable([goal])[0]:
+            log.debug("object path: the goal is not connected to the object (grid)")
+            return None
+        region = rrt.region_of(scene, checker.footprint)
+        path = rrt.plan_with_retries(checker, start, goal, region, step, opts, ctx.rng, ctx.stats,
+                                     ctx.deadline, ctx.check)
+        if path is None:
+            return None
+        centred = rrt.center_path(path, checker.all, opts.rrt_clearance, self.tuning.centre_cap,
+                                  opts.path_resolution)
+        dense = geometry.densify(centred, 0.5 * opts.rrt_clearance)
+        if checker.all.clearance_batch(dense).min() >= 0.5 * opts.rrt_clearance:
+            return centred
+        return path
+
+    def _blocker_box(self, stuck_point) -> tuple:
+        """A small box on the failed route, beyond the object's own extent."""
+        path, index = stuck_point
+        o = self._object_pos()
+        body = self.scene.object(self.scene.goal_object)
+        side = self.scene.agent.radius
+        need = body.bounding_radius + side * math.sqrt(0.5) + 2 * self.opts.rrt_clearance + self.tuning.blocker_extra
+        for p in path[index:]:
+            if np.hypot(*(p - o)) >= need:
+                return (float(p[0]), float(p[1]), 0.0, side, side)
+        p = path[-1]
+        return (float(p[0]), float(p[1]), 0.0, side, side)
+
+    # -------------------------------------------------------------- pick
+    def _approach_path(self, delta: np.ndarray, o=None, start=None) -> Optional[np.ndarray]:
+        """An agent path from ``start`` (default: where it is) to the contact ``o - delta`` with
+        the object at ``o`` (default: where it is) as an obstacle."""
+        ctx, opts = self.ctx, self.opts
+        o = self._object_pos() if o is None else np.asarray(o, dtype=float)
+        start = self.builder.position if start is None else np.asarray(start, dtype=float)
+        scene = scene_with_object_at(self.scene, o)
+        oid = scene.goal_object
+        contact = o - delta
+        pre = contact + back_off_distance(opts) * normal_at(scene, oid, contact)
+        checker = agent_checker(scene, ctx)
+        head = [start]
+        if not checker(*start):
+            # Touching the object (after a release): back off along its normal first.
+            out = back_off_point(scene, checker, start, opts)
+            if out is None:
+                return None
+            head.append(out)
+        if not checker(*pre):
+            return None
+        if not self.contacts.reachable(self.scene, delta[None, :], o, start)[0]:
+            return None
+        region = rrt.region_of(scene, checker.footprint)
+        step = max(opts.rrt_step_sizes[0], self.tuning.reach_step)  # the agent's free space is wide
+        path = rrt.plan_with_retries(checker, head[-1], pre, region, step, opts, ctx.rng, ctx.stats,
+                                     ctx.deadline, ctx.check)
+        if path is None:
+            return None
+        return np.vstack([np.array(head[:-1]).reshape(-1, 2), path, contact[None, :]])
+
+    def _plan_pick(self, path: Optional[np.ndarray]) -> bool:
+        ctx, opts = self.ctx, self.opts
+        o = self._object_pos()
+        opt = segment_optimizer(self.scene, self.scene.goal_object, ctx)
+        guide = path if path is not None else np.array([o, [self.scene.goal.x, self.scene.goal.y]])
+        first = int(self.tuning.pick_guide_length / opts.path_resolution)
+        seg = guide[:max(2, min(len(guide), first))]  # the first stretch (a metre)
+        cands, score = self.contacts.choose(self.scene, opt, o, seg, guide, self.builder.position)
+        if len(cands) == 0:
+            # Nothing clear at both ends of the first stretch: any contact clear where it is.
+            ring = self.contacts.ring
+            cands = ring[opt.agent_field.clearance_batch(o - ring) >= optimizer.clear_margin(opts)]
+            if len(cands) == 0:
+                return False
+        pref = cands[0]
+        for attempt in range(opts.pick_attempts):
+            ctx.check()
+            start = pref if attempt == 0 else cands[int(ctx.rng.integers(len(cands)))]
+            res = optimizer.contact_configuration(opt, o, start, start)
+            ctx.record_opt(res)
+            delta = res.delta if res.success else start
+            reach = self._approach_path(delta)
+            if reach is not None:
+                self.pending = (reach, delta)
+                return True
+        return False
+
+    # -------------------------------------------------------------- following a path
+    def _follow(self, path: Optional[np.ndarray]):
+        """Alg. 1 over ``path`` from where the object is. Returns (done, stuck)."""
+        if path is None:
+            return False, None
+        path = self._remaining(path)
+        if len(path) < 2:
+            return True, None
+        optimizers: dict = {}   # the segment optimizer of this configuration, made on first use
+
+        def feasible(p_prev: int, p_i: int) -> bool:
+            return self._try_subgoal(path, p_prev, p_i, optimizers)
+
+        out = adaptive_subgoals(len(path), self.opts.subgoal_threshold, feasible)
+        if out.success:
+            return True, None
+        return False, (path, out.stuck)
+
+    def _try_subgoal(self, path: np.ndarray, p_prev: int, p_i: int, optimizers: dict) -> bool:
+        """Feasibility oracle of Alg. 1: up to ``subgoal_attempts`` optimizer attempts; executes
+        the motion when one succeeds and counts the feasible segment.
+
+        Attempts: carry on with the current grasp; re-grasp at the contact whose rigid carry stays
+        clear furthest along the path; re-grasp at random contacts (the optimizer may slide those).
+        Before a re-grasp the object is carried on with the current grasp as far as that can go,
+        so a re-grasp does not waste what the old grasp could still do (both motions are planned
+        before either is executed). A contact whose agent position collides at either end cannot
+        work (the ends are fixed), and one whose rigid carry along the path penetrates deeper than
+        ``prescreen_depth`` gets no optimizer call.
+        """
+        ctx, opts = self.ctx, self.opts
+        o = self._object_pos()
+        seg = path[p_prev:p_i + 1].copy()
+        seg[0] = o
+        if "opt" not in optimizers:
+            optimizers["opt"] = segment_optimizer(self.scene, self.scene.goal_object, ctx)
+        opt = optimizers["opt"]
+        held = self.delta if self._holding() else (self.pending[1] if self.pending is not None else None)
+        a0 = None
+        if held is not None:
+            a0 = self.builder.position if self._holding() else self.pending[0][-1]
+        kinds = (["carry"] if held is not None else []) + ["regrasp"]
+        kinds += ["random"] * max(0, opts.subgoal_attempts - len(kinds))
+        prefix = None       # (result, index along seg) of the carry before a re-grasp
+        prefix_done = False
+        for kind in kinds[:opts.subgoal_attempts]:
+            ctx.check()
+            if kind == "carry":
+                if not carry_possible(opt, seg, held, len(seg) - 1):
+                    log.debug("segment %d->%d: carry skipped (prescreen)", p_prev, p_i)
+                    continue
+                res = rigid_carry(opt, a0, o, seg, held)
+                self._record_attempt(p_prev, p_i, path, kind, res)
+                if res.success:
+                    self._execute_carry(res)
+                    self._count_feasible_segment()
+                    return True
+                continue
+            if not prefix_done:
+                prefix_done = True
+                # Densified, so that the carry before the re-grasp goes as far as the current
+                # grasp allows, not only to a waypoint (in a tight turn every millimetre counts).
+                fine, marks = densify_marked(seg, self.tuning.fine_spacing)
+                prefix, (q, o1, start, cands, score) = regrasp_start(
+                    ctx, self.contacts, self.scene, opt, fine, marks, path[p_i + 1:], held, a0,
+                    self.builder.position)
+            if kind == "regrasp":
+                if len(cands) == 0 or score[0] < -opts.prescreen_depth:
+                    log.debug("segment %d->%d: regrasp skipped (no usable contact) at %s -> %s",
+                              p_prev, p_i, np.round(o1, 3), np.round(seg[-1], 3))
+                    continue
+                delta = cands[0]
+            else:
+                usable = np.flatnonzero(score >= -opts.prescreen_depth)
+                if len(usable) == 0:
+                    continue
+                delta = cands[usable[int(ctx.rng.integers(len(usable)))]]
+            rest = waypoints_between(fine, marks, q)
+            # The guided contact was chosen for the path ahead: keep it. A random one may slide.
+            if kind == "regrasp":
+                res = rigid_carry(opt, o1 - delta, o1, rest, delta, free_start=True)
+            else:
+                res = opt.solve(o1 - delta, o1, rest, delta_guess=delta, free_start=True,
+                                pull_point=o1 - delta, pull_weight=1.0)
+            self._record_attempt(p_prev, p_i, path, kind, res)
+            if not res.success:
+                continue
+            reach = self._approach_path(res.delta, o1, start)
+            if reach is None:
+                log.debug("  no reach path to the new contact")
+                continue
+            if prefix is not None:
+                self._execute_carry(prefix[0])
+            self._execute_regrasp(res, reach)
+            self._count_feasible_segment()
+            return True
+        return False
+
+    def _count_feasible_segment(self) -> None:
+        """Statistics: one more feasible segment (and one more step of the reference count)."""
+        self.ctx.stats.feasible_segments += 1
+        self.ctx.reference_count += 1
+
+    def _record_attempt(self, p_prev, p_i, path, kind, res) -> None:
+        """Statistics of one optimizer attempt (and a debug line)."""
+        self.ctx.record_opt(res)
+        log.debug("segment %d->%d/%d %s: %s it=%d T=%s %.3fs", p_prev, p_i, len(path) - 1, kind, res.status,
+                  res.iterations, None if res.agent is None else len(res.agent) - 1, res.seconds)
+
+    # -------------------------------------------------------------- executing
+    def _grasp(self, delta: np.ndarray) -> None:
+        oid = self.scene.goal_object
+        body = self.scene.object(oid)
+        self.builder.grasp(oid, delta, False, body.pose)
+        self.delta = np.asarray(delta, dtype=float)
+        self.ctx.pick_and_places = len(self.builder.steps) + 1
+
+    def _carry(self, res: optimizer.OptResult) -> None:
+        agent = res.agent.copy()
+        # The optimizer meets its start within its tolerance; the trajectory must be continuous.
+        agent[0] = self.builder.position
+        self.builder.move(agent)
+        oid = self.scene.goal_object
+        end = res.obj[-1]
+        yaw = self.scene.object(oid).pose.yaw
+        self.scene = self.scene.with_object_pose(oid, Pose2D(float(end[0]), float(end[1]), yaw))
+
+    def _execute_carry(self, res: optimizer.OptResult) -> None:
+        if not self._holding():
+            path, delta = self.pending
+            self.builder.move(path)
+            self._grasp(delta)
+            self.pending = None
+        self._carry(res)
+
+    def _execute_regrasp(self, res: optimizer.OptResult, reach: np.ndarray) -> None:
+        oid = self.scene.goal_object
+        if self._holding():
+            self.builder.release(self.scene.object(oid).pose)
+        self.pending = None
+        self.builder.move(reach)
+        self._grasp(res.delta)
+        self._carry(res)
