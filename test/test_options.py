@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 from segman_ros.core.errors import ErrorCode, InvalidOverrideError
-from segman_ros.core.options import NodeOptions, PlannerOptions, parse_option
+from segman_ros.core.options import FIELDS, NodeOptions, PlannerOptions, leaf_fields, parse_option
 
 from conftest import ROOT
 
@@ -15,12 +15,22 @@ def _yaml_params() -> dict:
     return data["segman_planner"]["ros__parameters"]
 
 
+def _yaml_leaves(data: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in data.items():
+        if isinstance(value, dict):
+            out.update(_yaml_leaves(value, f"{prefix}{key}."))
+        else:
+            out[prefix + key] = value
+    return out
+
+
 def test_yaml_and_dataclasses_agree():
-    params = _yaml_params()
+    params = _yaml_leaves(_yaml_params())
     expected = {}
     for cls in (NodeOptions, PlannerOptions):
-        for f in dataclasses.fields(cls):
-            expected[f.name] = list(f.default) if isinstance(f.default, tuple) else f.default
+        for name, f in leaf_fields(cls).items():
+            expected[name] = list(f.default) if isinstance(f.default, tuple) else f.default
     assert set(params) == set(expected), "run tools/write_config.py"
     for name, value in expected.items():
         assert params[name] == value, f"{name}: yaml {params[name]!r} != dataclass {value!r}"
@@ -29,11 +39,25 @@ def test_yaml_and_dataclasses_agree():
 
 def test_every_field_is_documented_with_a_range():
     for cls in (NodeOptions, PlannerOptions):
-        for f in dataclasses.fields(cls):
-            assert f.metadata["description"].strip(), f.name
+        for name, f in leaf_fields(cls).items():
+            assert f.metadata["description"].strip(), name
             if isinstance(f.default, (int, float)) and not isinstance(f.default, bool):
-                assert f.metadata["min"] is not None and f.metadata["max"] is not None, f.name
-                assert f.metadata["min"] <= f.default <= f.metadata["max"], f.name
+                assert f.metadata["min"] is not None and f.metadata["max"] is not None, name
+                assert f.metadata["min"] <= f.default <= f.metadata["max"], name
+
+
+def test_tuning_groups_are_read_only_and_round_trip():
+    o = PlannerOptions()
+    assert all(FIELDS[name].metadata["description"] for name in FIELDS)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        o.phase1.contact_spacing = 0.01  # type: ignore[misc]
+    assert PlannerOptions.from_dict(o.as_dict()) == o
+    assert PlannerOptions.from_dict(o.flat_dict()) == o
+    assert o.optimizer.horizons == (12, 24, 48) and type(o.optimizer.horizons[0]) is int
+    changed = o.with_values({"caches.reach_maps": "4", "optimizer.horizons": "[10, 20]"})
+    assert changed.caches.reach_maps == 4 and changed.optimizer.horizons == (10, 20)
+    with pytest.raises(InvalidOverrideError):
+        o.with_values({"optimizer.horizons": "[1.5]"})
 
 
 def test_reference_values_are_the_defaults():

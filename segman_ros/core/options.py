@@ -20,6 +20,12 @@ def _opt(default: Any, description: str, lo: float | None = None, hi: float | No
         "description": description, "min": lo, "max": hi, "read_only": read_only})
 
 
+def _tune(default: Any, description: str, lo: float | None = None, hi: float | None = None):
+    """A field of a tuning group: read-only (a ROS parameter that cannot change while the node
+    runs); requests may still override it by its dotted name."""
+    return _opt(default, description, lo, hi, read_only=True)
+
+
 def _group(cls: type, description: str):
     """A nested, read-only group of tuning numbers (a frozen dataclass whose fields use ``_opt``).
 
@@ -111,61 +117,61 @@ def _apply_nested(obj: Any, changes: dict[str, Any]) -> Any:
 class PhaseOneTuning(_OptionsMixin):
     """Phase I internals (contacts, carries, reach maps, escapes)."""
 
-    contact_spacing: float = _opt(0.005, "Spacing of the candidate contacts around the goal object, m.", 0.0005, 0.1)
-    fine_spacing: float = _opt(0.001, "Spacing of contacts and path points where every millimetre counts (re-grasps in a tight turn), m.", 0.0001, 0.05)
-    backoff_extra: float = _opt(0.001, "Back-off of the agent from a contact beyond twice the RRT clearance, m.", 0.0, 0.1)
-    backoff_turns: tuple[float, ...] = _opt((0.0, 30.0, -30.0, 60.0, -60.0), "Turns from the object's normal tried when backing off a contact, degrees.", -180.0, 180.0)
-    run_share: float = _opt(0.25, "Contacts' clear runs along the path are compared in buckets of this share of the longest.", 0.01, 1.0)
-    run_fine_points: int = _opt(60, "Points of the path ahead (contact_spacing apart) checked one by one for a tight spot.", 1, 10000)
-    refine_step: float = _opt(0.005, "Resolution at which clear runs ending at the same waypoint are compared, m.", 0.0005, 0.1)
-    score_samples: int = _opt(40, "About this many points of a segment are sampled for a contact's rigid-carry clearance.", 1, 10000)
-    ahead_samples: int = _opt(60, "About this many points of the path ahead are sampled for a contact's clear run.", 1, 10000)
-    heading_lookahead: int = _opt(4, "Waypoint (counted from the object) that gives the direction the object moves first.", 1, 100)
-    pick_guide_length: float = _opt(1.0, "Length of the object path's first stretch that a pick's contacts are chosen for, m.", 0.01, 100.0)
-    reach_fine_cell: float = _opt(0.005, "Cell of the finer reachability grid asked for contacts the coarse one rules out, m.", 0.001, 0.1)
-    reach_margin: float = _opt(0.3, "Reach of the finer reachability grid beyond the object and the agent, m.", 0.0, 10.0)
-    reach_step: float = _opt(0.12, "Least RRT range of the agent's approach paths, m.", 0.001, 10.0)
-    centre_cap: float = _opt(0.15, "Clearance beyond which the object path is not pushed further from obstacles, m.", 0.0, 10.0)
-    blocker_extra: float = _opt(0.01, "Distance of the temporary blocker beyond the object's and agent's extent, m.", 0.0, 1.0)
-    escape_tries: int = _opt(4, "Targets tried when an outer iteration ends stuck (at most four times as many are drawn).", 0, 1000)
-    escape_min: float = _opt(0.05, "Least distance of an escape target from the object, m.", 0.0, 10.0)
-    escape_max: float = _opt(0.25, "Largest distance of an escape target from the object, m.", 0.0, 10.0)
+    contact_spacing: float = _tune(0.005, "Spacing of the candidate contacts around the goal object, m.", 0.0005, 0.1)
+    fine_spacing: float = _tune(0.001, "Spacing of contacts and path points where every millimetre counts (re-grasps in a tight turn), m.", 0.0001, 0.05)
+    backoff_extra: float = _tune(0.001, "Back-off of the agent from a contact beyond twice the RRT clearance, m.", 0.0, 0.1)
+    backoff_turns: tuple[float, ...] = _tune((0.0, 30.0, -30.0, 60.0, -60.0), "Turns from the object's normal tried when backing off a contact, degrees.", -180.0, 180.0)
+    run_share: float = _tune(0.25, "Contacts' clear runs along the path are compared in buckets of this share of the longest.", 0.01, 1.0)
+    run_fine_points: int = _tune(60, "Points of the path ahead (contact_spacing apart) checked one by one for a tight spot.", 1, 10000)
+    refine_step: float = _tune(0.005, "Resolution at which clear runs ending at the same waypoint are compared, m.", 0.0005, 0.1)
+    score_samples: int = _tune(40, "About this many points of a segment are sampled for a contact's rigid-carry clearance.", 1, 10000)
+    ahead_samples: int = _tune(60, "About this many points of the path ahead are sampled for a contact's clear run.", 1, 10000)
+    heading_lookahead: int = _tune(4, "Waypoint (counted from the object) that gives the direction the object moves first.", 1, 100)
+    pick_guide_length: float = _tune(1.0, "Length of the object path's first stretch that a pick's contacts are chosen for, m.", 0.01, 100.0)
+    reach_fine_cell: float = _tune(0.005, "Cell of the finer reachability grid asked for contacts the coarse one rules out, m.", 0.001, 0.1)
+    reach_margin: float = _tune(0.3, "Reach of the finer reachability grid beyond the object and the agent, m.", 0.0, 10.0)
+    reach_step: float = _tune(0.12, "Least RRT range of the agent's approach paths, m.", 0.001, 10.0)
+    centre_cap: float = _tune(0.15, "Clearance beyond which the object path is not pushed further from obstacles, m.", 0.0, 10.0)
+    blocker_extra: float = _tune(0.01, "Distance of the temporary blocker beyond the object's and agent's extent, m.", 0.0, 1.0)
+    escape_tries: int = _tune(4, "Targets tried when an outer iteration ends stuck (at most four times as many are drawn).", 0, 1000)
+    escape_min: float = _tune(0.05, "Least distance of an escape target from the object, m.", 0.0, 10.0)
+    escape_max: float = _tune(0.25, "Largest distance of an escape target from the object, m.", 0.0, 10.0)
 
 
 @dataclasses.dataclass(frozen=True)
 class PhaseTwoTuning(_OptionsMixin):
     """Phase II internals (relocations, warm starts, the carried pair's grids)."""
 
-    min_move: float = _opt(0.03, "A relocation that moves its object less than this is dropped, m.", 0.0, 10.0)
-    contact_gap: float = _opt(1e-6, "Gap between the agent and an obstacle it grasps (fcl is unreliable for exactly touching shapes), m.", 0.0, 0.001)
-    same_place: float = _opt(0.02, "Relocations of one object from one configuration ending this close are one configuration, m.", 0.0, 1.0)
-    carry_tries: int = _opt(2, "Contacts (warm starts) tried per placement target.", 1, 100)
-    pair_cell: float = _opt(0.02, "Cell of the grid of the carried agent+object pair (warm starts, carry room), m.", 0.001, 1.0)
-    pair_contacts: int = _opt(3, "Contacts whose pair grid is tried per placement target.", 1, 100)
-    pair_spread: float = _opt(0.15, "Least distance between the grasp offsets of those contacts, m.", 0.0, 10.0)
-    room_search: int = _opt(8, "Cells (of pair_cell) searched for a free node of the carried pair's disc.", 0, 1000)
-    soft_end_candidates: int = _opt(400, "Reachable pair positions nearest to an unreachable target considered for its end.", 1, 100000)
-    line_step: float = _opt(0.02, "Spacing of the clearance samples along a straight carry, m.", 0.001, 1.0)
-    approach_rrt_limit: float = _opt(0.5, "Time of one Bi-RRT call of a relocation's approach (keeps cancellation prompt), s.", 0.01, 60.0)
-    approach_step_factor: float = _opt(4.0, "RRT range of an approach as a multiple of the first object-path range.", 0.1, 100.0)
+    min_move: float = _tune(0.03, "A relocation that moves its object less than this is dropped, m.", 0.0, 10.0)
+    contact_gap: float = _tune(1e-6, "Gap between the agent and an obstacle it grasps (fcl is unreliable for exactly touching shapes), m.", 0.0, 0.001)
+    same_place: float = _tune(0.02, "Relocations of one object from one configuration ending this close are one configuration, m.", 0.0, 1.0)
+    carry_tries: int = _tune(2, "Contacts (warm starts) tried per placement target.", 1, 100)
+    pair_cell: float = _tune(0.02, "Cell of the grid of the carried agent+object pair (warm starts, carry room), m.", 0.001, 1.0)
+    pair_contacts: int = _tune(3, "Contacts whose pair grid is tried per placement target.", 1, 100)
+    pair_spread: float = _tune(0.15, "Least distance between the grasp offsets of those contacts, m.", 0.0, 10.0)
+    room_search: int = _tune(8, "Cells (of pair_cell) searched for a free node of the carried pair's disc.", 0, 1000)
+    soft_end_candidates: int = _tune(400, "Reachable pair positions nearest to an unreachable target considered for its end.", 1, 100000)
+    line_step: float = _tune(0.02, "Spacing of the clearance samples along a straight carry, m.", 0.001, 1.0)
+    approach_rrt_limit: float = _tune(0.5, "Time of one Bi-RRT call of a relocation's approach (keeps cancellation prompt), s.", 0.01, 60.0)
+    approach_step_factor: float = _tune(4.0, "RRT range of an approach as a multiple of the first object-path range.", 0.1, 100.0)
 
 
 @dataclasses.dataclass(frozen=True)
 class OptimizerTuning(_OptionsMixin):
     """Trajectory optimizer internals (problem structure, time steps, straight carries)."""
 
-    horizons: tuple[int, ...] = _opt((12, 24, 48), "Problem structure sizes (time steps) tried before optimizer_max_steps.", 1, 1000)
-    agent_slots: int = _opt(4, "Obstacles per time step in the agent's collision constraints (the nearest to the warm start).", 1, 64)
-    object_slots: int = _opt(4, "Obstacles per time step in the carried object's collision constraints.", 1, 64)
-    contact_slots: int = _opt(8, "Obstacles in a contact configuration problem.", 1, 64)
-    cost_scale: float = _opt(100.0, "Scale of the cost (squared accelerations and path length).", 1e-6, 1e9)
-    touch_band: float = _opt(0.2, "The touch equality holds within this fraction of check_tolerance.", 0.0, 1.0)
-    timing_spacing: float = _opt(0.01, "Spacing of the path points that decide the time steps of a segment, m.", 0.0005, 0.1)
-    step_clearance_factor: float = _opt(1.6, "A time step may be this multiple of the clearance beyond the margin (twice, 80 % of it for room).", 0.01, 100.0)
-    min_step_length: float = _opt(0.01, "Shortest agent move per time step, m.", 0.0001, 1.0)
-    verify_step: float = _opt(0.005, "Spacing of the exact clearance checks of a solution, m.", 0.0001, 0.1)
-    straight_spacing: float = _opt(0.01, "Spacing of the points of a straight carry (re-timed later), m.", 0.0005, 1.0)
-    straight_check_step: float = _opt(0.001, "Spacing of the exact clearance checks of a straight carry, m.", 0.0001, 0.1)
+    horizons: tuple[int, ...] = _tune((12, 24, 48), "Problem structure sizes (time steps) tried before optimizer_max_steps.", 1, 1000)
+    agent_slots: int = _tune(4, "Obstacles per time step in the agent's collision constraints (the nearest to the warm start).", 1, 64)
+    object_slots: int = _tune(4, "Obstacles per time step in the carried object's collision constraints.", 1, 64)
+    contact_slots: int = _tune(8, "Obstacles in a contact configuration problem.", 1, 64)
+    cost_scale: float = _tune(100.0, "Scale of the cost (squared accelerations and path length).", 1e-6, 1e9)
+    touch_band: float = _tune(0.2, "The touch equality holds within this fraction of check_tolerance.", 0.0, 1.0)
+    timing_spacing: float = _tune(0.01, "Spacing of the path points that decide the time steps of a segment, m.", 0.0005, 0.1)
+    step_clearance_factor: float = _tune(1.6, "A time step may be this multiple of the clearance beyond the margin (twice, 80 % of it for room).", 0.01, 100.0)
+    min_step_length: float = _tune(0.01, "Shortest agent move per time step, m.", 0.0001, 1.0)
+    verify_step: float = _tune(0.005, "Spacing of the exact clearance checks of a solution, m.", 0.0001, 0.1)
+    straight_spacing: float = _tune(0.01, "Spacing of the points of a straight carry (re-timed later), m.", 0.0005, 1.0)
+    straight_check_step: float = _tune(0.001, "Spacing of the exact clearance checks of a straight carry, m.", 0.0001, 0.1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -173,13 +179,13 @@ class CacheSizes(_OptionsMixin):
     """Entries each cache keeps (least recently used first out). A cache holds only what its key
     decides, so its size changes time, never a plan."""
 
-    optimizer_structures: int = _opt(32, "Optimizer problem structures (one per horizon; CasADi/IPOPT solvers, built once).", 1, 10000)
-    optimizer_steps: int = _opt(8, "Per-step constraint functions of the optimizer (one per obstacle slot count).", 1, 10000)
-    contact_solvers: int = _opt(8, "Contact configuration solvers (one per obstacle slot count).", 1, 10000)
-    wall_grids: int = _opt(17, "Clearance grids of the walls for the Bi-RRT (by walls, footprint, bounds, cell).", 1, 10000)
-    static_free_grids: int = _opt(24, "Free-space grids of the walls for phase II (by walls, footprint, threshold, cell).", 1, 10000)
-    reach_maps: int = _opt(8, "Phase I's agent reach maps (by object position and agent start) within one phase I run.", 1, 10000)
-    search_entries: int = _opt(256, "Entries of each of phase II's per-search caches (reach, contacts, pair grids, object grids, carry room).", 1, 1000000)
+    optimizer_structures: int = _tune(32, "Optimizer problem structures (one per horizon; CasADi/IPOPT solvers, built once).", 1, 10000)
+    optimizer_steps: int = _tune(8, "Per-step constraint functions of the optimizer (one per obstacle slot count).", 1, 10000)
+    contact_solvers: int = _tune(8, "Contact configuration solvers (one per obstacle slot count).", 1, 10000)
+    wall_grids: int = _tune(17, "Clearance grids of the walls for the Bi-RRT (by walls, footprint, bounds, cell).", 1, 10000)
+    static_free_grids: int = _tune(24, "Free-space grids of the walls for phase II (by walls, footprint, threshold, cell).", 1, 10000)
+    reach_maps: int = _tune(8, "Phase I's agent reach maps (by object position and agent start) within one phase I run.", 1, 10000)
+    search_entries: int = _tune(256, "Entries of each of phase II's per-search caches (reach, contacts, pair grids, object grids, carry room).", 1, 1000000)
 
 
 @dataclasses.dataclass(frozen=True)
