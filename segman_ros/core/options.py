@@ -49,6 +49,14 @@ def leaf_fields(cls: type, prefix: str = "") -> dict[str, dataclasses.Field]:
 class _OptionsMixin:
     """``replace``, nested ``as_dict`` / ``flat_dict`` and ``from_dict`` for an options dataclass."""
 
+    def __post_init__(self) -> None:
+        # A group given as plain data (``PlannerOptions(**options.as_dict())``, JSON) is read as
+        # ``from_dict`` reads it: parsed and range-checked, lists as tuples.
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.metadata.get("group") and isinstance(value, dict):
+                object.__setattr__(self, f.name, f.default_factory.from_dict(value))
+
     def replace(self, **changes: Any):
         return dataclasses.replace(self, **changes)
 

@@ -35,9 +35,10 @@ from ..motion import optimizer, rrt
 from ..phases import Outcome
 from ..plan import TrajectoryBuilder
 from ..scene import Pose2D, Scene
+from .approach import approach_path, plan_pick
 from .carries import carry_possible, regrasp_start, rigid_carry, segment_optimizer
-from .contacts import (ContactChooser, agent_checker, back_off_distance, back_off_point, normal_at,
-                       scene_with_object_at)
+from .contacts import ContactChooser
+from .object_path import auxiliary_path, blocker_box, object_position
 from .paths import densify_marked, waypoints_between
 from .subgoals import adaptive_subgoals
 
@@ -123,8 +124,7 @@ class PhaseOne:
 
     # -------------------------------------------------------------- state
     def _object_pos(self) -> np.ndarray:
-        b = self.scene.object(self.scene.goal_object)
-        return np.array([b.pose.x, b.pose.y])
+        return object_position(self.scene)
 
     def _at_goal(self) -> bool:
         x, y = self._object_pos()
@@ -176,105 +176,22 @@ class PhaseOne:
                 return True
         return False
 
-    # -------------------------------------------------------------- auxiliary path
+    # -------------------------------------------------------------- path and pick
     def _object_path(self, step: float, blocker) -> Optional[np.ndarray]:
-        ctx, opts, scene = self.ctx, self.opts, self.scene
-        oid = scene.goal_object
-        extra = []
-        if blocker is not None:
-            extra = [self._blocker_box(blocker)]
-        start = self._object_pos()
-        goal = (scene.goal.x, scene.goal.y)
-        for inflate in (True, False):
-            checker = rrt.scene_checker(scene, oid, [], opts.rrt_clearance, inflate_to_agent=inflate,
-                                        extra_boxes=extra, caches=ctx.caches)
-            if checker(*start) and checker(*goal):
-                break
-        if not rrt.ReachMap(checker, scene, start).reachable([goal])[0]:
-            log.debug("object path: the goal is not connected to the object (grid)")
-            return None
-        region = rrt.region_of(scene, checker.footprint)
-        path = rrt.plan_with_retries(checker, start, goal, region, step, opts, ctx.rng, ctx.stats,
-                                     ctx.deadline, ctx.check)
-        if path is None:
-            return None
-        centred = rrt.center_path(path, checker.all, opts.rrt_clearance, self.tuning.centre_cap,
-                                  opts.path_resolution)
-        dense = geometry.densify(centred, 0.5 * opts.rrt_clearance)
-        if checker.all.clearance_batch(dense).min() >= 0.5 * opts.rrt_clearance:
-            return centred
-        return path
+        box = None if blocker is None else blocker_box(self.ctx, self.scene, blocker)
+        return auxiliary_path(self.ctx, self.scene, step, box)
 
-    def _blocker_box(self, stuck_point) -> tuple:
-        """A small box on the failed route, beyond the object's own extent."""
-        path, index = stuck_point
-        o = self._object_pos()
-        body = self.scene.object(self.scene.goal_object)
-        side = self.scene.agent.radius
-        need = body.bounding_radius + side * math.sqrt(0.5) + 2 * self.opts.rrt_clearance + self.tuning.blocker_extra
-        for p in path[index:]:
-            if np.hypot(*(p - o)) >= need:
-                return (float(p[0]), float(p[1]), 0.0, side, side)
-        p = path[-1]
-        return (float(p[0]), float(p[1]), 0.0, side, side)
-
-    # -------------------------------------------------------------- pick
-    def _approach_path(self, delta: np.ndarray, o=None, start=None) -> Optional[np.ndarray]:
-        """An agent path from ``start`` (default: where it is) to the contact ``o - delta`` with
-        the object at ``o`` (default: where it is) as an obstacle."""
-        ctx, opts = self.ctx, self.opts
-        o = self._object_pos() if o is None else np.asarray(o, dtype=float)
-        start = self.builder.position if start is None else np.asarray(start, dtype=float)
-        scene = scene_with_object_at(self.scene, o)
-        oid = scene.goal_object
-        contact = o - delta
-        pre = contact + back_off_distance(opts) * normal_at(scene, oid, contact)
-        checker = agent_checker(scene, ctx)
-        head = [start]
-        if not checker(*start):
-            # Touching the object (after a release): back off along its normal first.
-            out = back_off_point(scene, checker, start, opts)
-            if out is None:
-                return None
-            head.append(out)
-        if not checker(*pre):
-            return None
-        if not self.contacts.reachable(self.scene, delta[None, :], o, start)[0]:
-            return None
-        region = rrt.region_of(scene, checker.footprint)
-        step = max(opts.rrt_step_sizes[0], self.tuning.reach_step)  # the agent's free space is wide
-        path = rrt.plan_with_retries(checker, head[-1], pre, region, step, opts, ctx.rng, ctx.stats,
-                                     ctx.deadline, ctx.check)
-        if path is None:
-            return None
-        return np.vstack([np.array(head[:-1]).reshape(-1, 2), path, contact[None, :]])
+    def _approach_path(self, delta: np.ndarray, o, start) -> Optional[np.ndarray]:
+        return approach_path(self.ctx, self.contacts, self.scene, delta, np.asarray(o, dtype=float),
+                             np.asarray(start, dtype=float))
 
     def _plan_pick(self, path: Optional[np.ndarray]) -> bool:
-        ctx, opts = self.ctx, self.opts
-        o = self._object_pos()
-        opt = segment_optimizer(self.scene, self.scene.goal_object, ctx)
-        guide = path if path is not None else np.array([o, [self.scene.goal.x, self.scene.goal.y]])
-        first = int(self.tuning.pick_guide_length / opts.path_resolution)
-        seg = guide[:max(2, min(len(guide), first))]  # the first stretch (a metre)
-        cands, score = self.contacts.choose(self.scene, opt, o, seg, guide, self.builder.position)
-        if len(cands) == 0:
-            # Nothing clear at both ends of the first stretch: any contact clear where it is.
-            ring = self.contacts.ring
-            cands = ring[opt.agent_field.clearance_batch(o - ring) >= optimizer.clear_margin(opts)]
-            if len(cands) == 0:
-                return False
-        pref = cands[0]
-        for attempt in range(opts.pick_attempts):
-            ctx.check()
-            start = pref if attempt == 0 else cands[int(ctx.rng.integers(len(cands)))]
-            res = optimizer.contact_configuration(opt, o, start, start)
-            ctx.record_opt(res)
-            delta = res.delta if res.success else start
-            reach = self._approach_path(delta)
-            if reach is not None:
-                self.pending = (reach, delta)
-                return True
-        return False
+        """Plan a pick for ``path``; it becomes ``pending`` (executed with the first carry)."""
+        pick = plan_pick(self.ctx, self.contacts, self.scene, self.builder.position, path)
+        if pick is None:
+            return False
+        self.pending = pick
+        return True
 
     # -------------------------------------------------------------- following a path
     def _follow(self, path: Optional[np.ndarray]):

@@ -164,13 +164,7 @@ class RemovalProblem:
         self._bare_room = False
         self._ends: dict[tuple[int, Scene, str], list[np.ndarray]] = {}
         self._parent: dict[Scene, Scene] = {}   # configuration -> the one it was made from
-        self.tree = -1   # index of the tree being expanded and its LOG blue region (see expanding)
-        self.blue = None
 
-    def expanding(self, tree: int, blue) -> None:
-        """The search expands a node of tree ``tree`` (LOG blue region ``blue``) next: relocations
-        are de-duplicated per tree and soft ends kept off its blue cells."""
-        self.tree, self.blue = tree, blue
 
     # ------------------------------------------------------------------ sweep of the blocked path
     @property
@@ -296,7 +290,10 @@ class RemovalProblem:
             return None
         return np.vstack([o, grid.shortcut(found[0]), g])
 
-    def relocate(self, scene: Scene, object_id: str, target, rng: np.random.Generator):
+    def relocate(self, scene: Scene, object_id: str, target, rng: np.random.Generator,
+                 tree: int = -1, blue=None):
+        """``callbacks.Relocate``, for a node of tree ``tree`` (relocations are de-duplicated per
+        tree) whose LOG blue region is ``blue`` (soft ends keep off it when they can)."""
         self.ctx.check()
         c = self.contacts(scene, object_id)
         if not len(c.deltas):
@@ -305,7 +302,7 @@ class RemovalProblem:
         o = np.array([body.pose.x, body.pose.y])
         tgt = np.asarray(target, dtype=float)
         opt = c.opt
-        for k, path in self._carry_warm_starts(scene, object_id, c, o, tgt):
+        for k, path in self._carry_warm_starts(scene, object_id, c, o, tgt, tree, blue):
             self.ctx.check()
             res = opt.solve(c.contacts[k], o, path, delta_guess=c.deltas[k], fix_delta=True,
                             soft_weight=self.opts.position_weight)
@@ -317,7 +314,7 @@ class RemovalProblem:
                 continue
             if not placement_mask(scene, body, end[None, :], 0.0)[0]:
                 continue  # the optimizer tolerates a hair of penetration; a placement may not
-            ends = self._ends.setdefault((self.tree, scene, object_id), [])
+            ends = self._ends.setdefault((tree, scene, object_id), [])
             if any(float(np.hypot(*(end - e))) < self.tuning.same_place for e in ends):
                 return None  # another contact would end there too
             ends.append(end)
@@ -383,7 +380,7 @@ class RemovalProblem:
 
     # ------------------------------------------------------------------ carry warm starts
     def _carry_warm_starts(self, scene: Scene, object_id: str, c: _Contacts, o: np.ndarray,
-                           tgt: np.ndarray):
+                           tgt: np.ndarray, tree: int, blue):
         """(contact index, object path) pairs to try, best first, at most ``phase2.carry_tries``.
 
         First the contact whose rigid straight carry stays clearest, when it clears the margin.
@@ -419,13 +416,13 @@ class RemovalProblem:
             if any(float(np.hypot(*(c.deltas[k] - q))) < self.tuning.pair_spread for q in chosen):
                 continue
             chosen.append(c.deltas[k])
-            path = self._pair_path(scene, object_id, c.deltas[k], o, tgt)
+            path = self._pair_path(scene, object_id, c.deltas[k], o, tgt, tree, blue)
             if path is not None:
                 tries += 1
                 yield k, path
 
     def _pair_path(self, scene: Scene, object_id: str, delta: np.ndarray, o: np.ndarray,
-                   tgt: np.ndarray) -> Optional[np.ndarray]:
+                   tgt: np.ndarray, tree: int, blue) -> Optional[np.ndarray]:
         """A path of the object carried at ``delta``: to ``tgt`` or to the reachable point nearest
         to it; None when that point is less than ``phase2.min_move`` away, or where an earlier relocation
         from this configuration already ended (the optimizer would end there again)."""
@@ -442,14 +439,14 @@ class RemovalProblem:
             ii, jj = np.nonzero(grid.labels == lab)
             pts = grid.point(ii, jj)
             near = np.argsort(np.hypot(*(pts - tgt).T), kind="stable")[:self.tuning.soft_end_candidates]
-            if self.blue is not None:
-                green = near[~self.blue.mask(pts[near])]
+            if blue is not None:
+                green = near[~blue.mask(pts[near])]
                 near = green if len(green) else near
             t = (int(ii[near[0]]), int(jj[near[0]]))
         end = grid.point(*t)[0]
         if float(np.hypot(*(end - o))) < self.tuning.min_move:
             return None
-        if any(float(np.hypot(*(end - e))) < self.tuning.same_place for e in self._ends.get((self.tree, scene, object_id), ())):
+        if any(float(np.hypot(*(end - e))) < self.tuning.same_place for e in self._ends.get((tree, scene, object_id), ())):
             return None
         found = grid.path(s, [t])
         if found is None:  # pragma: no cover - same component
@@ -514,7 +511,12 @@ class _Search(forest.ForestSearch):
         self.problem = problem
 
     def expand(self, node: forest.Node):
-        self.problem.expanding(node.tree.index, node.tree.blue)
+        tree = node.tree
+
+        def relocate(scene: Scene, object_id: str, target, rng: np.random.Generator):
+            return self.problem.relocate(scene, object_id, target, rng, tree.index, tree.blue)
+
+        self._relocate = relocate   # the base class's relocate callable, for this node's tree
         before = len(self.nodes)
         result = super().expand(node)
         if len(self.nodes) == before:
