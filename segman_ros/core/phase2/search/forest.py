@@ -34,6 +34,7 @@ from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 
+from ...caches import BoundedCache
 from ...errors import NoSolutionError, PlanningCanceled, PlanningTimeout
 from ...options import PlannerOptions
 from ...scene import Pose2D, Scene
@@ -216,7 +217,8 @@ class ForestSearch:
         self.nodes: list[Node] = []
         self.expansions = 0
         self._next_id = -1
-        self._reach_cache: dict[tuple[Scene, str], bool] = {}
+        # (configuration, object) -> reachable; bounded, and the answer is the key's alone.
+        self._reach_cache = BoundedCache(options.caches.search_entries)
 
     # -- feedback
 
@@ -254,8 +256,8 @@ class ForestSearch:
         key = (scene, object_id)
         if key not in self._reach_cache:
             self.checkpoint()
-            self._reach_cache[key] = bool(self._reachable(scene, object_id))
-        return self._reach_cache[key]
+            self._reach_cache.put(key, bool(self._reachable(scene, object_id)))
+        return self._reach_cache.get(key)
 
     def _make_node(self, tree: Tree, scene: Scene, parent: Optional[Node],
                    relocation: Optional[Relocation]) -> Node:
