@@ -17,7 +17,7 @@ returns the winning node's relocations as executed pick-and-places:
   grown boundary (clear of walls and other bodies, connected to the agent), then one carry solved
   by phase I's segment optimizer with the grasp offset fixed and ``positionDiff`` SOFT
   (``options.position_weight``): the object may end near a LOG placement that cannot be reached
-  exactly. Its warm start is the straight line when the rigid agent+object pair clears it, else a
+  exactly. Its warm start (``warm_starts``) is the straight line when the rigid agent+object pair clears it, else a
   path of that pair on a grid (to the target, or to the reachable point nearest to it and off the
   task route). The object must end collision free, inside the bounds, at least ``phase2.min_move`` from
   where it was, and not where it alone would cut the goal object's carry route. A composite body
@@ -73,6 +73,7 @@ from ..scene import Pose2D, Scene
 from .freegrid import CELL as GRID_CELL, FreeGrid
 from .search import forest
 from .search.occupancy import placement_mask
+from .warm_starts import CarryWarmStarts
 
 PHASE = forest.PHASE
 
@@ -157,9 +158,9 @@ class RemovalProblem:
         size = self.opts.caches.search_entries   # per-search caches, keyed by configuration
         self._reach = BoundedCache(size)
         self._contacts = BoundedCache(size)
-        self._pairs = BoundedCache(size)
         self._object_grids = BoundedCache(size)
         self._room = BoundedCache(size)
+        self._warm_starts = CarryWarmStarts(self.opts)
         self._bare: Optional[Scene] = None   # the scene without the search's movable obstacles
         self._bare_room = False
         self._ends: dict[tuple[int, Scene, str], list[np.ndarray]] = {}
@@ -302,7 +303,8 @@ class RemovalProblem:
         o = np.array([body.pose.x, body.pose.y])
         tgt = np.asarray(target, dtype=float)
         opt = c.opt
-        for k, path in self._carry_warm_starts(scene, object_id, c, o, tgt, tree, blue):
+        earlier = tuple(self._ends.get((tree, scene, object_id), ()))
+        for k, path in self._warm_starts.for_target(scene, object_id, c, o, tgt, earlier, blue):
             self.ctx.check()
             res = opt.solve(c.contacts[k], o, path, delta_guess=c.deltas[k], fix_delta=True,
                             soft_weight=self.opts.position_weight)
@@ -377,89 +379,6 @@ class RemovalProblem:
                     return True
             node = self._parent.get(node)
         return False
-
-    # ------------------------------------------------------------------ carry warm starts
-    def _carry_warm_starts(self, scene: Scene, object_id: str, c: _Contacts, o: np.ndarray,
-                           tgt: np.ndarray, tree: int, blue):
-        """(contact index, object path) pairs to try, best first, at most ``phase2.carry_tries``.
-
-        First the contact whose rigid straight carry stays clearest, when it clears the margin.
-        Then grid paths of the carried pair for up to ``phase2.pair_contacts`` contacts on different
-        sides, those in line with the motion first (the pair is narrowest so), preferring contacts
-        whose agent is clear at the target.
-        """
-        opt = c.opt
-        line = geometry.densify(np.array([o, tgt]), self.tuning.line_step)
-        obj_clr = float(opt.object_field.clearance_batch(line).min())
-        K = len(c.deltas)
-        pts = (line[None, :, :] - c.deltas[:, None, :]).reshape(-1, 2)
-        agent_clr = opt.agent_field.clearance_batch(pts).reshape(K, len(line))
-        straight = np.minimum(agent_clr.min(axis=1), obj_clr)
-        a = np.array([scene.agent.pose.x, scene.agent.pose.y])
-        approach = np.hypot(*(c.contacts - a).T)
-        tries = 0
-        best = int(np.lexsort((approach, -np.round(straight, 3)))[0])
-        if straight[best] >= self.margin:
-            yield best, line
-            tries += 1
-        d = tgt - o
-        d = d / max(float(np.hypot(*d)), 1e-9)
-        inline = np.abs(c.deltas @ d) / np.maximum(np.hypot(*c.deltas.T), 1e-9)
-        end_ok = agent_clr[:, -1] >= self.margin
-        pool = np.flatnonzero(end_ok) if end_ok.any() else np.arange(K)
-        pool = pool[np.lexsort((approach[pool], -np.round(inline[pool], 2)))]
-        chosen: list[np.ndarray] = []
-        for k in pool:
-            if tries >= self.tuning.carry_tries or len(chosen) >= self.tuning.pair_contacts:
-                return
-            k = int(k)
-            if any(float(np.hypot(*(c.deltas[k] - q))) < self.tuning.pair_spread for q in chosen):
-                continue
-            chosen.append(c.deltas[k])
-            path = self._pair_path(scene, object_id, c.deltas[k], o, tgt, tree, blue)
-            if path is not None:
-                tries += 1
-                yield k, path
-
-    def _pair_path(self, scene: Scene, object_id: str, delta: np.ndarray, o: np.ndarray,
-                   tgt: np.ndarray, tree: int, blue) -> Optional[np.ndarray]:
-        """A path of the object carried at ``delta``: to ``tgt`` or to the reachable point nearest
-        to it; None when that point is less than ``phase2.min_move`` away, or where an earlier relocation
-        from this configuration already ended (the optimizer would end there again)."""
-        key = (scene, object_id, round(float(delta[0]), 6), round(float(delta[1]), 6))
-        grid = self._pairs.get_or_make(key, lambda: self._make_pair_grid(scene, object_id, delta))
-        s = grid.free_node_near(o, 2)
-        if s is None:
-            return None
-        lab = grid.labels[s]
-        t = grid.free_node_near(tgt, 1)
-        if t is None or grid.labels[t] != lab:
-            # The reachable point nearest to the target, off the task route when one of the
-            # nearest few is (the LOG offers only green cells; a soft end must not undo that).
-            ii, jj = np.nonzero(grid.labels == lab)
-            pts = grid.point(ii, jj)
-            near = np.argsort(np.hypot(*(pts - tgt).T), kind="stable")[:self.tuning.soft_end_candidates]
-            if blue is not None:
-                green = near[~blue.mask(pts[near])]
-                near = green if len(green) else near
-            t = (int(ii[near[0]]), int(jj[near[0]]))
-        end = grid.point(*t)[0]
-        if float(np.hypot(*(end - o))) < self.tuning.min_move:
-            return None
-        if any(float(np.hypot(*(end - e))) < self.tuning.same_place for e in self._ends.get((tree, scene, object_id), ())):
-            return None
-        found = grid.path(s, [t])
-        if found is None:  # pragma: no cover - same component
-            return None
-        return np.vstack([o, grid.shortcut(found[0])])
-
-    def _make_pair_grid(self, scene: Scene, object_id: str, delta: np.ndarray) -> FreeGrid:
-        body = scene.object(object_id)
-        fp = Footprint.of_boxes(body.world_boxes(), body.pose.x, body.pose.y)
-        pair = Footprint(fp.boxes, ((-float(delta[0]), -float(delta[1]), scene.agent.radius),))
-        others = scene.object_boxes(excluding=(object_id,))
-        return FreeGrid.for_clearance(scene, pair, others, self.margin, cell=self.tuning.pair_cell,
-                                      cache_static=False)
 
     # ------------------------------------------------------------------ execution
     def segments(self, relocations: Sequence[Any]) -> list[RelocationSegment]:
