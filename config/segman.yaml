@@ -79,6 +79,7 @@ segman_planner:
       soft_end_candidates: 400  # Reachable pair positions nearest to an unreachable target considered for its end.
       line_step: 0.02  # Spacing of the clearance samples along a straight carry, m.
       approach_rrt_limit: 0.5  # Time of one Bi-RRT call of a relocation's approach (keeps cancellation prompt), s.
+      dtw_points: 50  # Points each clipped path is resampled to before its DTW distance is taken.
       approach_step_factor: 4.0  # RRT range of an approach as a multiple of the first object-path range.
     optimizer:  # Trajectory optimizer internals. Read-only.
       horizons: [12, 24, 48]  # Problem structure sizes (time steps) tried before optimizer_max_steps.

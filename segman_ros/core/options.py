@@ -161,6 +161,7 @@ class PhaseTwoTuning(_OptionsMixin):
     soft_end_candidates: int = _tune(400, "Reachable pair positions nearest to an unreachable target considered for its end.", 1, 100000)
     line_step: float = _tune(0.02, "Spacing of the clearance samples along a straight carry, m.", 0.001, 1.0)
     approach_rrt_limit: float = _tune(0.5, "Time of one Bi-RRT call of a relocation's approach (keeps cancellation prompt), s.", 0.01, 60.0)
+    dtw_points: int = _tune(50, "Points each clipped path is resampled to before its DTW distance is taken.", 2, 10000)
     approach_step_factor: float = _tune(4.0, "RRT range of an approach as a multiple of the first object-path range.", 0.1, 100.0)
 
 

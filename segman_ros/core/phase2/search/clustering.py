@@ -39,7 +39,7 @@ from scipy.sparse import csgraph, csr_matrix
 from ...scene import Scene
 from .subsets import SurvivingSubset
 
-DEFAULT_POINTS = 50
+DEFAULT_POINTS = 50  # the default of options.phase2.dtw_points (the search passes the option)
 
 try:  # the C extension; dtaidistance falls back to pure Python silently without it
     from dtaidistance import dtw as _dtw

@@ -270,7 +270,8 @@ class ForestSearch:
         return node
 
     def _recluster(self, subsets: Sequence[SurvivingSubset]) -> dict[tuple[str, ...], ScoredSubset]:
-        return cluster_subsets(subsets, self.region, self.options.dtw_threshold).by_objects()
+        return cluster_subsets(subsets, self.region, self.options.dtw_threshold,
+                               self.options.phase2.dtw_points).by_objects()
 
     def add_batch(self) -> int:
         """Test subsets until y more survive; re-cluster; plant their trees. Returns how many."""
