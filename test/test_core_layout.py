@@ -67,3 +67,13 @@ def test_a_planner_owns_its_caches_sized_by_the_options():
     assert caches.wall_grids.size == 3
     assert planner.Planner(caches).caches is caches
     assert planner.Planner().caches is not planner.default_planner().caches
+
+
+def test_phase_two_is_the_explicit_default_of_both_entry_points():
+    import inspect
+
+    from segman_ros.core.phase2.obstacle_removal import remove_obstacles
+
+    for fn in (planner.plan, planner.Planner.plan):
+        assert inspect.signature(fn).parameters["obstacle_removal"].default is remove_obstacles
+    assert "globals()" not in inspect.getsource(planner)

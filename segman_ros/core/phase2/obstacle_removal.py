@@ -1,4 +1,4 @@
-"""Phase II wired to the planner: the obstacle-removal hook (``remove_obstacles``).
+"""Phase II wired to the planner: obstacle removal (``remove_obstacles``, a ``phases.ObstacleRemoval``).
 
 When phase I reports that the agent cannot reach the goal object (``Outcome.AGENT_BLOCKED``) or that the
 object has no path to the goal (``Outcome.OBJECT_BLOCKED``), the planner calls this function. It runs the
@@ -418,7 +418,7 @@ class RemovalProblem:
         return np.vstack([reach.head[:-1], path, contact])
 
 
-# ----------------------------------------------------------------------------- the hook
+# ----------------------------------------------------------------------------- phase II as the planner calls it
 
 class _Search(forest.ForestSearch):
     """The forest search with two choices of this module (see the module docstring): the
