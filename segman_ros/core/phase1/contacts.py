@@ -78,7 +78,7 @@ def scene_with_object_at(scene: Scene, o) -> Scene:
     return scene
 
 
-class ReachMaps:
+class ReachMapPair:
     """The agent's reach maps for one object position and agent start: the 1 cm map, and a finer
     one around the object, built the first time it is asked for."""
 
@@ -118,7 +118,7 @@ class ContactChooser:
         return self._fine_ring
 
     # -------------------------------------------------------------- reach
-    def _maps(self, scene_now: Scene, o: np.ndarray, start: np.ndarray) -> ReachMaps:
+    def _reach_maps_for(self, scene_now: Scene, o: np.ndarray, start: np.ndarray) -> ReachMapPair:
         key = (tuple(np.round(o, 9)), tuple(np.round(start, 9)))
         maps = self._reach_maps.get(key)
         if maps is None:
@@ -132,7 +132,7 @@ class ContactChooser:
             body = scene.object(scene.goal_object)
             span = body.bounding_radius + 2 * scene.agent.radius + self.tuning.reach_margin
             lo, hi = np.minimum(o, start) - span, np.maximum(o, start) + span
-            maps = ReachMaps(checker, scene, start, self.tuning.reach_fine_cell, (lo[0], hi[0], lo[1], hi[1]))
+            maps = ReachMapPair(checker, scene, start, self.tuning.reach_fine_cell, (lo[0], hi[0], lo[1], hi[1]))
             self._reach_maps.put(key, maps)
         return maps
 
@@ -144,7 +144,7 @@ class ContactChooser:
         up into a gap)."""
         o = np.asarray(o, dtype=float)
         start = np.asarray(start, dtype=float)
-        maps = self._maps(scene_now, o, start)
+        maps = self._reach_maps_for(scene_now, o, start)
         contacts = o - deltas
         normals = object_normals(scene_now, scene_now.goal_object, contacts - (o - _position(scene_now)))
         backoff = back_off_distance(self.opts)
