@@ -6,4 +6,6 @@ Sub-packages:
   cli   -- the ``segman`` command, one verb per module.
 """
 
-__version__ = "0.1.0"
+from .version import package_version as _package_version
+
+__version__ = _package_version()  # package metadata (setup.py reads package.xml)

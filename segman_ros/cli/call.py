@@ -28,6 +28,8 @@ def main(args: argparse.Namespace) -> int:
     from segman_msgs.action import PlanManipulation as PlanAction
     from segman_msgs.srv import PlanManipulation
 
+    from ..ros.session import ros_session
+
     overrides = []
     for item in args.set:
         key, sep, value = item.partition("=")
@@ -37,9 +39,7 @@ def main(args: argparse.Namespace) -> int:
         overrides.append(KeyValue(key=key.strip(), value=value.strip()))
     fields = dict(scene_name=args.scene, seed=args.seed, time_limit=args.time_limit, overrides=overrides)
 
-    rclpy.init()
-    node = rclpy.create_node("segman_call")
-    try:
+    with ros_session("segman_call") as node:
         name = f"{args.node.rstrip('/')}/plan"
         if args.action:
             client = ActionClient(node, PlanAction, name)
@@ -90,9 +90,6 @@ def main(args: argparse.Namespace) -> int:
             render_plan(scene, plan_from_response(response, scene), out / "plan.png")
             print(f"picture: {out / 'plan.png'}")
         return 0 if response.success else 1
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
 
 
 def summary(response) -> str:

@@ -26,11 +26,13 @@ def _find(messages, suffix: str):
 
 
 def replan(bag_path: str):
-    """(recorded response, replanned response) of a bag; no ROS graph involved."""
-    from ..core import planner
-    from ..core.errors import PlanningError
+    """(recorded response, replanned response) of a bag; no ROS graph involved.
+
+    The recorded request goes through the node's own request path (``ros.requests.answer``)
+    with the recorded scene, planner parameters and node parameters; the plan runs in this
+    process instead of a worker."""
     from ..core.options import NodeOptions, PlannerOptions
-    from ..ros import bag, conversions
+    from ..ros import bag, requests
     from segman_msgs.srv import PlanManipulation
 
     messages, custom = bag.read_bag(bag_path)
@@ -38,27 +40,19 @@ def replan(bag_path: str):
     if not (scene_rec and req_rec and resp_rec):
         raise ValueError(f"{bag_path}: not a plan bag (needs scene, plan/request, plan/response)")
     request, recorded = req_rec.to_ros(), resp_rec.to_ros()
-    params = json.loads(custom.get("parameters", "{}"))
-    options = PlannerOptions(**{k: tuple(v) if isinstance(v, list) else v for k, v in params.items()})
-    node_params = json.loads(custom.get("node_parameters", "{}"))
-    node_opts = NodeOptions(**{k: tuple(v) if isinstance(v, list) else v for k, v in node_params.items()})
-    seed = int(custom.get("seed", recorded.seed))
-    time_limit = request.time_limit if request.time_limit > 0 else options.time_limit
-
-    fresh = PlanManipulation.Response(seed=seed)
-    try:
-        scene = conversions.apply_request(conversions.scene_from_msg(scene_rec.to_ros()), request)
-        result = planner.plan(scene, options, seed=seed, time_limit=time_limit)
-        conversions.fill_response(fresh, result.to_dict(), scene, node_opts)
-    except PlanningError as exc:
-        fresh.success, fresh.error_code, fresh.error_msg, fresh.failed_phase = \
-            False, int(exc.code), exc.message, exc.phase
+    params = PlannerOptions.from_dict(json.loads(custom.get("parameters", "{}")))
+    node_opts = NodeOptions.from_dict(json.loads(custom.get("node_parameters", "{}")))
+    fresh = PlanManipulation.Response(seed=int(request.seed))
+    requests.answer(request, fresh, params, node_opts, requests.RecordedScenes(request, scene_rec.to_ros()),
+                    run=lambda job: job.run().to_dict())
     return recorded, fresh
 
 
 def compare(recorded, fresh, tolerance: float = TRAJECTORY_TOLERANCE) -> list[str]:
     """Differences between two responses: success, error code, steps exactly, trajectory within tolerance."""
     diffs = []
+    if recorded.seed != fresh.seed:
+        diffs.append(f"seed: recorded {recorded.seed}, replayed {fresh.seed}")
     if recorded.success != fresh.success:
         diffs.append(f"success: recorded {recorded.success}, replayed {fresh.success}")
     if recorded.error_code != fresh.error_code:
@@ -84,13 +78,11 @@ def compare(recorded, fresh, tolerance: float = TRAJECTORY_TOLERANCE) -> list[st
 
 
 def publish(bag_path: str, rate: float) -> int:
-    import rclpy
     from ..ros import bag
     from ..ros.qos import LATCHED
+    from ..ros.session import ros_session
     messages, _ = bag.read_bag(bag_path)
-    rclpy.init()
-    node = rclpy.create_node("segman_replay")
-    try:
+    with ros_session("segman_replay") as node:
         pubs = {}
         for m in messages:
             if m.topic not in pubs:
@@ -103,9 +95,6 @@ def publish(bag_path: str, rate: float) -> int:
             pubs[m.topic].publish(m.to_ros())
             print(f"{(m.time_ns - start_bag) / 1e9:8.3f} s  {m.topic}  [{m.type_name}]", flush=True)
         time.sleep(1.0)  # latched: give late subscribers a moment
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
     return 0
 
 

@@ -34,19 +34,13 @@ def main(args: argparse.Namespace) -> int:
     import rclpy
     from ..ros.conversions import scene_to_msg
     from ..ros.qos import LATCHED
+    from ..ros.session import ros_session
     from segman_msgs.msg import Scene as SceneMsg
-    rclpy.init()
-    node = rclpy.create_node("segman_scene_publisher")
-    try:
+    with ros_session("segman_scene_publisher", quiet_interrupt=True) as node:
         pub = node.create_publisher(SceneMsg, args.topic, LATCHED)
         pub.publish(scene_to_msg(scene, node.get_clock().now().to_msg()))
         print(f"published '{scene.name}' on {args.topic}", flush=True)
         end = time.monotonic() + args.hold if args.hold >= 0 else float("inf")
         while time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.1)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
     return 0

@@ -45,25 +45,6 @@ def _rss_kib(pid: int | None) -> int:
     return int(m.group(1)) if m else 0
 
 
-def _worker_pid(log: Path) -> int | None:
-    pids = re.findall(r"planning worker started \(pid (\d+)\)", log.read_text())
-    return int(pids[-1]) if pids else None
-
-
-def _live_worker_pid(log: Path, timeout: float = 30.0) -> int | None:
-    """The current worker's pid once it runs (after a kill the node starts a new one)."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        pid = _worker_pid(log)
-        try:
-            if pid and Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z":
-                return pid
-        except OSError:
-            pass  # not started yet, or just ended
-        time.sleep(0.1)
-    return _worker_pid(log)
-
-
 def _wait_log(log: Path, text: str, proc, timeout: float = 60.0) -> None:
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -90,7 +71,6 @@ def main(args: argparse.Namespace) -> int:
     ros_env.apply_local_env()  # this command is a launcher: its graph stays on this machine
     from ..core.errors import ErrorCode
     from ..ros import bag, launch
-    from ..ros.worker import FAULT_DELAY_ENV
     from ..ros.client import PlannerClient
 
     n_seq = 20 if args.quick else args.requests
@@ -118,9 +98,10 @@ def main(args: argparse.Namespace) -> int:
     proc = launch.start_node(bag_dir, log, domain)
     client = None
     try:
-        _wait_log(log, "planning worker started", proc)
+        _wait_log(log, "ready", proc)
         client = PlannerClient(domain)
         client.ready()
+        client.worker_pid()  # the worker is warm
 
         # 1. sequential load and memory
         rss, responses = [], []
@@ -128,7 +109,7 @@ def main(args: argparse.Namespace) -> int:
         for i in range(n_seq):
             responses.append(client.plan(scene_name=args.scene, seed=i % 10))
             if i % max(1, n_seq // 10) == 0 or i == n_seq - 1:
-                rss.append(_rss_kib(proc.pid) + _rss_kib(_worker_pid(log)))
+                rss.append(_rss_kib(proc.pid) + _rss_kib(client.latest_worker_pid()))
         figures["sequential"] = {"requests": n_seq, "by_code": codes(responses),
                                  "seconds": round(time.monotonic() - started, 1),
                                  "rss_kib_samples": rss, "rss_growth_kib": rss[-1] - rss[0],
@@ -164,22 +145,24 @@ def main(args: argparse.Namespace) -> int:
             client.close()
         _stop(proc)
 
-    # A second node whose worker stalls before every plan, deaf to cancel (worker.FAULT_DELAY_ENV):
+    # A second node whose worker stalls before every plan, deaf to cancel (ros/faults.py):
     # the node's own enforcement of deadlines, and kills in the middle of a plan.
     stall_log = work / "stalled_node.log"
     stall_domain = ros_env.fresh_domain_id()
-    proc = launch.start_node(bag_dir, stall_log, stall_domain, extra_env={FAULT_DELAY_ENV: "30"})
+    proc = launch.start_node(bag_dir, stall_log, stall_domain, stall=30.0)
     client = None
     try:
-        _wait_log(stall_log, "planning worker started", proc)
+        _wait_log(stall_log, "ready", proc)
         client = PlannerClient(stall_domain)
         client.ready()
+        client.worker_pid()
         figures["deadlines_stalled_worker"] = deadlines(client, args.scene)
 
-        # 5. the worker killed mid-plan
-        pid = _live_worker_pid(stall_log)
+        # 5. the worker killed mid-plan (once the node has handed it the request)
+        pid = client.worker_pid()
+        mark = len(client.worker_states)
         f = client.plan_async(scene_name=args.scene, time_limit=20.0)
-        time.sleep(1.0)
+        client.wait_worker(lambda s: s["state"] == "planning", since=mark, timeout=30)
         os.kill(pid, signal.SIGKILL)  # the worker of the node we started
         killed = client.wait(f, 30)
         after = client.plan(scene_name=args.scene, seed=1, time_limit=0.5)
@@ -187,8 +170,10 @@ def main(args: argparse.Namespace) -> int:
                                   "next_request": ErrorCode(after.error_code).name}
 
         # 6. the node killed mid-plan
+        client.worker_pid()
+        mark = len(client.worker_states)
         client.plan_async(scene_name=args.scene, time_limit=20.0)
-        time.sleep(1.0)
+        client.wait_worker(lambda s: s["state"] == "planning", since=mark, timeout=30)
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(10)
     finally:

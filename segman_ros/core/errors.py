@@ -1,11 +1,20 @@
 """Typed planning errors; each carries the error code that goes on the wire.
 
 The ROS layer maps ``PlanningError.code`` to ``PlanManipulation`` response constants, so the
-numeric values here are the interface's (a test checks both lists agree).
+numeric values here are the interface's (a test checks both lists agree). ``ERRORS`` maps every
+code to its class (built from the classes below; a test checks that every code has one).
+
+Every error has two "where"s, kept apart:
+
+* ``phase``: the stage of the request that failed; it goes on the wire as ``failed_phase``
+  (the set of values is documented in ``core/request.py``: ``FAILED_PHASES``);
+* ``origin``: the component that reported the failure (``ORIGINS``: queue, request, worker,
+  planner, deadline, cancel, node); logged, never sent.
 """
 from __future__ import annotations
 
 import enum
+from typing import Any
 
 
 class ErrorCode(enum.IntEnum):
@@ -24,15 +33,36 @@ class ErrorCode(enum.IntEnum):
     INVALID_SCENE = 12
 
 
+# Where a failure came from (PlanningError.origin); not the planner phase.
+ORIGINS = {
+    "queue": "the node's admission: another plan runs and the queue is full",
+    "request": "reading the request: scene choice, scene validation, overrides, seed, time limit",
+    "worker": "the planning worker process: it did not start, or it died",
+    "planner": "the planning core, inside the worker",
+    "deadline": "the node ended the worker at the request's deadline",
+    "cancel": "the node ended the worker after a cancel it did not honour in time",
+    "node": "a bug in the node's own request handling",
+}
+
+
 class PlanningError(Exception):
     """Base of every error the planner reports to a caller."""
 
     code: ErrorCode = ErrorCode.INTERNAL
 
-    def __init__(self, message: str, phase: str = ""):
+    def __init__(self, message: str, phase: str = "", origin: str = ""):
         super().__init__(message)
         self.message = message
         self.phase = phase
+        self.origin = origin
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data that ``error_from_dict`` turns back into the same error (across processes)."""
+        data = {"code": int(self.code), "message": self.message, "phase": self.phase, "origin": self.origin}
+        for name in ("field", "reason"):
+            if hasattr(self, name):
+                data[name] = getattr(self, name)
+        return data
 
 
 class InvalidRequestError(PlanningError):
@@ -63,13 +93,19 @@ class BusyError(PlanningError):
     code = ErrorCode.BUSY
 
 
+class InternalError(PlanningError):
+    """A failure that is no caller's fault: a worker that died, a bug."""
+
+    code = ErrorCode.INTERNAL
+
+
 class SceneError(PlanningError):
     """A scene that cannot be planned on; ``field`` names the offending entry."""
 
     code = ErrorCode.INVALID_SCENE
 
-    def __init__(self, field: str, reason: str):
-        super().__init__(f"scene field '{field}': {reason}", phase="validation")
+    def __init__(self, field: str, reason: str, origin: str = ""):
+        super().__init__(f"scene field '{field}': {reason}", phase="validation", origin=origin)
         self.field = field
         self.reason = reason
 
@@ -84,3 +120,41 @@ class StartInCollisionError(SceneError):
 
 class GoalInvalidError(SceneError):
     code = ErrorCode.GOAL_INVALID
+
+
+def _registry() -> dict[ErrorCode, type[PlanningError]]:
+    """Code -> class, from the classes above; each code has exactly one class."""
+    found: dict[ErrorCode, type[PlanningError]] = {}
+    pending = list(PlanningError.__subclasses__())
+    while pending:
+        cls = pending.pop(0)
+        pending.extend(cls.__subclasses__())
+        if cls.__module__ != __name__:
+            continue  # only this module's classes define codes
+        if cls.code in found:
+            raise TypeError(f"error code {cls.code.name}: both {found[cls.code].__name__} and {cls.__name__}")
+        found[cls.code] = cls
+    return dict(sorted(found.items()))
+
+
+ERRORS: dict[ErrorCode, type[PlanningError]] = _registry()
+
+
+def error_class(code: int) -> type[PlanningError]:
+    """The class of an error code; an unknown number is an internal error."""
+    try:
+        return ERRORS[ErrorCode(code)]
+    except (ValueError, KeyError):
+        return InternalError
+
+
+def error_from_dict(data: dict[str, Any]) -> PlanningError:
+    """The error that ``PlanningError.to_dict`` described, of its own class (every code)."""
+    cls = error_class(data.get("code", ErrorCode.INTERNAL))
+    error = cls.__new__(cls)  # SceneError and its kind build their message in __init__: restore it as is
+    PlanningError.__init__(error, str(data.get("message", "")), str(data.get("phase", "")),
+                           str(data.get("origin", "")))
+    for name in ("field", "reason"):
+        if name in data:
+            setattr(error, name, data[name])
+    return error

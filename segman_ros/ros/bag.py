@@ -210,6 +210,16 @@ def write_bag(bag_dir: str | os.PathLike, name: str, records: list[BagRecord],
     return final
 
 
+def custom_data(request_id: int, seed: int, options, node_options, provenance: dict[str, str]) -> dict[str, str]:
+    """A plan bag's ``custom_data``: what produced it, enough to re-run it (``segman replay``).
+
+    ``parameters``: every planner option used (after the request's overrides), nested as
+    ``PlannerOptions.as_dict`` gives them (groups as mappings), in JSON; ``node_parameters``:
+    the node's options likewise; ``segman_version`` and ``git_commit``: the code."""
+    return {**{k: str(v) for k, v in provenance.items()}, "request_id": str(request_id), "seed": str(seed),
+            "parameters": json.dumps(options.as_dict()), "node_parameters": json.dumps(node_options.as_dict())}
+
+
 def unique_bag_name(prefix: str) -> str:
     stamp = time.strftime("%Y%m%d_%H%M%S", time.gmtime())
     return f"{prefix}_{stamp}_{time.time_ns() % 1_000_000_000:09d}"

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import time
 
 
 class PlannerClient:
@@ -28,6 +29,45 @@ class PlannerClient:
         self.set_params = self.node.create_client(SetParameters, f"{node_name}/set_parameters")
         self.Request = PlanManipulation.Request
         self.Goal = PlanAction.Goal
+        # The node's planning worker (``~/worker``): every state received, oldest first.
+        from diagnostic_msgs.msg import DiagnosticStatus
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        self.worker_states: list[dict[str, str]] = []
+        self.node.create_subscription(
+            DiagnosticStatus, f"{node_name}/worker",
+            lambda msg: self.worker_states.append({kv.key: kv.value for kv in msg.values}),
+            QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL))
+
+    def wait_worker(self, predicate, since: int = 0, timeout: float = 60.0) -> dict[str, str]:
+        """The first worker state received after the first ``since`` ones that satisfies
+        ``predicate`` (values ``state``, ``pid``, ``request``); AssertionError after ``timeout``."""
+        end = time.monotonic() + timeout
+        while True:
+            for state in self.worker_states[since:]:
+                if predicate(state):
+                    return state
+            since = max(since, len(self.worker_states))
+            if time.monotonic() > end:
+                raise AssertionError(f"no such worker state within {timeout} s (last: "
+                                     f"{self.worker_states[-1] if self.worker_states else None})")
+            self.executor.spin_once(timeout_sec=0.1)
+
+    def worker_pid(self, other_than: int | None = None, timeout: float = 60.0) -> int:
+        """The pid of the node's running worker (waiting for one to run, and to differ from
+        ``other_than``, e.g. one that was killed)."""
+        def running(s):
+            return s["state"] in ("idle", "planning") and int(s["pid"]) not in (0, other_than)
+        while True:
+            latest = self.worker_states[-1] if self.worker_states else None
+            if latest is not None and running(latest):
+                return int(latest["pid"])
+            self.wait_worker(running, since=len(self.worker_states), timeout=timeout)
+
+    def latest_worker_pid(self) -> int:
+        """The last pid the node announced (0: none), without waiting."""
+        self.executor.spin_once(timeout_sec=0.0)
+        return int(self.worker_states[-1]["pid"]) if self.worker_states else 0
 
     def wait(self, future, timeout: float = 120.0):
         self.executor.spin_until_future_complete(future, timeout_sec=timeout)

@@ -21,10 +21,11 @@ from std_msgs.msg import ColorRGBA
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..core.errors import SceneError
+from ..core.errors import PlanningError
 from ..core.options import NodeOptions
 from ..core.plan import PickPlaceStep as CorePickPlaceStep
 from ..core.plan import Plan, Statistics
+from ..core.request import GoalSpec, PlanRequest
 from ..core.scene import (Agent, Body, Bounds, Box, GoalRegion, Pose2D, Scene,
                           validate_scene)
 from ..core.timing import time_parametrize
@@ -72,22 +73,31 @@ def goal_to_msg(goal: GoalRegion) -> BoxMsg:
 
 
 def goal_from_msg(msg: BoxMsg) -> GoalRegion:
-    if msg.pose.theta and math.isfinite(msg.pose.theta) and abs(math.remainder(msg.pose.theta, math.pi / 2)) > 1e-9:
-        raise SceneError("goal.pose.theta", "the goal region is axis-aligned; theta must be a multiple of 90 degrees")
-    return GoalRegion(msg.pose.x, msg.pose.y, msg.size_x, msg.size_y)
+    return goal_spec_from_msg(msg).region()
 
 
-def apply_request(scene: Scene, request) -> Scene:
-    """The scene a request plans on: its goal object, goal region and relocatable overrides."""
-    goal = goal_from_msg(request.goal[0]) if len(request.goal) else None
-    if request.goal_object_id or goal is not None:
-        scene = scene.with_goal(goal_object=request.goal_object_id or None, goal=goal)
-    if len(request.relocatable_ids):
-        for rid in request.relocatable_ids:
-            scene.object(rid)  # raises UnknownObjectError
-        scene = dataclasses.replace(scene, relocatable=tuple(
-            r for r in request.relocatable_ids if r != scene.goal_object))
-    return scene
+def goal_spec_from_msg(msg: BoxMsg) -> GoalSpec:
+    return GoalSpec(msg.pose.x, msg.pose.y, msg.pose.theta, msg.size_x, msg.size_y)
+
+
+def request_from_msg(msg) -> PlanRequest:
+    """The plain request of a ``PlanManipulation`` request or action goal (the inline scene stays
+    with the message: ``MessageScenes.inline`` converts it when the request path asks for it)."""
+    return PlanRequest(
+        scene_name=msg.scene_name, use_inline_scene=bool(msg.use_inline_scene),
+        goal_object=msg.goal_object_id,
+        goal=goal_spec_from_msg(msg.goal[0]) if len(msg.goal) else None,
+        relocatable=tuple(msg.relocatable_ids), time_limit=float(msg.time_limit), seed=int(msg.seed),
+        overrides=tuple((kv.key, kv.value) for kv in msg.overrides))
+
+
+def fill_error(response, error: PlanningError) -> None:
+    """The response fields of a failed request (service response or action result): the one
+    place they are filled."""
+    response.success = False
+    response.error_code = int(error.code)
+    response.error_msg = error.message
+    response.failed_phase = error.phase
 
 
 def copy_fields(src, dst):

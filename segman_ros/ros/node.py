@@ -9,7 +9,14 @@ Graph interface (names relative to the node; defaults shown for node name ``segm
   elapsed time, pick-and-places so far, search nodes expanded) and cancel;
 * publishes ``trajectory`` (``trajectory_msgs/JointTrajectory``, transient local) and
   ``markers`` (``visualization_msgs/MarkerArray``, transient local) for each successful plan;
+* publishes ``~/worker`` (``diagnostic_msgs/DiagnosticStatus``, transient local): the planning
+  worker's state (values ``state``: idle, planning or stopped; ``pid``: its process id, 0 when
+  none; ``request``: the request it plans), so tools and tests find the worker without the log;
 * records each plan (parameter ``record``) as a rosbag2 MCAP bag under ``bag_dir``.
+
+Parameters: one per leaf option of ``NodeOptions`` and ``PlannerOptions`` (``ros/parameters.py``;
+options inside a group are ``<group>.<field>`` and read-only). A request goes through
+``ros/requests.answer`` (``core/request.make_job``), the path ``segman replay`` re-runs.
 
 Plans run in a worker process (``worker.py``) that is ended at the deadline; the node keeps
 answering parameter requests and cancels meanwhile. A request that arrives while a plan runs
@@ -17,19 +24,16 @@ gets ``BUSY``, or waits when ``queue_size`` allows.
 """
 from __future__ import annotations
 
-import dataclasses
 import itertools
-import json
 import sys
 import threading
 import time
 
-import rclpy
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                ParameterType, SetParametersResult)
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from segman_msgs.action import PlanManipulation as PlanAction
 from segman_msgs.msg import Scene as SceneMsg
@@ -37,68 +41,46 @@ from segman_msgs.srv import PlanManipulation
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
-from .. import __version__
-from ..core import options as opts
-from ..core.errors import (BusyError, ErrorCode, InvalidOverrideError, InvalidRequestError,
-                           NoSceneError, PlanningError)
-from ..core.options import NodeOptions, PlannerOptions
-from ..core.scene import load_builtin_scene, scene_to_dict
-from . import bag, conversions
+from .. import version
+from ..core.errors import BusyError, ErrorCode, PlanningError
+from ..core.options import NODE_FIELDS, NodeOptions, PlannerOptions
+from . import bag, conversions, parameters, requests
 from .qos import LATCHED
-from .worker import PlanWorker
+from .session import forward_python_logging, ros_session
+from .worker import PlanWorker, child_main
 
-
-
-def _descriptor(field: dataclasses.Field, read_only: bool) -> ParameterDescriptor:
-    meta = field.metadata
-    d = ParameterDescriptor(description=meta["description"], read_only=read_only or meta["read_only"])
-    default = field.default
-    if isinstance(default, bool):
-        d.type = ParameterType.PARAMETER_BOOL
-    elif isinstance(default, int):
-        d.type = ParameterType.PARAMETER_INTEGER
-        if meta["min"] is not None:
-            d.integer_range = [IntegerRange(from_value=int(meta["min"]), to_value=int(meta["max"]), step=0)]
-    elif isinstance(default, float):
-        d.type = ParameterType.PARAMETER_DOUBLE
-        if meta["min"] is not None:
-            d.floating_point_range = [FloatingPointRange(from_value=float(meta["min"]),
-                                                         to_value=float(meta["max"]), step=0.0)]
-    elif isinstance(default, str):
-        d.type = ParameterType.PARAMETER_STRING
-    elif isinstance(default, tuple):
-        d.type = (ParameterType.PARAMETER_STRING_ARRAY if default and isinstance(default[0], str)
-                  else ParameterType.PARAMETER_DOUBLE_ARRAY)
-    return d
-
-
-def _ros_default(value):
-    return list(value) if isinstance(value, tuple) else value
+# Node parameters that shape the node at start: read-only.
+START_ONLY = ("queue_size", "worker_start_timeout")
 
 
 class PlannerNode(Node):
-    def __init__(self, name: str = "segman_planner"):
-        super().__init__(name)
+    def __init__(self, name: str = "segman_planner", *, context=None, worker_target=child_main):
+        """``worker_target``: the worker process's main function (tests wrap it: ``ros/faults.py``)."""
+        super().__init__(name, context=context)
         self._group = ReentrantCallbackGroup()
-        # queue_size, joint names and frame shape the node at start: read-only.
-        for cls, read_only in ((NodeOptions, {"queue_size", "worker_start_timeout"}), (PlannerOptions, set())):
-            for f in dataclasses.fields(cls):
-                self.declare_parameter(f.name, _ros_default(f.default), _descriptor(f, f.name in read_only))
+        for cls, read_only in ((NodeOptions, START_ONLY), (PlannerOptions, ())):
+            for d in parameters.declarations(cls, read_only):
+                self.declare_parameter(d.name, d.default, d.descriptor)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         node_opts = self.node_options()
+        self.planner_options()  # a bad value from a parameter file stops the node here, by name
+        self._provenance = {"segman_version": version.package_version(), "git_commit": version.git_commit()}
         self._slots = threading.BoundedSemaphore(1 + node_opts.queue_size)
         self._run_lock = threading.Lock()
         self._request_ids = itertools.count(1)
+        self._current_request = 0
+        self._announced_pid = None
         self._latest_scene: tuple[SceneMsg, float] | None = None
         self._scene_lock = threading.Lock()
-        self._worker = PlanWorker(
-            start_timeout=node_opts.worker_start_timeout,
-            on_start=lambda pid: self.get_logger().info(f"planning worker started (pid {pid})"))
 
         self.create_subscription(SceneMsg, "scene", self._on_scene, LATCHED, callback_group=self._group)
         self._trajectory_pub = self.create_publisher(JointTrajectory, "trajectory", LATCHED)
         self._marker_pub = self.create_publisher(MarkerArray, "markers", LATCHED)
+        self._worker_pub = self.create_publisher(DiagnosticStatus, "~/worker", LATCHED)
+        self._worker = PlanWorker(start_timeout=node_opts.worker_start_timeout, on_state=self._on_worker_state,
+                                  target=worker_target)
+        self._on_worker_state("stopped", None)
         self.create_service(PlanManipulation, "~/plan", self._on_service, callback_group=self._group)
         self._action = ActionServer(self, PlanAction, "~/plan", execute_callback=self._on_action,
                                     goal_callback=lambda _goal: GoalResponse.ACCEPT,
@@ -106,34 +88,52 @@ class PlannerNode(Node):
                                     callback_group=self._group)
         # Start the worker now so the first request does not pay for its imports.
         threading.Thread(target=self._warm_worker, daemon=True).start()
-        self.get_logger().info(f"segman_planner {__version__} ready: service and action "
+        self.get_logger().info(f"segman_planner {self._provenance['segman_version']} ready: service and action "
                                f"{self.resolve_service_name('~/plan')}")
 
     # ------------------------------------------------------------------ parameters
     def node_options(self) -> NodeOptions:
-        return NodeOptions(**{f.name: self._param(f) for f in dataclasses.fields(NodeOptions)})
+        return parameters.options_from(NodeOptions, self._value)
 
     def planner_options(self) -> PlannerOptions:
-        return PlannerOptions(**{f.name: self._param(f) for f in dataclasses.fields(PlannerOptions)})
+        return parameters.options_from(PlannerOptions, self._value)
 
-    def _param(self, f: dataclasses.Field):
-        value = self.get_parameter(f.name).value
-        return tuple(value) if isinstance(f.default, tuple) else value
+    def _value(self, name: str):
+        return self.get_parameter(name).value
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         for p in params:
-            if p.name in opts.FIELDS:
-                try:
-                    opts.parse_option(p.name, p.value)
-                except InvalidOverrideError as exc:
-                    return SetParametersResult(successful=False, reason=exc.message)
-            elif p.name in opts.NODE_FIELDS:
-                field = opts.NODE_FIELDS[p.name]
-                lo, hi = field.metadata["min"], field.metadata["max"]
-                if lo is not None and not (lo <= p.value <= hi):
-                    return SetParametersResult(successful=False,
-                                               reason=f"{p.name}: {p.value} is outside [{lo}, {hi}]")
+            cls = NodeOptions if p.name in NODE_FIELDS else PlannerOptions
+            reason = parameters.check(cls, p.name, p.value)
+            if reason is not None:
+                return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ the worker
+    @property
+    def worker_pid(self) -> int | None:
+        """The planning worker's process id (None while none runs)."""
+        return self._worker.pid
+
+    def _on_worker_state(self, state: str, pid: int | None) -> None:
+        if state == "idle" and pid is not None and pid != self._announced_pid:
+            self._announced_pid = pid
+            self.get_logger().info(f"planning worker started (pid {pid})")
+        request = str(self._current_request) if state == "planning" else ""
+        msg = DiagnosticStatus(level=DiagnosticStatus.OK, name=f"{self.get_fully_qualified_name()}: planning worker",
+                               message=state, values=[KeyValue(key="state", value=state),
+                                                      KeyValue(key="pid", value=str(pid or 0)),
+                                                      KeyValue(key="request", value=request)])
+        try:
+            self._worker_pub.publish(msg)
+        except Exception:  # shutting down: nobody to tell
+            pass
+
+    def _warm_worker(self) -> None:
+        try:
+            self._worker.start()
+        except PlanningError as exc:
+            self.get_logger().warning(f"planning worker did not warm up: {exc.message}")
 
     # ------------------------------------------------------------------ inputs
     def _on_scene(self, msg: SceneMsg) -> None:
@@ -141,11 +141,9 @@ class PlannerNode(Node):
             self._latest_scene = (msg, time.monotonic())
         self.get_logger().info(f"scene '{msg.name}' received ({len(msg.objects)} objects)")
 
-    def _warm_worker(self) -> None:
-        try:
-            self._worker.start()
-        except PlanningError as exc:
-            self.get_logger().warning(f"planning worker did not warm up: {exc.message}")
+    def _latest(self):
+        with self._scene_lock:
+            return self._latest_scene
 
     # ------------------------------------------------------------------ service and action
     def _on_service(self, request, response):
@@ -174,42 +172,38 @@ class PlannerNode(Node):
         node_opts = self.node_options()
         response.seed = int(request.seed)
         if not self._slots.acquire(blocking=False):
-            error = BusyError("another plan is running and the queue is full (parameter queue_size)", "queue")
-            return self._fail(request_id, response, error, started)
+            error = BusyError("another plan is running and the queue is full (parameter queue_size)",
+                              phase="queue", origin="queue")
+            conversions.fill_error(response, error)
+            response.planning_time = time.monotonic() - started
+            self._log_failure(request_id, error)
+            return response
         try:
             with self._run_lock:
-                scene_msg = scene = options = None
-                try:
-                    scene_msg, scene, scene_age = self._select_scene(request)
-                    scene = conversions.apply_request(scene, request)
-                    options = self.planner_options()
-                    if request.overrides:
-                        options = options.with_overrides({kv.key: kv.value for kv in request.overrides})
-                    seed = int(request.seed) if request.seed >= 0 else options.seed
-                    time_limit = float(request.time_limit) if request.time_limit > 0 else options.time_limit
-                    response.seed = seed
-                    response.scene_age = scene_age
-                    deadline = started + time_limit
-                    job = {"scene": scene_to_dict(scene), "options": options.as_dict(), "seed": seed,
-                           "time_limit": time_limit}
-                    plan_dict = self._worker.plan(job, deadline, on_progress=feedback, is_canceled=canceled)
-                    stamp = self.get_clock().now().to_msg()
-                    plan = conversions.fill_response(response, plan_dict, scene, node_opts, stamp)
-                    response.planning_time = time.monotonic() - started
-                except PlanningError as error:
-                    self._fail(request_id, response, error, started)
-                except Exception as exc:  # a bug in this layer must not kill the node
-                    self._fail(request_id, response,
-                               PlanningError(f"{type(exc).__name__}: {exc}", "node"), started)
-                    return response
+                now = lambda: self.get_clock().now().to_msg()  # noqa: E731
+                scenes = requests.MessageScenes(request, self._latest, now)
+                params = self.planner_options()
+
+                def run(job) -> dict:
+                    self._current_request = request_id
+                    return self._worker.plan(job.to_dict(), started + job.time_limit,
+                                             on_progress=feedback, is_canceled=canceled)
+
+                outcome = requests.answer(request, response, params, node_opts, scenes, run, now)
+                response.planning_time = time.monotonic() - started
+                if outcome.error is not None:
+                    self._log_failure(request_id, outcome.error)
+                    if outcome.bug:
+                        return response
+                markers = None
                 if response.success:
-                    markers = conversions.plan_markers(scene, plan, node_opts.frame_id, stamp)
+                    markers = conversions.plan_markers(outcome.job.scene, outcome.plan, node_opts.frame_id,
+                                                       response.trajectory.header.stamp)
                     self._trajectory_pub.publish(response.trajectory)
                     self._marker_pub.publish(markers)
-                else:
-                    markers = None
-                if node_opts.record and scene_msg is not None:
-                    self._record(request_id, node_opts, scene_msg, request, response, markers, options)
+                if node_opts.record and scenes.message is not None:
+                    options = outcome.job.options if outcome.job is not None else params
+                    self._record(request_id, node_opts, scenes.message, request, response, markers, options)
         finally:
             self._slots.release()
         if response.success:
@@ -217,35 +211,11 @@ class PlannerNode(Node):
                                    f"{len(response.steps)} pick-and-places")
         return response
 
-    def _fail(self, request_id: int, response, error: PlanningError, started: float):
-        response.success = False
-        response.error_code = int(error.code)
-        response.error_msg = error.message
-        response.failed_phase = error.phase
-        response.planning_time = time.monotonic() - started
-        self.get_logger().warning(f"request {request_id}: {error.code.name}: {error.message}")
-        return response
-
-    def _select_scene(self, request):
-        """(scene message, validated core scene, scene age in s) that a request names."""
-        if request.scene_name:
-            if request.use_inline_scene:
-                raise InvalidRequestError("give either scene_name or use_inline_scene, not both", "request")
-            scene = load_builtin_scene(request.scene_name)
-            msg, age = conversions.scene_to_msg(scene, self.get_clock().now().to_msg()), 0.0
-        elif request.use_inline_scene:
-            msg, age = request.scene, 0.0
-            scene = conversions.scene_from_msg(msg)
-        else:
-            with self._scene_lock:
-                latest = self._latest_scene
-            if latest is None:
-                raise NoSceneError("no scene received yet on the scene topic; publish one, or give "
-                                   "scene_name or an inline scene", "request")
-            msg, received = latest
-            age = time.monotonic() - received
-            scene = conversions.scene_from_msg(msg)
-        return msg, scene, age
+    def _log_failure(self, request_id: int, error: PlanningError) -> None:
+        """Every failure: one warning with the request id, the code, the phase and the origin."""
+        where = f" in phase {error.phase}" if error.phase else ""
+        source = f" (from {error.origin})" if error.origin else ""
+        self.get_logger().warning(f"request {request_id}: {error.code.name}{where}{source}: {error.message}")
 
     # ------------------------------------------------------------------ recording
     def _record(self, request_id, node_opts, scene_msg, request, response, markers, options) -> None:
@@ -257,9 +227,8 @@ class PlannerNode(Node):
         if response.success:
             records.append(bag.BagRecord(f"{ns}/trajectory", response.trajectory, now + 3))
             records.append(bag.BagRecord(f"{ns}/markers", markers, now + 4))
-        custom = {"segman_version": __version__, "request_id": str(request_id), "seed": str(response.seed),
-                  "parameters": json.dumps(options.as_dict() if options is not None else {}),
-                  "node_parameters": json.dumps(dataclasses.asdict(node_opts))}
+        custom = bag.custom_data(request_id=request_id, seed=response.seed, options=options,
+                                 node_options=node_opts, provenance=self._provenance)
         try:
             path = bag.write_bag(node_opts.bag_dir, bag.unique_bag_name(f"plan_{request_id:04d}"), records, custom)
             response.bag_path = str(path)
@@ -285,18 +254,13 @@ def response_as_service(response) -> PlanManipulation.Response:
     return conversions.copy_fields(response, PlanManipulation.Response())
 
 
-def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=sys.argv if argv is None else argv)
-    node = PlannerNode()
-    executor = MultiThreadedExecutor(num_threads=4)
-    executor.add_node(node)
-    try:
+def main(argv: list[str] | None = None, worker_target=child_main) -> int:
+    forward_python_logging()
+    with ros_session(lambda context: PlannerNode(context=context, worker_target=worker_target),
+                     args=sys.argv if argv is None else argv, quiet_interrupt=True) as node:
+        executor = MultiThreadedExecutor(num_threads=4, context=node.context)
+        executor.add_node(node)
         executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
     return 0
 
 

@@ -8,28 +8,28 @@ starts a fresh one. Neither side of this module imports rclpy.
 from __future__ import annotations
 
 import multiprocessing as mp
-import os
+import logging
 import threading
 import time
 import traceback
 from typing import Any, Callable
 
 from ..core import errors
-from ..core.errors import ErrorCode, PlanningError
+from ..core.errors import InternalError, PlanningError
+
+log = logging.getLogger(__name__)
 
 _CANCEL_GRACE = 1.0   # s the planner gets to stop by itself after a cancel
 _DEADLINE_GRACE = 0.5  # s past the deadline before the worker process is ended
-# Fault injection for tests and `segman stress`: the worker sleeps this long before each plan,
-# deaf to cancel, like a planner stuck in one long call. Unset in normal use.
-FAULT_DELAY_ENV = "SEGMAN_FAULT_PLAN_DELAY"
 
 
-def _child_main(conn, cancel_event) -> None:
-    """Worker process: receive jobs, plan, send progress and the result back."""
-    from ..core import planner
-    from ..core.options import PlannerOptions
-    from ..core.scene import scene_from_dict
-    fault_delay = float(os.environ.get(FAULT_DELAY_ENV, "0") or 0)
+def child_main(conn, cancel_event) -> None:
+    """Worker process: receive jobs (``PlanningJob.to_dict()``), plan, send progress and the
+    result back. Tests wrap this target (``ros/faults.py``) to inject faults."""
+    from ..core.request import PlanningJob
+    # TODO(lead): when the core has a planner instance (planner.Planner), make one here and pass
+    # it to job.run(planner=...), so its caches live as long as this worker.
+    planner = None
     conn.send(("ready",))
     while True:
         try:
@@ -39,38 +39,50 @@ def _child_main(conn, cancel_event) -> None:
         if job is None:
             return
         cancel_event.clear()
-        if fault_delay > 0:
-            time.sleep(fault_delay)
+        phase = ""
+
+        def progress(info) -> None:
+            nonlocal phase
+            data = dict(vars(info)) if not isinstance(info, dict) else info
+            phase = str(data.get("phase", "")) or phase
+            conn.send(("progress", data))
+
         try:
-            scene = scene_from_dict(job["scene"])
-            options = PlannerOptions(**{k: tuple(v) if isinstance(v, list) else v
-                                        for k, v in job["options"].items()})
-
-            def progress(info) -> None:
-                conn.send(("progress", dict(vars(info)) if not isinstance(info, dict) else info))
-
-            result = planner.plan(scene, options, seed=job["seed"], time_limit=job["time_limit"],
-                                  progress=progress, cancel=cancel_event.is_set)
+            result = PlanningJob.from_dict(job).run(progress=progress, cancel=cancel_event.is_set,
+                                                    planner=planner)
             conn.send(("result", result.to_dict()))
         except PlanningError as exc:
-            conn.send(("error", int(exc.code), exc.message, exc.phase))
+            exc.phase, exc.origin = exc.phase or phase or "planning", exc.origin or "planner"
+            conn.send(("error", exc.to_dict()))
         except Exception as exc:  # a planner bug: report it, keep serving
-            conn.send(("error", int(ErrorCode.INTERNAL),
-                       f"planner raised {type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}",
-                       "internal"))
+            error = InternalError(f"planner raised {type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}",
+                                  phase=phase or "planning", origin="planner")
+            conn.send(("error", error.to_dict()))
 
 
 class PlanWorker:
-    """Runs plans in a child process; one plan at a time (callers serialise)."""
+    """Runs plans in a child process; one plan at a time (callers serialise).
 
-    def __init__(self, start_timeout: float = 20.0, on_start: Callable[[int], None] | None = None):
+    ``on_state(state, pid)`` is called with "idle" (a worker started, or finished a job),
+    "planning" (a job was sent to it) and "stopped" (it ended; pid None). ``target`` is the
+    child's main function (tests wrap ``child_main`` to inject faults; it must be picklable).
+    """
+
+    def __init__(self, start_timeout: float = 20.0,
+                 on_state: Callable[[str, int | None], None] | None = None,
+                 target: Callable = child_main):
         self._ctx = mp.get_context("spawn")
         self._start_timeout = start_timeout
-        self._on_start = on_start
+        self._on_state = on_state
+        self._target = target
         self._proc = None
         self._conn = None
         self._cancel = None
         self._lock = threading.RLock()  # start() is called alone (warm-up) and inside plan()
+
+    def _state(self, state: str, pid: int | None) -> None:
+        if self._on_state is not None:
+            self._on_state(state, pid)
 
     # -- process management
     def start(self) -> None:
@@ -82,22 +94,24 @@ class PlanWorker:
             return
         parent, child = self._ctx.Pipe()
         self._cancel = self._ctx.Event()
-        self._proc = self._ctx.Process(target=_child_main, args=(child, self._cancel),
+        self._proc = self._ctx.Process(target=self._target, args=(child, self._cancel),
                                        name="segman-plan-worker", daemon=True)
         self._proc.start()
         child.close()
         self._conn = parent
         if not parent.poll(self._start_timeout):
             self.stop(kill=True)
-            raise PlanningError(f"planning worker did not start within {self._start_timeout} s", "worker")
+            raise InternalError(f"planning worker did not start within {self._start_timeout} s",
+                                phase="worker", origin="worker")
         try:
             parent.recv()
         except EOFError:
             code = self._proc.exitcode
             self.stop(kill=True)
-            raise PlanningError(f"planning worker died while starting (exit code {code})", "worker") from None
-        if self._on_start is not None:
-            self._on_start(self._proc.pid)
+            raise InternalError(f"planning worker died while starting (exit code {code})",
+                                phase="worker", origin="worker") from None
+        log.debug("planning worker started (pid %d)", self._proc.pid)
+        self._state("idle", self._proc.pid)
 
     def stop(self, kill: bool = False) -> None:
         proc, conn = self._proc, self._conn
@@ -115,6 +129,7 @@ class PlanWorker:
             proc.join(5.0)
         if conn is not None:
             conn.close()
+        self._state("stopped", None)
 
     def _replace_killed(self) -> None:
         """End the worker now and start its successor in the background, so the next plan finds
@@ -130,12 +145,15 @@ class PlanWorker:
 
     @property
     def pid(self) -> int | None:
-        return self._proc.pid if self._proc is not None else None
+        """The pid of the running worker process, None when there is none."""
+        proc = self._proc
+        return proc.pid if proc is not None and proc.is_alive() else None
 
     # -- planning
     def plan(self, job: dict[str, Any], deadline: float, on_progress: Callable[[dict], None] | None = None,
              is_canceled: Callable[[], bool] | None = None) -> dict:
-        """Run one job; return the plan's dict or raise the planner's typed error.
+        """Run one job (``PlanningJob.to_dict()``); return the plan's dict or raise the planner's
+        typed error (of its own class, with the phase that was running and its origin).
 
         ``deadline`` is a ``time.monotonic()`` instant for the whole job.
         """
@@ -144,6 +162,8 @@ class PlanWorker:
             conn, proc = self._conn, self._proc
             job = dict(job, time_limit=max(0.05, deadline - time.monotonic()))
             conn.send(job)
+            self._state("planning", proc.pid)
+            phase = ""
             cancel_sent_at = None
             while True:
                 now = time.monotonic()
@@ -152,11 +172,12 @@ class PlanWorker:
                     cancel_sent_at = now
                 if cancel_sent_at is not None and now - cancel_sent_at > _CANCEL_GRACE:
                     self._replace_killed()
-                    raise errors.PlanningCanceled("canceled; the planning worker was ended", "canceled")
+                    raise errors.PlanningCanceled("canceled; the planning worker was ended",
+                                                  phase=phase or "planning", origin="cancel")
                 if now > deadline + _DEADLINE_GRACE:
                     self._replace_killed()
                     raise errors.PlanningTimeout("time limit reached; the planning worker was ended",
-                                                 "timeout")
+                                                 phase=phase or "planning", origin="deadline")
                 try:
                     ready = conn.poll(0.05)
                     message = conn.recv() if ready else None
@@ -164,26 +185,18 @@ class PlanWorker:
                     code = proc.exitcode if proc.exitcode is not None else (proc.join(1.0) or proc.exitcode)
                     self._replace_killed()
                     how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
-                    raise PlanningError(f"planning worker crashed ({how})", "worker") from None
+                    raise InternalError(f"planning worker crashed ({how})", phase=phase or "planning",
+                                        origin="worker") from None
                 if message is None:
                     continue
                 kind = message[0]
-                if kind == "progress" and on_progress is not None:
-                    on_progress(message[1])
+                if kind == "progress":
+                    phase = str(message[1].get("phase", "")) or phase
+                    if on_progress is not None:
+                        on_progress(message[1])
                 elif kind == "result":
+                    self._state("idle", proc.pid)
                     return message[1]
                 elif kind == "error":
-                    _, code, text, phase = message
-                    raise _error_for(code, text, phase)
-
-
-def _error_for(code: int, text: str, phase: str) -> PlanningError:
-    classes = {ErrorCode.NO_SOLUTION: errors.NoSolutionError, ErrorCode.TIMEOUT: errors.PlanningTimeout,
-               ErrorCode.CANCELED: errors.PlanningCanceled, ErrorCode.INVALID_OVERRIDE: errors.InvalidOverrideError,
-               ErrorCode.INVALID_REQUEST: errors.InvalidRequestError}
-    cls = classes.get(ErrorCode(code))
-    if cls is not None:
-        return cls(text, phase)
-    err = PlanningError(text, phase)
-    err.code = ErrorCode(code)
-    return err
+                    self._state("idle", proc.pid)
+                    raise errors.error_from_dict(message[1])

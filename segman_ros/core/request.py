@@ -1,0 +1,195 @@
+"""The request path: a plan request (plain data) plus the node's parameters -> a planning job.
+
+One function, ``make_job``, decides everything a request leaves open: which scene (a built-in
+one by name, the request's inline scene, or the latest scene from the topic), its goal object,
+goal region and relocatable overrides, the options (the parameters with the request's overrides),
+the seed and the time limit. The ROS node calls it for every request and ``segman replay`` calls
+it on a recorded request, so a replay re-runs the node's own path. Nothing here imports rclpy.
+
+``failed_phase`` (the response field; ``PlanningError.phase``) holds one of ``FAILED_PHASES``:
+a stage of the request path before planning, or the planner phase that was running when the plan
+failed. Where the failure came from (``PlanningError.origin``, ``errors.ORIGINS``) is kept
+apart: a TIMEOUT in phase ``manipulation`` may come from the planner's own clock (origin
+``planner``) or from the node ending the worker at the deadline (origin ``deadline``).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Callable, Optional, Protocol
+
+from .errors import InvalidRequestError, NoSceneError, PlanningError, SceneError
+from .options import PlannerOptions
+from .scene import GoalRegion, Scene, load_builtin_scene, scene_from_dict, scene_to_dict
+
+# Every value ``failed_phase`` can hold on a failure (empty on success), in request order.
+FAILED_PHASES = {
+    "queue": "admission: another plan runs and the queue is full (BUSY)",
+    "request": "reading the request: scene choice, overrides, seed, time limit",
+    "validation": "the scene: loading, converting and validating it, the request's goal and relocatable ids",
+    "worker": "starting the planning worker, before planning began",
+    "planning": "planning had started but the planner had not reported a phase yet",
+    "pick": "planner phase I: the pick plan (contact configuration, path to it)",
+    "object_path": "planner phase I: the goal object's auxiliary path",
+    "manipulation": "planner phase I: subgoal selection and carries (Alg. 1)",
+    "obstacle_removal": "planner phase II: the guided search for obstacle relocations",
+    "response": "building the response from a plan",
+}
+"""Planner phases are the names the planner reports in progress feedback (``Context.enter``);
+the four listed are today's. A TIMEOUT, CANCELED or worker crash during planning carries the
+phase that was running."""
+
+SCENE_SOURCES = ("builtin", "inline", "topic")
+
+
+@dataclasses.dataclass(frozen=True)
+class GoalSpec:
+    """A goal region as a request gives it (its yaw must be a multiple of 90 degrees)."""
+
+    x: float
+    y: float
+    yaw: float
+    size_x: float
+    size_y: float
+
+    def region(self, field: str = "goal.pose.theta") -> GoalRegion:
+        if self.yaw and math.isfinite(self.yaw) and abs(math.remainder(self.yaw, math.pi / 2)) > 1e-9:
+            raise SceneError(field, "the goal region is axis-aligned; theta must be a multiple of 90 degrees")
+        return GoalRegion(self.x, self.y, self.size_x, self.size_y)
+
+
+@dataclasses.dataclass(frozen=True)
+class PlanRequest:
+    """What a caller asks for, as plain data (the fields of ``PlanManipulation``'s request)."""
+
+    scene_name: str = ""                          # a built-in scene
+    use_inline_scene: bool = False                # the request's own scene (``SceneSource.inline``)
+    goal_object: str = ""                         # empty: the scene's
+    goal: Optional[GoalSpec] = None               # None: the scene's
+    relocatable: tuple[str, ...] = ()             # empty: the scene's
+    time_limit: float = 0.0                       # s; <= 0 (or NaN): the time_limit parameter
+    seed: int = -1                                # < 0: the seed parameter
+    overrides: tuple[tuple[str, str], ...] = ()   # (key, text) planner option overrides
+
+
+class SceneSource(Protocol):
+    """Where a request's scene comes from; each returns a validated scene or raises a
+    ``PlanningError`` (``SceneError``, ``NoSceneError``)."""
+
+    def builtin(self, name: str) -> Scene: ...
+
+    def inline(self) -> Scene: ...
+
+    def latest(self) -> tuple[Scene, float]:  # (scene, its age in s)
+        ...
+
+
+class BuiltinScenes:
+    """A scene source with built-in scenes only (offline tools, tests)."""
+
+    def builtin(self, name: str) -> Scene:
+        return load_builtin_scene(name)
+
+    def inline(self) -> Scene:
+        raise InvalidRequestError("this request path has no inline scene", "request")
+
+    def latest(self) -> tuple[Scene, float]:
+        raise NoSceneError("no scene topic here; give scene_name", "request")
+
+
+@dataclasses.dataclass(frozen=True)
+class PlanningJob:
+    """Everything a planner call needs, resolved: what the worker runs."""
+
+    scene: Scene
+    options: PlannerOptions
+    seed: int
+    time_limit: float          # s, > 0 and finite
+    scene_source: str = ""     # one of SCENE_SOURCES
+    scene_age: float = 0.0     # s since the scene arrived on the topic; 0 otherwise
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (it crosses into the worker process)."""
+        return {"scene": scene_to_dict(self.scene), "options": self.options.as_dict(), "seed": self.seed,
+                "time_limit": self.time_limit, "scene_source": self.scene_source, "scene_age": self.scene_age}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "PlanningJob":
+        return cls(scene=scene_from_dict(data["scene"]), options=PlannerOptions.from_dict(data["options"]),
+                   seed=int(data["seed"]), time_limit=float(data["time_limit"]),
+                   scene_source=str(data.get("scene_source", "")), scene_age=float(data.get("scene_age", 0.0)))
+
+    def run(self, progress: Optional[Callable] = None, cancel: Optional[Callable[[], bool]] = None,
+            planner: Any = None):
+        """Plan this job in this process; ``planner``: an object with ``plan(...)`` (default: the
+        ``core.planner`` module). Returns the ``Plan`` or raises a ``PlanningError``."""
+        if planner is None:
+            from . import planner
+        return planner.plan(self.scene, self.options, seed=self.seed, time_limit=self.time_limit,
+                            progress=progress, cancel=cancel)
+
+
+def make_job(request: PlanRequest, parameters: PlannerOptions, scenes: SceneSource) -> PlanningJob:
+    """The planning job of ``request`` under the node's ``parameters``.
+
+    Raises a ``PlanningError`` with ``phase`` ("request" or "validation") and ``origin``
+    "request" for a request that cannot be planned; the checks run in this order: scene choice,
+    scene, goal object / goal / relocatable ids, overrides, time limit.
+    """
+    try:
+        scene, source, age = _select_scene(request, scenes)
+        scene = _apply_goal(scene, request)
+        options = parameters
+        if request.overrides:
+            options = options.with_overrides(dict(request.overrides))
+        return PlanningJob(scene=scene, options=options, seed=resolve_seed(request.seed, options),
+                           time_limit=resolve_time_limit(request.time_limit, options),
+                           scene_source=source, scene_age=age)
+    except PlanningError as error:
+        raise attribute(error, phase="request", origin="request")
+
+
+def resolve_seed(seed: Optional[int], options: PlannerOptions) -> int:
+    """A request's seed: its own when >= 0, else the seed parameter."""
+    return int(seed) if seed is not None and seed >= 0 else int(options.seed)
+
+
+def resolve_time_limit(time_limit: Optional[float], options: PlannerOptions) -> float:
+    """A request's time limit: its own when > 0, else the time_limit parameter (NaN counts as
+    not given); an infinite one is an ``InvalidRequestError``."""
+    if time_limit is None or not time_limit > 0:
+        return float(options.time_limit)
+    if not math.isfinite(time_limit):
+        raise InvalidRequestError(f"time_limit must be finite (got {time_limit})", "request")
+    return float(time_limit)
+
+
+def attribute(error: PlanningError, phase: str = "", origin: str = "") -> PlanningError:
+    """``error`` with its phase and origin filled where it has none (the raiser knows best)."""
+    error.phase = error.phase or phase
+    error.origin = error.origin or origin
+    return error
+
+
+def _select_scene(request: PlanRequest, scenes: SceneSource) -> tuple[Scene, str, float]:
+    if request.scene_name:
+        if request.use_inline_scene:
+            raise InvalidRequestError("give either scene_name or use_inline_scene, not both", "request")
+        return scenes.builtin(request.scene_name), "builtin", 0.0
+    if request.use_inline_scene:
+        return scenes.inline(), "inline", 0.0
+    scene, age = scenes.latest()
+    return scene, "topic", age
+
+
+def _apply_goal(scene: Scene, request: PlanRequest) -> Scene:
+    """The scene a request plans on: its goal object, goal region and relocatable overrides."""
+    goal = request.goal.region() if request.goal is not None else None
+    if request.goal_object or goal is not None:
+        scene = scene.with_goal(goal_object=request.goal_object or None, goal=goal)
+    if request.relocatable:
+        for rid in request.relocatable:
+            scene.object(rid)  # raises UnknownObjectError
+        scene = dataclasses.replace(scene, relocatable=tuple(
+            r for r in request.relocatable if r != scene.goal_object))
+    return scene
