@@ -52,6 +52,7 @@ def test_invalid_override_key_and_value(live):
     assert r.error_code == ErrorCode.INVALID_OVERRIDE and "no_such" in r.error_msg
     r = live[0].plan(scene_name="corner", overrides=[KeyValue(key="alpha", value="lots")])
     assert r.error_code == ErrorCode.INVALID_OVERRIDE and "alpha" in r.error_msg
+    assert r.failed_phase == "request"
 
 
 def test_invalid_inline_scene(live):
@@ -119,6 +120,29 @@ def test_bad_parameter_is_rejected_with_a_reason(live):
     _, custom = bag.read_bag(r.bag_path)
     used = json.loads(custom["parameters"])
     assert used["alpha"] == 0.5 and used["subgoal_threshold"] == 4 and used["children_kept"] == 5
+
+
+def test_every_bag_records_all_options_and_the_code(live):
+    from segman_ros import __version__, version
+    from segman_ros.core.options import FIELDS, NODE_FIELDS, NodeOptions, PlannerOptions
+    from segman_ros.ros import bag
+    r = live[0].plan(scene_name="corner", seed=2)
+    assert r.success and r.bag_path
+    _, custom = bag.read_bag(r.bag_path)
+    assert custom["segman_version"] == __version__ == version.package_version() != ""
+    assert custom["git_commit"] == version.git_commit()  # the test runs from the node's own tree
+    params = json.loads(custom["parameters"])
+    assert set(PlannerOptions.from_dict(params).flat_dict()) == set(FIELDS)
+    assert PlannerOptions.from_dict(params).subgoal_threshold == 4  # the node's value
+    assert set(NodeOptions.from_dict(json.loads(custom["node_parameters"])).flat_dict()) == set(NODE_FIELDS)
+
+
+def test_worker_pid_is_published(live):
+    from pathlib import Path
+    client, proc, *_ = live
+    pid = client.worker_pid()
+    stat = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    assert int(stat[1]) == proc.pid  # the node's own child
 
 
 def test_read_only_parameter(live):

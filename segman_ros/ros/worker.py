@@ -93,25 +93,25 @@ class PlanWorker:
         if self._proc is not None and self._proc.is_alive():
             return
         parent, child = self._ctx.Pipe()
-        self._cancel = self._ctx.Event()
-        self._proc = self._ctx.Process(target=self._target, args=(child, self._cancel),
-                                       name="segman-plan-worker", daemon=True)
-        self._proc.start()
+        cancel = self._ctx.Event()
+        proc = self._ctx.Process(target=self._target, args=(child, cancel), name="segman-plan-worker",
+                                 daemon=True)
+        proc.start()
         child.close()
-        self._conn = parent
+        # Locals from here on: stop() (node shutdown) may clear the attributes meanwhile.
+        self._proc, self._conn, self._cancel = proc, parent, cancel
         if not parent.poll(self._start_timeout):
             self.stop(kill=True)
             raise InternalError(f"planning worker did not start within {self._start_timeout} s",
                                 phase="worker", origin="worker")
         try:
             parent.recv()
-        except EOFError:
-            code = self._proc.exitcode
+        except (EOFError, OSError):
             self.stop(kill=True)
-            raise InternalError(f"planning worker died while starting (exit code {code})",
+            raise InternalError(f"planning worker died while starting (exit code {proc.exitcode})",
                                 phase="worker", origin="worker") from None
-        log.debug("planning worker started (pid %d)", self._proc.pid)
-        self._state("idle", self._proc.pid)
+        log.debug("planning worker started (pid %d)", proc.pid)
+        self._state("idle", proc.pid)
 
     def stop(self, kill: bool = False) -> None:
         proc, conn = self._proc, self._conn
