@@ -19,6 +19,7 @@ class Inner(_OptionsMixin):
     ring_points: int = _opt(16, "Points on the contact ring.", 4, 64)
     scales: tuple[float, ...] = _opt((1.0, 2.0), "Scales tried.", 0.5, 8.0)
     name: str = _opt("ring", "A name.")
+    horizons: tuple[int, ...] = _opt((12, 24), "Sizes.", 1, 100)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -30,7 +31,7 @@ class Fake(_OptionsMixin):
 
 def test_one_read_only_parameter_per_grouped_leaf():
     decls = {d.name: d for d in parameters.declarations(Fake, read_only=("fast",))}
-    assert list(decls) == ["alpha", "fast", "inner.ring_points", "inner.scales", "inner.name"]
+    assert list(decls) == ["alpha", "fast", "inner.ring_points", "inner.scales", "inner.name", "inner.horizons"]
     assert not decls["alpha"].descriptor.read_only
     assert decls["fast"].descriptor.read_only  # fixed at start by the caller
     assert all(decls[n].descriptor.read_only for n in decls if n.startswith("inner."))
@@ -41,17 +42,20 @@ def test_one_read_only_parameter_per_grouped_leaf():
     assert decls["inner.scales"].default == [1.0, 2.0]
     assert decls["inner.scales"].descriptor.type == ParameterType.PARAMETER_DOUBLE_ARRAY
     assert decls["inner.name"].descriptor.type == ParameterType.PARAMETER_STRING
+    # a tuple of ints is an integer array (a YAML list of ints loads into it)
+    assert decls["inner.horizons"].descriptor.type == ParameterType.PARAMETER_INTEGER_ARRAY
     assert decls["alpha"].descriptor.floating_point_range[0].to_value == 1.0
 
 
 def test_parameter_values_read_back_into_nested_options():
     values = {"alpha": 0.5, "fast": False, "inner.ring_points": 32, "inner.scales": [1.5, 3.0],
-              "inner.name": "fine"}
+              "inner.name": "fine", "inner.horizons": [12, 24]}
     got = parameters.options_from(Fake, values.__getitem__)
     assert got == Fake(alpha=0.5, fast=False, inner=Inner(ring_points=32, scales=(1.5, 3.0), name="fine"))
-    assert got.as_dict()["inner"] == {"ring_points": 32, "scales": (1.5, 3.0), "name": "fine"}
+    assert got.as_dict()["inner"] == {"ring_points": 32, "scales": (1.5, 3.0), "name": "fine",
+                                      "horizons": (12, 24)}
     assert json.loads(json.dumps(got.as_dict())) == {"alpha": 0.5, "fast": False, "inner": {
-        "ring_points": 32, "scales": [1.5, 3.0], "name": "fine"}}
+        "ring_points": 32, "scales": [1.5, 3.0], "name": "fine", "horizons": [12, 24]}}
     assert Fake.from_dict(json.loads(json.dumps(got.as_dict()))) == got  # what a bag records, and replay reads
 
 
@@ -62,7 +66,8 @@ def test_bad_values_are_named():
     assert parameters.check(Fake, "alpha", 0.9) is None
     with pytest.raises(Exception) as info:
         parameters.options_from(Fake, {"alpha": 2.0, "fast": True, "inner.ring_points": 16,
-                                       "inner.scales": [1.0], "inner.name": "x"}.__getitem__)
+                                       "inner.scales": [1.0], "inner.name": "x",
+                                       "inner.horizons": [12]}.__getitem__)
     assert "alpha" in str(info.value)
 
 

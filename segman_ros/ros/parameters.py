@@ -63,8 +63,12 @@ def descriptor(field: dataclasses.Field, read_only: bool = False) -> ParameterDe
     elif isinstance(default, str):
         d.type = ParameterType.PARAMETER_STRING
     elif isinstance(default, tuple):
-        d.type = (ParameterType.PARAMETER_STRING_ARRAY if default and isinstance(default[0], str)
-                  else ParameterType.PARAMETER_DOUBLE_ARRAY)  # numbers: options.py reads them as floats
+        if default and isinstance(default[0], str):
+            d.type = ParameterType.PARAMETER_STRING_ARRAY
+        elif default and all(type(v) is int for v in default):  # as options.py reads int tuples
+            d.type = ParameterType.PARAMETER_INTEGER_ARRAY
+        else:
+            d.type = ParameterType.PARAMETER_DOUBLE_ARRAY
     return d
 
 

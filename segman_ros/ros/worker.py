@@ -26,10 +26,11 @@ _DEADLINE_GRACE = 0.5  # s past the deadline before the worker process is ended
 def child_main(conn, cancel_event) -> None:
     """Worker process: receive jobs (``PlanningJob.to_dict()``), plan, send progress and the
     result back. Tests wrap this target (``ros/faults.py``) to inject faults."""
+    from ..core import planner as core_planner  # imported before "ready": the first plan finds it warm
     from ..core.request import PlanningJob
-    # TODO(lead): when the core has a planner instance (planner.Planner), make one here and pass
-    # it to job.run(planner=...), so its caches live as long as this worker.
-    planner = None
+    # One planner per worker, so its caches live as long as the worker and no longer.
+    # TODO(lead): once core.planner.Planner is on main, drop the module fallback.
+    planner = core_planner.Planner() if hasattr(core_planner, "Planner") else core_planner
     conn.send(("ready",))
     while True:
         try:
