@@ -1,7 +1,6 @@
 """Every conversion between segman_msgs/ROS messages and core objects, in one place."""
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np

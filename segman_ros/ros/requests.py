@@ -11,7 +11,7 @@ import dataclasses
 import time
 from typing import Any, Callable, Optional
 
-from ..core.errors import InternalError, PlanningError
+from ..core.errors import InternalError, NoSceneError, PlanningError
 from ..core.options import NodeOptions, PlannerOptions
 from ..core.plan import Plan
 from ..core.request import PlanningJob, attribute, make_job
@@ -42,7 +42,6 @@ class MessageScenes:
         return scene
 
     def latest(self) -> tuple[Scene, float]:
-        from ..core.errors import NoSceneError
         latest = self._latest()
         if latest is None:
             raise NoSceneError("no scene received yet on the scene topic; publish one, or give "
