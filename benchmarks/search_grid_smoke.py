@@ -5,7 +5,10 @@ The stand-ins: ``path_exists`` and ``reachable`` are a breadth-first search of t
 teleports the object to the placement point. It shows the callables' shapes end to end and how
 many calls a search makes. Run: ``.venv/bin/python benchmarks/search_grid_smoke.py lock [ref]``.
 """
-import collections, math, sys, time
+import collections
+import math
+import sys
+import time
 from pathlib import Path
 import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -23,8 +26,10 @@ def sd_points(pts, box):
 
 def grid(scene):
     b = scene.bounds
-    xs = np.arange(b.x_min + H/2, b.x_max, H); ys = np.arange(b.y_min + H/2, b.y_max, H)
-    gx, gy = np.meshgrid(xs, ys); pts = np.column_stack([gx.ravel(), gy.ravel()])
+    xs = np.arange(b.x_min + H/2, b.x_max, H)
+    ys = np.arange(b.y_min + H/2, b.y_max, H)
+    gx, gy = np.meshgrid(xs, ys)
+    pts = np.column_stack([gx.ravel(), gy.ravel()])
     return xs, ys, pts
 
 def plan(scene, goal_boxes, ignore=()):
@@ -32,29 +37,36 @@ def plan(scene, goal_boxes, ignore=()):
     r = scene.agent.radius
     free = np.ones(len(pts), bool)
     for body in list(scene.walls) + list(scene.objects):
-        if body.id in ignore: continue
+        if body.id in ignore:
+            continue
         for box in body.world_boxes():
             free &= sd_points(pts, box) >= r + 0.002
     b = scene.bounds
-    free &= (pts[:,0] >= b.x_min + r) & (pts[:,0] <= b.x_max - r) & (pts[:,1] >= b.y_min + r) & (pts[:,1] <= b.y_max - r)
+    free &= (pts[:,0] >= b.x_min + r) & (pts[:,0] <= b.x_max - r)
+    free &= (pts[:,1] >= b.y_min + r) & (pts[:,1] <= b.y_max - r)
     goal = np.zeros(len(pts), bool)
     for box in goal_boxes:
         goal |= sd_points(pts, box) <= r + 0.06
     goal &= free
     nx = len(xs)
     start = int(np.argmin(np.linalg.norm(pts - [scene.agent.pose.x, scene.agent.pose.y], axis=1)))
-    if not free[start]: return None
-    prev = {start: -1}; q = collections.deque([start])
+    if not free[start]:
+        return None
+    prev = {start: -1}
+    q = collections.deque([start])
     while q:
         i = q.popleft()
         if goal[i]:
             path = []
-            while i != -1: path.append(pts[i]); i = prev[i]
+            while i != -1:
+                path.append(pts[i])
+                i = prev[i]
             return np.array(path[::-1])
         x, y = i % nx, i // nx
         for j, ok in ((i-1, x > 0), (i+1, x < nx-1), (i-nx, y > 0), (i+nx, y < len(ys)-1)):
             if ok and free[j] and j not in prev:
-                prev[j] = i; q.append(j)
+                prev[j] = i
+                q.append(j)
     return None
 
 calls = collections.Counter()
@@ -82,7 +94,9 @@ if __name__ == "__main__":
         try:
             res = s.run()
             print(f"seed {seed}: subset {res.objects}, moves {[r.object_id for r in res.relocations]}, "
-                  f"expansions {res.nodes_expanded}, tested {res.subsets_tested}, {time.monotonic()-t:.2f}s, calls {dict(calls)}")
+                  f"expansions {res.nodes_expanded}, tested {res.subsets_tested}, {time.monotonic()-t:.2f}s, "
+                  f"calls {dict(calls)}")
         except Exception as e:
             print(f"seed {seed}: {type(e).__name__}: {e} ({time.monotonic()-t:.2f}s) calls {dict(calls)}")
-        print("   trees:", [(t.objects, t.scored.cluster, round(t.scored.score,3), t.max_depth, len(t.nodes)) for t in s.trees])
+        print("   trees:", [(t.objects, t.scored.cluster, round(t.scored.score, 3), t.max_depth, len(t.nodes))
+                             for t in s.trees])

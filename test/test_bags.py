@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-pytest.importorskip("segman_msgs.srv")
+pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
 
 from segman_ros.core.scene import load_builtin_scene  # noqa: E402
 from segman_ros.ros import bag, conversions  # noqa: E402
@@ -151,8 +151,13 @@ def test_a_writer_killed_mid_bag_leaves_only_complete_bags(tmp_path, processes):
     import sys
     writer = processes.start([sys.executable, "-c", _WRITER_LOOP, str(tmp_path)], stdout=subprocess.PIPE, text=True)
     assert writer.stdout.readline().strip() == "writing"
-    time.sleep(2.0)
-    writer.send_signal(signal.SIGKILL)  # the writer this test started, at an arbitrary moment
+    # Kill once two bags are complete and a third is being written (a temporary exists).
+    deadline = time.monotonic() + 60
+    while not (len([p for p in tmp_path.iterdir() if not p.name.startswith(".")]) >= 2
+               and any(p.name.startswith(".") for p in tmp_path.iterdir())):
+        assert writer.poll() is None and time.monotonic() < deadline, "the writer wrote no two bags in 60 s"
+        time.sleep(0.01)
+    writer.send_signal(signal.SIGKILL)  # the writer this test started, mid-bag
     writer.wait(timeout=10)
     final = sorted(p for p in tmp_path.iterdir() if not p.name.startswith("."))
     assert len(final) >= 2

@@ -99,9 +99,8 @@ def test_enormous_object_list():
     assert len(scene.objects) == 2001
 
 
-msg_mod = pytest.importorskip("segman_msgs.msg")
-
-
+# The message round trips need segman_msgs: `ros` tests, never skipped (conftest.py).
+@pytest.mark.ros
 @settings(max_examples=150, deadline=None)
 @given(scene_dicts())
 def test_scene_messages_convert_or_fail_cleanly(data):
@@ -113,6 +112,7 @@ def test_scene_messages_convert_or_fail_cleanly(data):
     assert conversions.scene_from_msg(msg) == sc.dataclasses.replace(scene, title="")
 
 
+@pytest.mark.ros
 @settings(max_examples=150, deadline=None)
 @given(st.lists(st.tuples(st.one_of(st.floats(), st.floats(-3, 3)), st.one_of(st.floats(), st.floats(0, 1))),
                 min_size=1, max_size=4))

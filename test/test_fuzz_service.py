@@ -7,7 +7,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-pytest.importorskip("segman_msgs.srv")
+pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
 
 from segman_ros.core.errors import ErrorCode  # noqa: E402
 from segman_ros.core.scene import load_builtin_scene  # noqa: E402
@@ -90,6 +90,7 @@ def live(tmp_path_factory):
 DOCUMENTED = {int(c) for c in ErrorCode} - {int(ErrorCode.BUSY), int(ErrorCode.CANCELED)}
 
 
+@pytest.mark.timeout(600)  # 60 live requests, each within its limit (<= 1 s) + 3 s
 def test_fuzzed_requests_end_cleanly(live):
     client, proc = live
 

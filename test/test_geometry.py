@@ -151,7 +151,7 @@ def test_densify_bounds_spacing():
 
 
 def test_fcl_reference_agrees():
-    fcl = pytest.importorskip("fcl")
+    import fcl  # a pinned requirement: missing is a failure, not a skip
     req = fcl.DistanceRequest(enable_signed_distance=True)
     box = (0.2, 0.1, 0.7, 0.8, 0.4)
     c, s = math.cos(box[2]), math.sin(box[2])

@@ -9,7 +9,8 @@ from segman_ros.core.errors import ErrorCode, SceneError, StartInCollisionError
 
 from conftest import ROOT
 
-msg = pytest.importorskip("segman_msgs.msg")
+pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
+
 from segman_msgs.action import PlanManipulation as PlanAction  # noqa: E402
 from segman_msgs.srv import PlanManipulation  # noqa: E402
 

@@ -92,7 +92,8 @@ def test_open_gap_is_solved_and_checked():
     assert report.ok, report.summary()
     assert plan.pick_and_place_count >= 1 and plan.steps[-1].object_id == "obj"
     assert not any(s.obstacle_relocation for s in plan.steps)
-    assert plan.reference_pick_and_place_count >= plan.statistics.outer_iterations + plan.statistics.feasible_segments - 1
+    stats = plan.statistics
+    assert plan.reference_pick_and_place_count >= stats.outer_iterations + stats.feasible_segments - 1
 
 
 def test_object_blocked_without_a_hook():

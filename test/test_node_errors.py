@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-pytest.importorskip("segman_msgs.srv")
+pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
 
 from segman_ros.core.errors import ErrorCode  # noqa: E402
 from segman_ros.core.scene import load_builtin_scene  # noqa: E402

@@ -3,7 +3,7 @@ records again once the directory is usable. (Worker and node kills: test_node_st
 
 import pytest
 
-pytest.importorskip("segman_msgs.srv")
+pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
 
 
 from rosgraph import running_node  # noqa: E402

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-pytest.importorskip("segman_msgs.srv")
+pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
 
 from segman_ros.core.options import NodeOptions  # noqa: E402
 from segman_ros.core.scene import load_builtin_scene  # noqa: E402
@@ -20,7 +20,7 @@ from conftest import ROOT, Processes  # noqa: E402
 from rosgraph import Client, start_node, wait_for_log  # noqa: E402
 from test_bags import read_with_mcap, read_with_rosbags  # noqa: E402
 
-checker = pytest.importorskip("segman_ros.core.checker")
+from segman_ros.core import checker  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -35,8 +35,7 @@ def scene_first(tmp_path_factory):
         domain = ros_env.fresh_domain_id()
         publisher = procs.start([sys.executable, "-m", "segman_ros.cli.main", "scene", "publish", "corner",
                                  "--hold", "600"], domain_id=domain, stdout=subprocess.PIPE, text=True)
-        assert "published" in publisher.stdout.readline()
-        time.sleep(0.5)
+        assert "published" in publisher.stdout.readline()  # printed after publish(): the order is set
         proc, _, log = start_node(procs, bag_dir, domain_id=domain)
         wait_for_log(log, "ready", proc=proc)
         # Published before the node existed: only a transient-local subscription receives it.

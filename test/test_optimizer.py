@@ -1,9 +1,6 @@
 """The KOMO-style segment optimizer: every constraint holds in its solutions, infeasible
 subgoals are reported as such, problem structures are built once."""
-import math
-
 import numpy as np
-import pytest
 
 from segman_ros.core import geometry, optimizer
 from segman_ros.core.options import PlannerOptions
@@ -51,7 +48,8 @@ def _check_solution(opt, res, o0, target, soft=False):
         assert min(geometry.box_box_signed_distance(placed, w) for w in walls) >= -0.5 * OPTS.check_tolerance
     if K > 0:  # before the grasp the agent stays off the object
         own = [(o0[0], o0[1], 0.0, OBJ[3], OBJ[4])]
-        assert geometry.discs_clearance(geometry.densify(agent[:K + 1], 0.002), R, own).min() >= -0.5 * OPTS.check_tolerance
+        approach = geometry.densify(agent[:K + 1], 0.002)
+        assert geometry.discs_clearance(approach, R, own).min() >= -0.5 * OPTS.check_tolerance
 
 
 def test_carry_through_a_corridor_keeps_every_constraint():
@@ -153,7 +151,7 @@ def test_contact_configuration_touches_and_is_clear():
 
 
 def test_smooth_distance_is_close_and_conservative_outside():
-    ca = pytest.importorskip("casadi")
+    import casadi as ca
     x, y = ca.SX.sym("x"), ca.SX.sym("y")
     rect = ca.SX.sym("r", optimizer.RECT_WIDTH)
     f = ca.Function("f", [x, y, rect], [optimizer.smooth_rect_distance(x, y, rect)])

@@ -4,7 +4,7 @@ import time
 
 import pytest
 
-pytest.importorskip("segman_msgs.srv")
+pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
 
 from segman_ros import ros_env  # noqa: E402
 

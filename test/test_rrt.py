@@ -4,12 +4,12 @@ import pytest
 
 from segman_ros.core import geometry, rrt
 from segman_ros.core.options import PlannerOptions
-from segman_ros.core.scene import scene_from_dict
+from segman_ros.core.scene import Scene, scene_from_dict
 
 OPTS = PlannerOptions()
 
 
-def _gap_scene(gap: float) -> "Scene":
+def _gap_scene(gap: float) -> Scene:
     """A 2 x 2 m room split by a wall at x = 0 with one gap of width ``gap`` at y = 0."""
     length = 1.0 - gap / 2
     return scene_from_dict({

@@ -2,7 +2,7 @@
 same result: same success and error code, the same steps, the same trajectory."""
 import pytest
 
-pytest.importorskip("segman_msgs.srv")
+pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
 
 from segman_ros.cli import replay  # noqa: E402
 

@@ -21,8 +21,8 @@ def test_dtw_small_cases_by_hand():
     assert cl.dtw_numpy(a, c) == pytest.approx(math.sqrt(2.0))
 
 
-@pytest.mark.skipif(not cl._HAVE_C, reason="dtaidistance C extension not available")
 def test_c_and_numpy_dtw_agree():
+    assert cl._HAVE_C, "dtaidistance's C core does not load (phase II's clustering uses it)"
     rng = np.random.default_rng(3)
     for n, m in ((50, 50), (12, 40), (40, 12), (1, 7)):
         a, b = rng.normal(size=(n, 2)), rng.normal(size=(m, 2))

@@ -3,6 +3,8 @@ import os
 import subprocess
 from pathlib import Path
 
+import pytest
+
 from segman_ros import ros_env
 
 from conftest import ROOT
@@ -15,6 +17,7 @@ def _environ_of(pid: int) -> dict:
     return dict(item.decode().split("=", 1) for item in raw if b"=" in item)
 
 
+@pytest.mark.ros
 def test_service_round_trip_between_two_processes(processes):
     domain = ros_env.fresh_domain_id()
     server = processes.python([str(SUPPORT / "smoke_server.py")], domain_id=domain,
@@ -64,6 +67,7 @@ def test_shell_launchers_source_the_one_place():
         assert starts and first < min(starts), launcher.name
 
 
+@pytest.mark.ros
 def test_user_launch_keeps_user_environment():
     # Importing the node module must not rewrite the environment of a user's own launch.
     code = ("import os; os.environ['ROS_DOMAIN_ID']='5'; os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']='SUBNET';"

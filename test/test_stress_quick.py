@@ -2,8 +2,13 @@
 import json
 import subprocess
 
+import pytest
+
+pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
 
 
+@pytest.mark.slow
+@pytest.mark.timeout(660)  # the run's own limit below is 600 s
 def test_quick_stress_is_healthy(tmp_path, processes):
     out = tmp_path / "stress.json"
     proc = processes.python(["-m", "segman_ros.cli.main", "stress", "--quick", "--json", str(out)],
