@@ -112,8 +112,11 @@ def _require_interfaces() -> None:
         import segman_msgs.msg  # noqa: F401
         import segman_msgs.srv  # noqa: F401
     except ImportError as exc:
-        pytest.exit(_MISSING_INTERFACES.format(error=exc), returncode=pytest.ExitCode.TESTS_FAILED)
-    _interfaces_checked = True
+        error = exc
+    else:
+        _interfaces_checked = True
+        return
+    pytest.fail(_MISSING_INTERFACES.format(error=error), pytrace=False)  # a collection error: the run fails
 
 
 def pytest_configure(config):
@@ -156,7 +159,8 @@ def pytest_terminal_summary(terminalreporter):
     if skipped:
         terminalreporter.write_sep("=", f"{len(skipped)} skipped: a skipped test fails this suite", red=True)
         for report in skipped:
-            terminalreporter.write_line(f"SKIPPED {report.nodeid}: {report.longrepr}")
+            reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else report.longrepr
+            terminalreporter.write_line(f"SKIPPED {report.nodeid}: {reason}")
 
 
 class Processes:
