@@ -76,7 +76,7 @@ def _selection_may_include(config, mark: str) -> bool:
     expr = config.getoption("markexpr", "")
     if not expr:
         return True
-    from _pytest.mark.expression import Expression
+    from _pytest.mark.expression import Expression  # pytest's own `-m` parser (stable since pytest 6)
     try:
         compiled = Expression.compile(expr)
     except Exception:
@@ -100,6 +100,7 @@ class _BlockRosImports(importlib.abc.MetaPathFinder):
 
 
 _interfaces_checked = False
+_ROS_SELECTED = pytest.StashKey[bool]()
 
 
 def _require_interfaces() -> None:
@@ -120,8 +121,8 @@ def _require_interfaces() -> None:
 
 
 def pytest_configure(config):
-    config._segman_ros_selected = _selection_may_include(config, ROS_MARK)
-    if not config._segman_ros_selected:
+    config.stash[_ROS_SELECTED] = _selection_may_include(config, ROS_MARK)
+    if not config.stash[_ROS_SELECTED]:
         sys.meta_path.insert(0, _BlockRosImports())
 
 
@@ -130,7 +131,7 @@ def pytest_ignore_collect(collection_path: Path, config):
         return None
     if not _module_needs_ros(collection_path):
         return None
-    if not config._segman_ros_selected:
+    if not config.stash[_ROS_SELECTED]:
         return True  # not even imported
     _require_interfaces()
     return None
