@@ -19,20 +19,53 @@ OBJECT_PATH = "#1f3fbf"
 OBSTACLE_PATH = "#555555"
 
 
-def _boxes(ax, body, pose_xy=None, **style):
-    from matplotlib.patches import Polygon
-
+def box_corners(body, pose_xy=None) -> list[list[tuple[float, float]]]:
+    """The corners of each box of ``body`` at its own pose or with its centre moved to ``pose_xy``."""
     x, y = (body.pose.x, body.pose.y) if pose_xy is None else pose_xy
     c, s = math.cos(body.pose.yaw), math.sin(body.pose.yaw)
+    out = []
     for b in body.boxes:
         bx = x + c * b.offset.x - s * b.offset.y
         by = y + s * b.offset.x + c * b.offset.y
         yaw = body.pose.yaw + b.offset.yaw
         cy_, sy_ = math.cos(yaw), math.sin(yaw)
-        pts = [(bx + cy_ * u - sy_ * v, by + sy_ * u + cy_ * v)
-               for u, v in ((b.size_x / 2, b.size_y / 2), (-b.size_x / 2, b.size_y / 2),
-                            (-b.size_x / 2, -b.size_y / 2), (b.size_x / 2, -b.size_y / 2))]
-        ax.add_patch(Polygon(pts, closed=True, **style))
+        out.append([(bx + cy_ * u - sy_ * v, by + sy_ * u + cy_ * v)
+                    for u, v in ((b.size_x / 2, b.size_y / 2), (-b.size_x / 2, b.size_y / 2),
+                                 (-b.size_x / 2, -b.size_y / 2), (b.size_x / 2, -b.size_y / 2))])
+    return out
+
+
+def _boxes(ax, body, pose_xy=None, **style) -> list:
+    """Add ``body``'s boxes to ``ax`` as polygons; returns the patches (to move them later)."""
+    from matplotlib.patches import Polygon
+
+    patches = [Polygon(pts, closed=True, **style) for pts in box_corners(body, pose_xy)]
+    for patch in patches:
+        ax.add_patch(patch)
+    return patches
+
+
+def draw_fixed(ax, scene: Scene, goal_zorder: float = 1) -> None:
+    """What never moves: the bounds, the walls and the goal region (drawn at ``goal_zorder``)."""
+    from matplotlib.patches import Rectangle
+
+    b = scene.bounds
+    ax.add_patch(Rectangle((b.x_min, b.y_min), b.x_max - b.x_min, b.y_max - b.y_min,
+                           fill=False, edgecolor="black", linewidth=0.8))
+    for w in scene.walls:
+        _boxes(ax, w, facecolor=WALL, edgecolor="none")
+    g = scene.goal
+    ax.add_patch(Rectangle((g.x - g.size_x / 2, g.y - g.size_y / 2), g.size_x, g.size_y,
+                           fill=False, edgecolor="red", linewidth=1.5, zorder=goal_zorder))
+
+
+def set_view(ax, scene: Scene) -> None:
+    """The scene's bounds with a margin, equal axes, small tick labels."""
+    b = scene.bounds
+    ax.set_xlim(b.x_min - 0.1, b.x_max + 0.1)
+    ax.set_ylim(b.y_min - 0.1, b.y_max + 0.1)
+    ax.set_aspect("equal")
+    ax.tick_params(labelsize=7)
 
 
 def render_plan(scene: Scene, plan: Optional[Plan], path, title: Optional[str] = None) -> Path:
@@ -41,17 +74,10 @@ def render_plan(scene: Scene, plan: Optional[Plan], path, title: Optional[str] =
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Circle, Rectangle
+    from matplotlib.patches import Circle
 
     fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
-    b = scene.bounds
-    ax.add_patch(Rectangle((b.x_min, b.y_min), b.x_max - b.x_min, b.y_max - b.y_min,
-                           fill=False, edgecolor="black", linewidth=0.8))
-    for w in scene.walls:
-        _boxes(ax, w, facecolor=WALL, edgecolor="none")
-    g = scene.goal
-    ax.add_patch(Rectangle((g.x - g.size_x / 2, g.y - g.size_y / 2), g.size_x, g.size_y,
-                           fill=False, edgecolor="red", linewidth=1.5))
+    draw_fixed(ax, scene)
     for o in scene.objects:
         color = GOAL_OBJECT if o.id == scene.goal_object else OBJECT
         _boxes(ax, o, facecolor=color, edgecolor="black", linewidth=0.5, alpha=0.35)
@@ -76,15 +102,12 @@ def render_plan(scene: Scene, plan: Optional[Plan], path, title: Optional[str] =
             ax.annotate(str(k), (step.pick_pose.x, step.pick_pose.y), textcoords="offset points",
                         xytext=(3, 3), fontsize=7)
         ax.legend(loc="upper right", fontsize=7, framealpha=0.7)
-    ax.set_xlim(b.x_min - 0.1, b.x_max + 0.1)
-    ax.set_ylim(b.y_min - 0.1, b.y_max + 0.1)
-    ax.set_aspect("equal")
+    set_view(ax, scene)
     if title is None:
         title = scene.title or scene.name
         if plan is not None:
             title += f": {plan.pick_and_place_count} pick-and-place, {plan.planning_time:.2f} s (seed {plan.seed})"
     ax.set_title(title, fontsize=9)
-    ax.tick_params(labelsize=7)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, bbox_inches="tight")
