@@ -72,4 +72,5 @@ if ! stamp_ok package "$pkg_hash" || ! "$VENV/bin/python" -c 'import segman_ros'
   "$VENV/bin/python" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e "$ROOT"
   echo "$pkg_hash" > "$VENV/.stamp-package"
 fi
+bash "$ROOT/tools/venv_ament_index.sh" "$VENV"   # segman_ros in the venv's ament index
 say "ready: $VENV"

@@ -17,6 +17,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--time-limit", type=float, default=None,
                         help="planning time limit in s (default: the options' time_limit; <= 0: none)")
     parser.add_argument("--no-picture", action="store_true", help="skip plan.png")
+    parser.add_argument("--animate", nargs="?", const="plan.gif", default=None, metavar="FILE",
+                        help="also write an animation of the plan (default plan.gif in the output "
+                             "folder; .mp4 needs ffmpeg)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -49,6 +52,10 @@ def main(args: argparse.Namespace) -> int:
         from ..core.render import render_plan
         render_plan(scene, plan, out / "plan.png")
     print(f"wrote {out / 'plan.json'}" + ("" if args.no_picture else f" and {out / 'plan.png'}"))
+    if getattr(args, "animate", None):
+        from ..core.animate import animate_plan, animation_path
+        anim = animate_plan(scene, plan, animation_path(args.animate, out))
+        print(f"wrote {anim.path} ({anim.frames} frames, {anim.path.stat().st_size / 1e6:.2f} MB)")
     return 0 if report.ok else 1
 
 

@@ -16,6 +16,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--publish", action="store_true",
                         help="republish the recorded messages with their recorded timing instead")
     parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor with --publish")
+    parser.add_argument("--animate", nargs="?", const="-", default=None, metavar="FILE",
+                        help="instead: write an animation of the recorded plan (.gif, or .mp4 with ffmpeg; "
+                             "default out/replay/<bag name>.gif)")
 
 
 def _find(messages, suffix: str):
@@ -110,6 +113,9 @@ def publish(bag_path: str, rate: float) -> int:
 
 
 def main(args: argparse.Namespace) -> int:
+    if getattr(args, "animate", None):
+        from . import _animate_bag
+        return _animate_bag.main(args.bag, args.animate)
     if args.publish:
         return publish(args.bag, args.rate)
     recorded, fresh = replan(args.bag)

@@ -1,0 +1,86 @@
+"""``segman replay BAG --animate``: the animation of the plan a bag recorded (no re-planning, no
+ROS graph). Reads the bag with ``segman_ros.ros.bag.read_bag`` and turns the recorded scene,
+request and response into a core plan with ``segman_ros.ros.conversions``.
+
+Messages are found by type, not by topic, so both bag layouts read: the request and response
+recorded as ``segman_msgs/srv/PlanManipulation_Request``/``_Response`` messages, or as service
+events (``segman_msgs/srv/PlanManipulation_Event``, the way ``ros2 bag record --services``
+writes them), or an action goal and result (``segman_msgs/action/PlanManipulation_Goal``/``_Result``).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+SCENE_TYPE = "segman_msgs/msg/Scene"
+DEFAULT_FOLDER = Path("out") / "replay"
+
+
+class NothingToAnimate(ValueError):
+    """The bag holds no successful plan (no scene, no response, or a failed request)."""
+
+
+def _deserialize(data: bytes, cls):
+    from rclpy.serialization import deserialize_message
+    return deserialize_message(data, cls)
+
+
+def recorded_plan(bag_path) -> tuple:
+    """(scene, plan) of the last successful plan a bag recorded; raises ``NothingToAnimate``."""
+    from segman_msgs.srv import PlanManipulation
+
+    from ..ros import bag, conversions
+
+    messages, _ = bag.read_bag(bag_path)
+    scene_msg = request = response = None
+    for m in messages:
+        kind = m.type_name
+        if kind == SCENE_TYPE:
+            scene_msg = m.to_ros()
+        elif kind in ("segman_msgs/srv/PlanManipulation_Request", "segman_msgs/action/PlanManipulation_Goal"):
+            request = m.to_ros()
+        elif kind in ("segman_msgs/srv/PlanManipulation_Response", "segman_msgs/action/PlanManipulation_Result"):
+            response = m.to_ros()
+        elif kind == "segman_msgs/srv/PlanManipulation_Event":
+            event = _deserialize(m.data, PlanManipulation.Event)
+            if len(event.request):
+                request = event.request[0]
+            if len(event.response):
+                response = event.response[0]
+    name = Path(bag_path).name
+    if scene_msg is None or response is None:
+        raise NothingToAnimate(f"{name}: no recorded scene and plan response to animate")
+    if not response.success:
+        raise NothingToAnimate(f"{name}: the recorded request failed (error {response.error_code}: "
+                               f"{response.error_msg}); there is no plan to animate")
+    scene = conversions.scene_from_msg(scene_msg)
+    if request is not None:
+        scene = conversions.apply_request(scene, request)
+    return scene, conversions.plan_from_response(response, scene)
+
+
+def animate_bag(bag_path, out_path, **options):
+    """Write the animation of the plan recorded in ``bag_path`` to ``out_path`` (.gif or .mp4);
+    returns ``core.animate.AnimationResult``. ``options`` go to ``animate_plan``."""
+    from ..core.animate import animate_plan
+
+    scene, plan = recorded_plan(bag_path)
+    return animate_plan(scene, plan, out_path, **options)
+
+
+def default_path(bag_path) -> Path:
+    return DEFAULT_FOLDER / f"{Path(bag_path).resolve().name}.gif"
+
+
+def main(bag_path, value: Optional[str]) -> int:
+    """The ``--animate [FILE]`` mode of ``segman replay``: 0 when written, 1 when nothing to draw."""
+    import sys
+
+    out = default_path(bag_path) if value in (None, "", "-") else Path(value)
+    try:
+        result = animate_bag(bag_path, out)
+    except NothingToAnimate as exc:
+        print(f"segman replay: {exc}", file=sys.stderr)
+        return 1
+    print(f"wrote {result.path} ({result.frames} frames, {result.path.stat().st_size / 1e6:.2f} MB)")
+    return 0
