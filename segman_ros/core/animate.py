@@ -216,6 +216,12 @@ def animate_plan(scene: Scene, plan: Plan, path, fps: float = DEFAULT_FPS,
                            (int(round(gx)), int(round(height - gy))), states)
 
 
+def animation_path(value: str, folder) -> Path:
+    """Where ``--animate VALUE`` writes: a bare file name goes into ``folder``, a path as given."""
+    p = Path(value)
+    return Path(folder) / p if p.parent == Path(".") and not p.is_absolute() else p
+
+
 def grasp_point(boxes_corners, agent_xy) -> tuple[float, float]:
     """The point of the held body nearest the agent's centre (where the agent touches it)."""
     a = np.asarray(agent_xy, dtype=float)
