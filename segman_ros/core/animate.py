@@ -62,7 +62,7 @@ def frame_times(plan: Plan, fps: float = DEFAULT_FPS, max_frames: int = DEFAULT_
     if len(plan) == 0:
         raise ValueError("an empty plan has nothing to animate")
     total = float(plan.times[-1] - plan.times[0])
-    n = int(min(max_frames, max(2, math.ceil(total * fps) + 1)))
+    n = 1 if total <= 0 else int(min(max_frames, max(2, math.ceil(total * fps) + 1)))
     return np.linspace(float(plan.times[0]), float(plan.times[-1]), n)
 
 
@@ -147,8 +147,9 @@ def animate_plan(scene: Scene, plan: Plan, path, fps: float = DEFAULT_FPS,
     dpi = 80
     b = scene.bounds
     aspect = (b.y_max - b.y_min + 0.2) / (b.x_max - b.x_min + 0.2)
-    width_in = size_px / dpi
-    fig = plt.figure(figsize=(width_in, width_in * aspect + 0.55), dpi=dpi)
+    width_px = 2 * max(80, int(size_px) // 2)                        # even sizes suit video codecs
+    height_px = 2 * int(round((width_px * aspect + 0.55 * dpi) / 2))
+    fig = plt.figure(figsize=(width_px / dpi, height_px / dpi), dpi=dpi)
     # A fixed layout (no tight bbox in movies): the axes fill the width, the title sits on top.
     top = 1 - 0.55 / fig.get_figheight()
     ax = fig.add_axes((0.0, 0.0, 1.0, top))
