@@ -206,13 +206,15 @@ def animate_plan(scene: Scene, plan: Plan, path, fps: float = DEFAULT_FPS,
         writer = _gif_writer(fps, hold_last)
     else:
         writer = animation.FFMpegWriter(fps=fps, bitrate=800)
-    with writer.saving(fig, str(out), dpi=dpi):
-        for f in range(len(states)):
-            draw(f)
-            writer.grab_frame()
-    width, height = (int(round(v)) for v in fig.get_size_inches() * dpi)
-    gx, gy = ax.transData.transform((scene.goal.x, scene.goal.y))
-    plt.close(fig)
+    try:
+        with writer.saving(fig, str(out), dpi=dpi):
+            for f in range(len(states)):
+                draw(f)
+                writer.grab_frame()
+        width, height = (int(round(v)) for v in fig.get_size_inches() * dpi)
+        gx, gy = ax.transData.transform((scene.goal.x, scene.goal.y))
+    finally:
+        plt.close(fig)
     return AnimationResult(out, len(states), fps, width, height,
                            (int(round(gx)), int(round(height - gy))), states)
 
