@@ -15,9 +15,8 @@ import time
 
 import numpy as np
 
-from segman_ros.core import geometry
-from segman_ros.core.motion import rrt
 from segman_ros.core.geometry import ClearanceField, Footprint, GridClearance
+from segman_ros.core.motion import rrt
 from segman_ros.core.options import PlannerOptions
 from segman_ros.core.scene import load_builtin_scene
 

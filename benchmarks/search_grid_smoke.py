@@ -10,11 +10,13 @@ import math
 import sys
 import time
 from pathlib import Path
+
 import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from segman_ros.core.scene import load_builtin_scene, Pose2D
 from segman_ros.core.options import PlannerOptions
 from segman_ros.core.phase2.search.forest import ForestSearch
+from segman_ros.core.scene import Pose2D, load_builtin_scene
 
 H = 0.05
 def sd_points(pts, box):

@@ -11,10 +11,11 @@ in: source tools/setup_env.sh (or your own ROS set-up) first.
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+from launch import LaunchDescription
 
 PACKAGE = "segman_ros"
 EXECUTABLE = "segman_planner"

@@ -6,14 +6,13 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from PIL import Image
 
 from segman_ros.core import planner
 from segman_ros.core.animate import animate_plan, frame_states, frame_times
 from segman_ros.core.render import GOAL_OBJECT
 from segman_ros.core.scene import load_builtin_scene
-
-from conftest import ROOT
 
 BAG = ROOT / "bags" / "sample_two_blocks_seed0"
 DOCS_GIF = ROOT / "docs" / "lock.gif"

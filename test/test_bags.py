@@ -15,7 +15,7 @@ from segman_ros.ros import bag, conversions  # noqa: E402
 def read_with_rosbags(path: Path) -> dict:
     """topic -> decoded messages, with the pure-Python rosbags reader and its own CDR decoder."""
     from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
     store = get_typestore(Stores.ROS2_JAZZY)
     out: dict = {}
     with Reader(path) as reader:

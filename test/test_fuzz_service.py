@@ -9,11 +9,11 @@ from hypothesis import strategies as st
 
 pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
 
+from rosgraph import running_node  # noqa: E402
+
 from segman_ros.core.errors import ErrorCode  # noqa: E402
 from segman_ros.core.scene import load_builtin_scene  # noqa: E402
 from segman_ros.ros import conversions  # noqa: E402
-
-from rosgraph import running_node  # noqa: E402
 
 CASES = {"count": 0, "codes": {}}
 MARGIN = 3.0  # s beyond the time limit: worker kill grace, scene conversion, the round trip

@@ -3,11 +3,10 @@ import math
 import re
 
 import pytest
+from conftest import ROOT
 
 from segman_ros.core import scene as sc
 from segman_ros.core.errors import ErrorCode, SceneError, StartInCollisionError
-
-from conftest import ROOT
 
 pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
 

@@ -7,7 +7,6 @@ import importlib.util
 
 import pytest
 import yaml
-
 from conftest import ROOT
 
 LAUNCH = ROOT / "launch" / "segman_planner.launch.py"

@@ -7,10 +7,8 @@ from segman_ros.core import planner
 from segman_ros.core.checker import check_plan
 from segman_ros.core.errors import NoSolutionError, PlanningCanceled, PlanningError, PlanningTimeout
 from segman_ros.core.phase1 import adaptive_subgoals, paths
-from segman_ros.core.phases import Outcome
-from segman_ros.core.phases import RelocationSegment
+from segman_ros.core.phases import Outcome, RelocationSegment
 from segman_ros.core.scene import Pose2D, load_builtin_scene, scene_from_dict
-
 
 # ----------------------------------------------------------------------------- Alg. 1
 

@@ -7,11 +7,11 @@ import pytest
 
 pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
 
+from rosgraph import running_node, wait_for_log  # noqa: E402
+
 from segman_ros.core.errors import ErrorCode  # noqa: E402
 from segman_ros.core.scene import load_builtin_scene  # noqa: E402
 from segman_ros.ros import conversions  # noqa: E402
-
-from rosgraph import running_node, wait_for_log  # noqa: E402
 
 
 @pytest.fixture(scope="module")

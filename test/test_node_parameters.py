@@ -9,8 +9,7 @@ pytest.importorskip("rcl_interfaces.msg")
 
 from rcl_interfaces.msg import ParameterType  # noqa: E402
 
-from segman_ros.core.options import (NodeOptions, PlannerOptions, _group, _opt, _OptionsMixin,  # noqa: E402
-                                     leaf_fields)
+from segman_ros.core.options import NodeOptions, PlannerOptions, _group, _opt, _OptionsMixin, leaf_fields  # noqa: E402
 from segman_ros.ros import parameters  # noqa: E402
 
 

@@ -12,15 +12,14 @@ import pytest
 
 pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
 
-from segman_ros.core.options import NodeOptions  # noqa: E402
-from segman_ros.core.scene import load_builtin_scene  # noqa: E402
-from segman_ros.ros import conversions  # noqa: E402
-
 from conftest import ROOT, Processes  # noqa: E402
 from rosgraph import Client, start_node, wait_for_log  # noqa: E402
 from test_bags import read_with_mcap, read_with_rosbags  # noqa: E402
 
 from segman_ros.core import checker  # noqa: E402
+from segman_ros.core.options import NodeOptions  # noqa: E402
+from segman_ros.core.scene import load_builtin_scene  # noqa: E402
+from segman_ros.ros import conversions  # noqa: E402
 
 
 @pytest.fixture(scope="module")

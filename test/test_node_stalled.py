@@ -9,9 +9,9 @@ import pytest
 
 pytest.importorskip("segman_msgs.srv")
 
-from segman_ros.core.errors import ErrorCode  # noqa: E402
-
 from rosgraph import running_node, wait_until_planning  # noqa: E402
+
+from segman_ros.core.errors import ErrorCode  # noqa: E402
 
 STALL = 5.0  # s each plan stalls in the worker, deaf to cancel
 

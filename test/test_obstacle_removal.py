@@ -7,21 +7,20 @@ import time
 
 import numpy as np
 import pytest
+from search_fixtures import box_body, make_scene
 
 from segman_ros.core import checker, planner
-from segman_ros.core.phase2 import obstacle_removal
-from segman_ros.core.errors import NoSolutionError, PlanningCanceled, PlanningTimeout
-from segman_ros.core.phase2.freegrid import FreeGrid
-from segman_ros.core.geometry import ClearanceField, Footprint
 from segman_ros.core.context import RunContext
-from segman_ros.core.phases import Outcome
+from segman_ros.core.errors import NoSolutionError, PlanningCanceled, PlanningTimeout
+from segman_ros.core.geometry import ClearanceField, Footprint
 from segman_ros.core.options import PlannerOptions
-from segman_ros.core.plan import Plan, Statistics, TrajectoryBuilder
-from segman_ros.core.scene import load_builtin_scene
+from segman_ros.core.phase2 import obstacle_removal
+from segman_ros.core.phase2.freegrid import FreeGrid
 from segman_ros.core.phase2.search.forest import Relocation
 from segman_ros.core.phase2.search.occupancy import sample_placements
-
-from search_fixtures import box_body, make_scene
+from segman_ros.core.phases import Outcome
+from segman_ros.core.plan import Plan, Statistics, TrajectoryBuilder
+from segman_ros.core.scene import load_builtin_scene
 
 
 def relocated(plan):

@@ -3,11 +3,10 @@ import dataclasses
 
 import pytest
 import yaml
+from conftest import ROOT
 
 from segman_ros.core.errors import ErrorCode, InvalidOverrideError
 from segman_ros.core.options import FIELDS, NodeOptions, PlannerOptions, leaf_fields, parse_option
-
-from conftest import ROOT
 
 
 def _yaml_params() -> dict:

@@ -4,12 +4,11 @@ import subprocess
 import sys
 
 import numpy as np
+from conftest import ROOT
 
 from segman_ros.core import planner
 from segman_ros.core.plan import Plan
 from segman_ros.core.scene import load_builtin_scene
-
-from conftest import ROOT
 
 
 def _segman(*args, timeout=120):

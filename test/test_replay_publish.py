@@ -6,9 +6,9 @@ import pytest
 
 pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
 
-from segman_ros import ros_env  # noqa: E402
-
 from conftest import ROOT  # noqa: E402
+
+from segman_ros import ros_env  # noqa: E402
 
 
 def test_republished_trajectory_reaches_a_subscriber(processes):

@@ -6,8 +6,7 @@ import pytest
 from segman_ros.core import errors
 from segman_ros.core.errors import ERRORS, ErrorCode, PlanningError
 from segman_ros.core.options import PlannerOptions
-from segman_ros.core.request import (FAILED_PHASES, BuiltinScenes, GoalSpec, PlanningJob, PlanRequest,
-                                     make_job)
+from segman_ros.core.request import FAILED_PHASES, BuiltinScenes, GoalSpec, PlanningJob, PlanRequest, make_job
 from segman_ros.core.scene import load_builtin_scene
 
 

@@ -14,7 +14,7 @@ from segman_msgs.srv import PlanManipulation  # noqa: E402
 from segman_ros.core import errors  # noqa: E402
 from segman_ros.core.errors import ErrorCode  # noqa: E402
 from segman_ros.core.options import NodeOptions, PlannerOptions  # noqa: E402
-from segman_ros.core.plan import Plan, PickPlaceStep, Statistics  # noqa: E402
+from segman_ros.core.plan import PickPlaceStep, Plan, Statistics  # noqa: E402
 from segman_ros.core.scene import Pose2D, load_builtin_scene  # noqa: E402
 from segman_ros.ros import conversions, requests  # noqa: E402
 

@@ -4,9 +4,9 @@ import pytest
 
 pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest.py)
 
-from segman_ros.cli import replay  # noqa: E402
-
 from conftest import ROOT  # noqa: E402
+
+from segman_ros.cli import replay  # noqa: E402
 
 SAMPLES = sorted((ROOT / "bags").glob("sample_*"))
 

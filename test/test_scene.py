@@ -6,8 +6,7 @@ import pytest
 import yaml
 
 from segman_ros.core import scene as sc
-from segman_ros.core.errors import (ErrorCode, GoalInvalidError, SceneError,
-                                    StartInCollisionError, UnknownObjectError)
+from segman_ros.core.errors import ErrorCode, GoalInvalidError, SceneError, StartInCollisionError, UnknownObjectError
 
 PAPER_TASKS = ["maze_easy", "maze_hard", "wall_easy", "wall", "o_room", "corner", "pcg_1", "pcg_2",
                "two_blocks", "four_blocks", "wall_hard", "slot", "multi_block", "pcg_1_hard", "lock"]

@@ -3,11 +3,10 @@ import math
 
 import numpy as np
 import pytest
+from search_fixtures import box_body, make_scene
 
 from segman_ros.core.phase2.search import clustering as cl
 from segman_ros.core.phase2.search.subsets import SurvivingSubset
-
-from search_fixtures import box_body, make_scene
 
 
 def test_dtw_small_cases_by_hand():

@@ -5,14 +5,18 @@ import time
 
 import numpy as np
 import pytest
+from search_fixtures import TwoRoutes, box_body, make_scene, move_exactly
 
 from segman_ros.core.errors import NoSolutionError, PlanningCanceled, PlanningTimeout
 from segman_ros.core.options import PlannerOptions
+from segman_ros.core.phase2.search.forest import (
+    ForestSearch,
+    Relocation,
+    forward_search,
+    paper_node_score,
+    reference_node_score,
+)
 from segman_ros.core.scene import Pose2D
-from segman_ros.core.phase2.search.forest import (ForestSearch, Relocation, forward_search,
-                                           paper_node_score, reference_node_score)
-
-from search_fixtures import TwoRoutes, box_body, make_scene, move_exactly
 
 
 def test_paper_score_by_hand():

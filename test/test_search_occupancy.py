@@ -3,13 +3,12 @@ import math
 
 import numpy as np
 import pytest
+from search_fixtures import box_body, make_scene
 
 from segman_ros.core import geometry
 from segman_ros.core.options import PlannerOptions
-from segman_ros.core.scene import Body, Box, Pose2D
 from segman_ros.core.phase2.search import occupancy as og
-
-from search_fixtures import box_body, make_scene
+from segman_ros.core.scene import Body, Box, Pose2D
 
 # A 1 m window of 0.1 m cells centred on the origin: cell centres at +-0.05 ... +-0.45.
 OPTS = PlannerOptions(log_window=1.0, log_cell=0.1, collision_margin=0.0)

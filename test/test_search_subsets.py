@@ -1,13 +1,11 @@
 """Object set generation: candidate order, preliminary elimination, batches."""
 import numpy as np
 import pytest
+from search_fixtures import TwoRoutes, box_body, make_scene
 
 from segman_ros.core.errors import PlanningCanceled, SceneError, UnknownObjectError
 from segman_ros.core.options import PlannerOptions
-from segman_ros.core.phase2.search.subsets import (SubsetGenerator, candidate_subsets, resolve_obstacles,
-                                            without_objects)
-
-from search_fixtures import TwoRoutes, box_body, make_scene
+from segman_ros.core.phase2.search.subsets import SubsetGenerator, candidate_subsets, resolve_obstacles, without_objects
 
 
 def two_route_scene():

@@ -8,10 +8,8 @@ import os
 import shlex
 import shutil
 import subprocess
-import sys
 
 import pytest
-
 from conftest import ROOT
 
 VENV = ROOT / ".venv"

@@ -4,10 +4,9 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from conftest import ROOT
 
 from segman_ros import ros_env
-
-from conftest import ROOT
 
 SUPPORT = ROOT / "test" / "support"
 

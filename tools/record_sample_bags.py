@@ -15,9 +15,9 @@ ros_env.apply_local_env()
 
 from diagnostic_msgs.msg import KeyValue  # noqa: E402
 
+from segman_ros.cli.stress import _stop, _wait_log  # noqa: E402
 from segman_ros.ros import launch  # noqa: E402
 from segman_ros.ros.client import PlannerClient  # noqa: E402
-from segman_ros.cli.stress import _stop, _wait_log  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = {

@@ -81,6 +81,7 @@ def main(args: argparse.Namespace) -> int:
         print(summary(response))
         if args.out and response.success and args.scene:
             from pathlib import Path
+
             from ..core.render import render_plan
             from ..core.scene import load_builtin_scene
             from ..ros.conversions import plan_from_response

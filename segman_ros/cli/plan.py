@@ -74,7 +74,8 @@ def _summary(plan, report) -> str:
     for k, step in enumerate(plan.steps, start=1):
         what = "relocate" if step.obstacle_relocation else "move"
         lines.append(f"  {k:2d}. {what} {step.object_id}: ({step.pick_pose.x:+.3f}, {step.pick_pose.y:+.3f}) -> "
-                     f"({step.place_pose.x:+.3f}, {step.place_pose.y:+.3f})  points {step.first_point}-{step.last_point}")
+                     f"({step.place_pose.x:+.3f}, {step.place_pose.y:+.3f})  "
+                     f"points {step.first_point}-{step.last_point}")
         if k == 12 and len(plan.steps) > 14:
             lines.append(f"  ... {len(plan.steps) - 13} more")
             step = plan.steps[-1]

@@ -34,9 +34,10 @@ def replan(bag_path: str):
     The recorded request goes through the node's own request path (``ros.requests.answer``)
     with the recorded scene, planner parameters and node parameters; the plan runs in this
     process instead of a worker."""
+    from segman_msgs.srv import PlanManipulation
+
     from ..core.options import NodeOptions, PlannerOptions
     from ..ros import bag, requests
-    from segman_msgs.srv import PlanManipulation
 
     messages, custom = bag.read_bag(bag_path)
     scene_rec, req_rec, resp_rec = (_find(messages, s) for s in ("/scene", "/plan/request", "/plan/response"))

@@ -32,10 +32,11 @@ def main(args: argparse.Namespace) -> int:
               f"'{scene.goal_object}', relocatable {list(scene.relocatable)}")
         return 0
     import rclpy
+    from segman_msgs.msg import Scene as SceneMsg
+
     from ..ros.conversions import scene_to_msg
     from ..ros.qos import LATCHED
     from ..ros.session import ros_session
-    from segman_msgs.msg import Scene as SceneMsg
     with ros_session("segman_scene_publisher", quiet_interrupt=True) as node:
         pub = node.create_publisher(SceneMsg, args.topic, LATCHED)
         pub.publish(scene_to_msg(scene, node.get_clock().now().to_msg()))

@@ -21,8 +21,7 @@ from typing import Optional
 import numpy as np
 
 from .plan import Plan
-from .render import (AGENT, AGENT_PATH, GOAL_OBJECT, OBJECT, OBJECT_PATH, WALL, _boxes, box_corners,
-                     draw_fixed, set_view)
+from .render import AGENT, AGENT_PATH, GOAL_OBJECT, OBJECT, OBJECT_PATH, WALL, _boxes, box_corners, draw_fixed, set_view
 from .scene import Scene
 
 CARRIED_EDGE = "#ff7f0e"   # outline of the box the agent holds, and the agent-to-box line

@@ -255,6 +255,10 @@ class PlannerOptions(_OptionsMixin):
     optimizer: OptimizerTuning = _group(OptimizerTuning, "Trajectory optimizer internals.")
     caches: CacheSizes = _group(CacheSizes, "Cache sizes (time only, never a plan).")
 
+    def resolve_seed(self, seed: int | None) -> int:
+        """A request's seed: its own when given and >= 0, else this ``seed``."""
+        return int(seed) if seed is not None and seed >= 0 else int(self.seed)
+
     def with_overrides(self, overrides: dict[str, str]) -> "PlannerOptions":
         """Apply ``key: text`` overrides (as in a request); raise ``InvalidOverrideError``."""
         for key in overrides:

@@ -42,7 +42,7 @@ class Planner:
         Raises ``NoSolutionError`` (with ``phase``), ``PlanningTimeout``, ``PlanningCanceled``.
         """
         options = options or PlannerOptions()
-        seed = options.seed if seed is None or seed < 0 else int(seed)
+        seed = options.resolve_seed(seed)
         if time_limit is None:
             time_limit = options.time_limit
         if time_limit is not None and time_limit <= 0:

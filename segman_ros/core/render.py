@@ -6,7 +6,6 @@ import math
 from pathlib import Path
 from typing import Optional
 
-
 from .plan import Plan
 from .scene import Scene
 

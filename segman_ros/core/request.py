@@ -151,7 +151,7 @@ def make_job(request: PlanRequest, parameters: PlannerOptions, scenes: SceneSour
 
 def resolve_seed(seed: Optional[int], options: PlannerOptions) -> int:
     """A request's seed: its own when >= 0, else the seed parameter."""
-    return int(seed) if seed is not None and seed >= 0 else int(options.seed)
+    return options.resolve_seed(seed)
 
 
 def resolve_time_limit(time_limit: Optional[float], options: PlannerOptions) -> float:

@@ -16,8 +16,7 @@ from typing import Any, Iterable, Mapping
 import yaml
 
 from . import geometry
-from .errors import (GoalInvalidError, SceneError, StartInCollisionError,
-                     UnknownObjectError)
+from .errors import GoalInvalidError, SceneError, StartInCollisionError, UnknownObjectError
 
 
 @dataclasses.dataclass(frozen=True)

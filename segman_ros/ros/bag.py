@@ -23,7 +23,9 @@ from typing import Any
 
 import yaml
 from mcap.well_known import MessageEncoding, Profile, SchemaEncoding
-from mcap.writer import CompressionType, Writer as McapWriter
+from mcap.writer import CompressionType
+from mcap.writer import Writer as McapWriter
+
 # mcap-ros2-support's own Writer cannot attach channel metadata, which rosbag2 readers compare
 # with metadata.yaml (offered QoS); so we use its CDR encoder with the plain MCAP writer.
 from mcap_ros2._dynamic import serialize_dynamic

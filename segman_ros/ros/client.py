@@ -11,9 +11,9 @@ class PlannerClient:
 
     def __init__(self, domain_id: int, node_name: str = "/segman_planner"):
         import rclpy
+        from rcl_interfaces.srv import GetParameters, SetParameters
         from rclpy.action import ActionClient
         from rclpy.context import Context
-        from rcl_interfaces.srv import GetParameters, SetParameters
         from segman_msgs.action import PlanManipulation as PlanAction
         from segman_msgs.srv import PlanManipulation
 
@@ -91,8 +91,8 @@ class PlannerClient:
         return res.values[0]
 
     def set_param(self, name: str, value):
-        from rclpy.parameter import Parameter
         from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
         assert self.set_params.wait_for_service(timeout_sec=30)
         req = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
         return self.wait(self.set_params.call_async(req), 30).results[0]

@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
+from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
 from geometry_msgs.msg import Pose2D as Pose2DMsg
 from segman_msgs.action import PlanManipulation as PlanAction
@@ -12,10 +12,9 @@ from segman_msgs.msg import Agent as AgentMsg
 from segman_msgs.msg import Body as BodyMsg
 from segman_msgs.msg import Bounds as BoundsMsg
 from segman_msgs.msg import Box as BoxMsg
-from segman_msgs.msg import Scene as SceneMsg
-from builtin_interfaces.msg import Duration
 from segman_msgs.msg import PhaseTime, PlanStatistics
 from segman_msgs.msg import PickPlaceStep as PickPlaceStepMsg
+from segman_msgs.msg import Scene as SceneMsg
 from std_msgs.msg import ColorRGBA
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
@@ -25,8 +24,7 @@ from ..core.options import NodeOptions
 from ..core.plan import PickPlaceStep as CorePickPlaceStep
 from ..core.plan import Plan, Statistics
 from ..core.request import GoalSpec, PlanRequest
-from ..core.scene import (Agent, Body, Bounds, Box, GoalRegion, Pose2D, Scene,
-                          validate_scene)
+from ..core.scene import Agent, Body, Bounds, Box, GoalRegion, Pose2D, Scene, validate_scene
 from ..core.timing import time_parametrize
 
 

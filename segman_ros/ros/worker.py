@@ -7,8 +7,8 @@ starts a fresh one. Neither side of this module imports rclpy.
 """
 from __future__ import annotations
 
-import multiprocessing as mp
 import logging
+import multiprocessing as mp
 import threading
 import time
 import traceback
@@ -27,10 +27,10 @@ def child_main(conn, cancel_event) -> None:
     """Worker process: receive jobs (``PlanningJob.to_dict()``), plan, send progress and the
     result back. Tests wrap this target (``ros/faults.py``) to inject faults."""
     from ..core import planner as core_planner  # imported before "ready": the first plan finds it warm
+    from ..core.caches import PlannerCaches
     from ..core.request import PlanningJob
     # One planner per worker, so its caches live as long as the worker and no longer.
-    # TODO(lead): once core.planner.Planner is on main, drop the module fallback.
-    planner = core_planner.Planner() if hasattr(core_planner, "Planner") else core_planner
+    planner = core_planner.Planner()
     conn.send(("ready",))
     while True:
         try:
@@ -49,8 +49,10 @@ def child_main(conn, cancel_event) -> None:
             conn.send(("progress", data))
 
         try:
-            result = PlanningJob.from_dict(job).run(progress=progress, cancel=cancel_event.is_set,
-                                                    planner=planner)
+            planning_job = PlanningJob.from_dict(job)
+            if planner.caches.sizes != planning_job.options.caches:  # sized by the node's parameters
+                planner = core_planner.Planner(PlannerCaches(planning_job.options.caches))
+            result = planning_job.run(progress=progress, cancel=cancel_event.is_set, planner=planner)
             conn.send(("result", result.to_dict()))
         except PlanningError as exc:
             exc.phase, exc.origin = exc.phase or phase or "planning", exc.origin or "planner"

@@ -39,8 +39,8 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .. import geometry
-from ..geometry import ClearanceField, Footprint
 from ..caches import PlannerCaches, default_caches
+from ..geometry import ClearanceField, Footprint
 from ..options import PlannerOptions
 
 try:
@@ -435,7 +435,8 @@ class SegmentOptimizer:
         tail_ub = np.zeros(2 * T + 5)
         # touch within a band: the smooth distance differs from the exact one by ~1e-7, which a
         # fixed grasp offset could not make up.
-        tail_lb[-3], tail_ub[-3] = -opts.optimizer.touch_band * opts.check_tolerance, opts.optimizer.touch_band * opts.check_tolerance
+        band = opts.optimizer.touch_band * opts.check_tolerance
+        tail_lb[-3], tail_ub[-3] = -band, band
         if soft_weight > 0.0:
             tail_lb[-2:], tail_ub[-2:] = -np.inf, np.inf
         lbg = np.concatenate([lbg_step.ravel(), tail_lb])

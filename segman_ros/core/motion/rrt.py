@@ -16,8 +16,8 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 
 from .. import geometry
-from ..geometry import ClearanceField, Footprint, GridClearance
 from ..caches import PlannerCaches, default_caches
+from ..geometry import ClearanceField, Footprint, GridClearance
 from ..options import PlannerOptions
 from ..scene import Scene
 

@@ -10,8 +10,7 @@ from ..context import RunContext
 from ..motion import optimizer, rrt
 from ..scene import Scene
 from .carries import segment_optimizer
-from .contacts import (ContactChooser, agent_checker, back_off_distance, back_off_point, normal_at,
-                       scene_with_object_at)
+from .contacts import ContactChooser, agent_checker, back_off_distance, back_off_point, normal_at, scene_with_object_at
 from .object_path import object_position
 
 

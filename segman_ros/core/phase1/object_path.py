@@ -59,7 +59,8 @@ def blocker_box(ctx: RunContext, scene: Scene, stuck_point) -> tuple:
     o = object_position(scene)
     body = scene.object(scene.goal_object)
     side = scene.agent.radius
-    need = body.bounding_radius + side * math.sqrt(0.5) + 2 * ctx.options.rrt_clearance + ctx.options.phase1.blocker_extra
+    need = (body.bounding_radius + side * math.sqrt(0.5) + 2 * ctx.options.rrt_clearance
+            + ctx.options.phase1.blocker_extra)
     for p in path[index:]:
         if np.hypot(*(p - o)) >= need:
             return (float(p[0]), float(p[1]), 0.0, side, side)

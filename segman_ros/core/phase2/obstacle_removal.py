@@ -70,7 +70,8 @@ from ..motion import optimizer, rrt
 from ..phase1 import contact_ring, segment_optimizer
 from ..phases import BLOCKED, Outcome, RelocationSegment
 from ..scene import Pose2D, Scene
-from .freegrid import CELL as GRID_CELL, FreeGrid
+from .freegrid import CELL as GRID_CELL
+from .freegrid import FreeGrid
 from .search import forest
 from .search.occupancy import placement_mask
 from .warm_starts import CarryWarmStarts
