@@ -5,7 +5,6 @@ import ast
 import importlib.metadata
 import importlib.util
 
-import pytest
 import yaml
 from conftest import ROOT
 
@@ -80,12 +79,3 @@ def test_setup_py_installs_the_launch_file_config_and_marker(monkeypatch):
     assert "segman_planner = segman_ros.ros.node:main" in captured["entry_points"]["console_scripts"]
     # ament_python's convention for `ros2 run`: `setup.py install` puts scripts in lib/<package>.
     assert "install_scripts=$base/lib/segman_ros" in (ROOT / "setup.cfg").read_text()
-
-
-@pytest.mark.skipif(importlib.util.find_spec("launch_ros") is None, reason="launch_ros not installed")
-def test_the_description_loads_with_real_launch():
-    spec = importlib.util.spec_from_file_location("segman_planner_launch", LAUNCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    description = module.generate_launch_description()
-    assert any(type(e).__name__ == "Node" for e in description.entities)

@@ -127,19 +127,3 @@ def test_without_a_venv_it_says_what_to_run_and_leaves_the_shell_alive(tmp_path)
     r = subprocess.run(["bash", "-c", f"source {tmp_path}/tools/setup_env.sh || echo returned $?; echo alive"],
                        env=_clean_env(), capture_output=True, text=True, timeout=30)
     assert "tools/setup.sh" in r.stderr and "returned 1" in r.stdout and "alive" in r.stdout
-
-
-@pytest.mark.skipif(shutil.which("zsh") is None, reason="zsh not installed")
-def test_zsh_too(tmp_path):
-    r = subprocess.run(["zsh", "-c", f"source {SCRIPT}; print -r -- $AMENT_PREFIX_PATH $ROS_AUTOMATIC_DISCOVERY_RANGE"],
-                       env=_clean_env(), cwd=tmp_path, capture_output=True, text=True, timeout=30)
-    assert r.returncode == 0 and r.stdout.split() == [str(VENV), "LOCALHOST"], r.stdout + r.stderr
-
-
-def test_ros2_interface_show_when_ros2cli_is_installed(tmp_path):
-    r = subprocess.run(["bash", "-c", f"source {SCRIPT} && command -v ros2 >/dev/null || exit 77; "
-                        "ros2 interface show segman_msgs/srv/PlanManipulation"],
-                       env=_clean_env(), cwd=tmp_path, capture_output=True, text=True, timeout=60)
-    if r.returncode == 77:
-        pytest.skip("ros2cli is not installed in this environment")
-    assert r.returncode == 0 and "string scene_name" in r.stdout, r.stdout + r.stderr

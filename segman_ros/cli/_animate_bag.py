@@ -53,9 +53,14 @@ def recorded_plan(bag_path) -> tuple:
     if not response.success:
         raise NothingToAnimate(f"{name}: the recorded request failed (error {response.error_code}: "
                                f"{response.error_msg}); there is no plan to animate")
-    scene = conversions.scene_from_msg(scene_msg)
-    if request is not None:
-        scene = conversions.apply_request(scene, request)
+    if request is not None:  # the scene as the node planned on it: the request path's own choice
+        from ..core.options import PlannerOptions
+        from ..core.request import make_job
+        from ..ros.requests import RecordedScenes
+        scene = make_job(conversions.request_from_msg(request), PlannerOptions(),
+                         RecordedScenes(request, scene_msg)).scene
+    else:
+        scene = conversions.scene_from_msg(scene_msg)
     return scene, conversions.plan_from_response(response, scene)
 
 

@@ -161,9 +161,11 @@ def table(rows: list[dict]) -> str:
         speed = (r["authors_median"] / r["median"]) if r["authors_median"] and r["median"] else None
         solved = f"{100.0 * r['solved'] / r['runs']:.0f}%" if r["runs"] else "-"
         lines.append(
-            f"{TITLES.get(r['task'], r['task']):12s} | {_fmt(r['mean']):>10s} {_fmt(r['std']):>6s} {_fmt(r['median']):>6s} "
+            f"{TITLES.get(r['task'], r['task']):12s} | {_fmt(r['mean']):>10s} {_fmt(r['std']):>6s} "
+            f"{_fmt(r['median']):>6s} "
             f"{solved:>7s} {_fmt(r['pnp'], 1):>5s} {r['pnp_max'] if r['pnp_max'] is not None else '-':>4} "
-            f"{_fmt(r['ref_pnp'], 1):>7s} | {_fmt(p[0]):>11s} {_fmt(p[1]):>6s} {(str(p[2]) + '%') if p[2] else '-':>6s} "
+            f"{_fmt(r['ref_pnp'], 1):>7s} | {_fmt(p[0]):>11s} {_fmt(p[1]):>6s} "
+            f"{(str(p[2]) + '%') if p[2] else '-':>6s} "
             f"{_fmt(p[3], 1):>5s} | {_fmt(r['authors_median']):>15s} {r['authors_pnp']:>6s} | "
             f"{(_fmt(speed, 1) + 'x') if speed else '-':>8s}")
     lines.append("ours: planner time over solved runs (s), PnP = real grasp-release cycles (mean, max), "
