@@ -13,6 +13,7 @@ VERBS = {
     "scene": "segman_ros.cli.scene",
     "replay": "segman_ros.cli.replay",
     "stress": "segman_ros.cli.stress",
+    "generate": "segman_ros.cli.generate",
 }
 
 
