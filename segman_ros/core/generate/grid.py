@@ -13,7 +13,7 @@ from .common import Design, against, block_runs, cells_connected, opt
 from .scramble import ScrambleSpec
 
 DEFAULTS = {"cells": 9, "radius": 0.2, "slack": 0.0, "boxes": 2, "density": 0.15,
-            "box_size": 0.75, "goal_size": 0.6, "goal_moves": 2}
+            "box_size": 0.75, "goal_size": 0.6, "goal_moves": 3, "obstacle_moves": 4}
 
 
 def design(rng: np.random.Generator, options: dict) -> Design:
@@ -48,7 +48,7 @@ def design(rng: np.random.Generator, options: dict) -> Design:
         movables[f"box{k + 1}"] = ((i + 0.5) * c, (j + 0.5) * c, bs / 2, bs / 2)
     ai, aj = cells[1 + n_boxes]
     spec = ScrambleSpec(goal_moves=opt(options, "goal_moves", DEFAULTS["goal_moves"], int),
-                        obstacle_moves=n_boxes, reach=n * c / 2)
+                        obstacle_moves=opt(options, "obstacle_moves", DEFAULTS["obstacle_moves"], int), reach=n * c / 2)
     return Design(bounds, r, h, (c / 2, c / 2), walls, movables, "obj", (gx, gy, gs, gs),
                   ((ai + 0.5) * c, (aj + 0.5) * c), spec,
                   title=f"grid {n}x{n}, cell {c:g} m, {n_boxes} boxes")

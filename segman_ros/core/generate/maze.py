@@ -58,7 +58,7 @@ def design(rng: np.random.Generator, options: dict) -> Design:
         movables[f"box{q + 1}"] = ((i + 0.5) * c, (j + 0.5) * c, bs / 2, bs / 2)
     ai, aj = cells[1 + n_boxes]
     spec = ScrambleSpec(goal_moves=opt(options, "goal_moves", DEFAULTS["goal_moves"], int),
-                        obstacle_moves=n_boxes, reach=k * c)
+                        obstacle_moves=opt(options, "obstacle_moves", 2 * n_boxes, int), reach=k * c)
     return Design(bounds, r, c / 4, (c / 2, c / 2), walls, movables, "obj", (gx, gy, gs, gs),
                   ((ai + 0.5) * c, (aj + 0.5) * c), spec,
                   title=f"maze {m}x{m}, corridor {c:g} m, object {lx:g} x {ly:g} m")

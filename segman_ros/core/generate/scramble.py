@@ -133,7 +133,13 @@ def _try_move(world: World, body: str, rng: np.random.Generator, spec: ScrambleS
         D, cdist, cpred, start = world.carry_window(body, q, spec.reach)
         if cdist is None:
             continue
-        pick = choose(D, cdist, (cx, cy))
+        for _ in range(4):
+            pick = choose(D, cdist, (cx, cy))
+            if pick is None or _released_connects(world, body, q, D, pick, (cx, cy)):
+                break
+            cdist = cdist.copy()
+            cdist[pick] = np.inf          # the agent could not join the lattice there: another
+            pick = None
         if pick is None:
             continue
         walk = world.walk_to(dist, pred, a_conn, q_conn)
@@ -152,6 +158,19 @@ def _try_move(world: World, body: str, rng: np.random.Generator, spec: ScrambleS
         move = Move(body, walk, carry, (cx - q[0], cy - q[1]), (cx, cy), (cx + end_d[0], cy + end_d[1]))
         return move
     return None
+
+
+def _released_connects(world: World, body: str, q, D, pick: int, centre) -> bool:
+    """After releasing ``body`` at displacement ``pick``, can the agent join the walk lattice?"""
+    n = len(D)
+    i = world.index(body)
+    saved = world.mov[i, :2].copy()
+    world.mov[i, 0], world.mov[i, 1] = centre[0] + D[pick // n], centre[1] + D[pick % n]
+    try:
+        node, _, _ = world.walk_masks()
+        return world.connect((q[0] + D[pick // n], q[1] + D[pick % n]), node) is not None
+    finally:
+        world.mov[i, :2] = saved
 
 
 def _choose_far(rng, goal, min_hops: int, outside_goal: bool, body_half):
@@ -235,14 +254,23 @@ def scramble(world: World, goal: tuple, rng: np.random.Generator, spec: Scramble
             break
         # obstacles nearest the goal object's way first: those are the ones that can block it
         body = obstacles[int(rng.integers(len(obstacles)))] if len(obstacles) < 8 else _near_pick(world, obstacles, hot, rng)
-        if keep(_try_move(world, body, rng, spec, _choose_hot(rng, hot, min_hops))):
+        # up to three carries of the same box towards the hot spots (a zero-slack corridor lets
+        # one carry go straight only); stop once it sits on them
+        for _ in range(3):
+            if done >= spec.obstacle_moves or not keep(_try_move(world, body, rng, spec, _choose_hot(rng, hot, min_hops))):
+                break
             done += 1
+            bx, by = world.box(body)[:2]
+            if len(hot) == 0 or np.min(np.hypot(hot[:, 0] - bx, hot[:, 1] - by)) < world.h:
+                break
     # the agent walks off somewhere reachable
     node, hedge, vedge = world.walk_masks()
     a_conn = world.connect(world.agent, node)
     from .world import bfs
-    dist, pred = bfs(node, hedge, vedge, a_conn[0])
-    reach = np.flatnonzero(np.isfinite(dist) & (dist >= 1))
+    reach = []
+    if a_conn is not None:
+        dist, pred = bfs(node, hedge, vedge, a_conn[0])
+        reach = np.flatnonzero(np.isfinite(dist) & (dist >= 1))
     if len(reach):
         t = int(reach[rng.integers(len(reach))])
         walk = world.walk_to(dist, pred, a_conn, (t, [world.lat.point(t)]))
