@@ -51,6 +51,11 @@ AUTHORS = {"corner": ([0.48, 0.75, 0.77], "4"), "maze_easy": ([4.51, 4.05, 3.66]
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tasks", default="no-obstacle",
                         help="comma-separated scene names, or no-obstacle, with-obstacle, all (default: no-obstacle)")
+    parser.add_argument("--scenes", default=None, metavar="DIR_OR_GLOB",
+                        help="benchmark scene files instead of --tasks: a folder (its *.yaml) or a glob; for "
+                             "generated scenes the stored solution's pick-and-place bound is shown beside ours")
+    parser.add_argument("--max-memory", type=float, default=None, metavar="MB",
+                        help="address-space limit of each run's process (RLIMIT_AS), MB")
     parser.add_argument("--runs", type=int, default=3, help="runs (seeds 0..N-1) per task (default 3)")
     parser.add_argument("--timeout", type=float, default=60.0, help="time limit of one run, s (default 60)")
     parser.add_argument("--json", default="out/bench/bench.json",
@@ -65,15 +70,22 @@ def _tasks(spec: str) -> list[str]:
     return [t.strip() for t in spec.split(",") if t.strip()]
 
 
-def _run_one(task: str, seed: int, timeout: float) -> dict:
+def _run_one(task: str, seed: int, timeout: float, max_memory_mb: float | None = None) -> dict:
     """One run in a child process; the record of the JSON file."""
     cmd = [sys.executable, "-m", "segman_ros.cli.bench", "--worker", task, str(seed), repr(timeout)]
     t0 = time.monotonic()
     record = {"task": task, "seed": seed, "success": False, "time_s": None, "pnp": None, "failure": ""}
+
+    def limit() -> None:   # in the child, before exec
+        if max_memory_mb:
+            import resource
+            n = int(max_memory_mb * 1024 * 1024)
+            resource.setrlimit(resource.RLIMIT_AS, (n, n))
     try:
         # A margin over the planner's own limit for start-up and checking; then the run is killed.
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout + 30.0,
-                              env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                              env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                              preexec_fn=limit if max_memory_mb else None)
     except subprocess.TimeoutExpired:
         record.update(failure="timeout (killed)", wall_s=round(time.monotonic() - t0, 3))
         return record
@@ -101,10 +113,16 @@ def worker(task: str, seed: int, timeout: float) -> int:
     try:
         plan = planner.plan(scene, options, seed=seed, time_limit=timeout)
     except PlanningError as exc:
-        out.update(time_s=round(time.perf_counter() - t0, 3),
-                   failure=f"{type(exc).__name__} [{exc.phase}]: {exc.message}"[:300])
+        out.update(time_s=round(time.perf_counter() - t0, 3), code=exc.code.name,
+                   failure=f"{type(exc).__name__} [{exc.phase}]: {exc.message}"[:300], peak_rss_mb=_peak_rss_mb())
         print(json.dumps(out))
         return 0
+    except MemoryError:
+        out.update(time_s=round(time.perf_counter() - t0, 3), code="MEMORY",
+                   failure="MemoryError (address-space limit)", peak_rss_mb=_peak_rss_mb())
+        print(json.dumps(out))
+        return 0
+    out["peak_rss_mb"] = _peak_rss_mb()
     report = checker.check_plan(scene, plan, options)
     out.update(time_s=round(plan.planning_time, 3), pnp=plan.pick_and_place_count,
                reference_pnp=plan.reference_pick_and_place_count, check=report.summary(),
@@ -115,6 +133,11 @@ def worker(task: str, seed: int, timeout: float) -> int:
         out["failure"] = f"checker: {report.summary()}"[:300]
     print(json.dumps(out))
     return 0
+
+
+def _peak_rss_mb() -> float:
+    import resource
+    return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)
 
 
 def _bar(done: int, total: int, text: str) -> None:
@@ -201,6 +224,8 @@ def chart(rows: list[dict], path: Path) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    if getattr(args, "scenes", None):
+        return main_scenes(args)
     tasks = _tasks(args.tasks)
     from ..core.scene import builtin_scene_names
     known = set(builtin_scene_names())
@@ -231,6 +256,39 @@ def main(args: argparse.Namespace) -> int:
     png = out.with_suffix(".png")
     chart(rows, png)
     print(f"wrote {out} and {png}")
+    return 0 if not failures else 1
+
+
+def main_scenes(args: argparse.Namespace) -> int:
+    """``--scenes``: every scene file once per seed, records as for ``--tasks``, a per-family table."""
+    from . import bench_scenes
+    files = bench_scenes.scene_files(args.scenes)
+    if not files:
+        print(f"segman bench: no scene files match '{args.scenes}'", file=sys.stderr)
+        return 2
+    if args.runs < 1 or args.timeout <= 0:
+        print("segman bench: --runs must be >= 1 and --timeout > 0", file=sys.stderr)
+        return 2
+    jobs = [(f, args.first_seed + s) for f in files for s in range(args.runs)]
+    records = []
+    for k, (path, seed) in enumerate(jobs):
+        name = Path(path).stem
+        _bar(k, len(jobs), f"{name} seed {seed} ...")
+        rec = _run_one(path, seed, args.timeout, args.max_memory)
+        rec.update(bench_scenes.solution_info(path))
+        records.append(rec)
+        status = (f"{rec['time_s']:.2f}s pnp {rec['pnp']} (solution {rec.get('solution_pnp', '-')})"
+                  if rec["success"] else f"FAIL {rec['failure'][:40]}")
+        _bar(k + 1, len(jobs), f"{name} seed {seed} {status}")
+    sys.stderr.write("\n")
+    print(bench_scenes.table(bench_scenes.summarise(records)))
+    failures = [r for r in records if not r["success"]]
+    for r in failures:
+        print(f"  failed: {r['task']} seed {r['seed']}: {r['failure']}")
+    out = Path(args.json)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(records, indent=1))
+    print(f"wrote {out}")
     return 0 if not failures else 1
 
 
