@@ -29,8 +29,10 @@ def design(rng: np.random.Generator, options: dict) -> Design:
     placed = [g]
     for k in range(n_boxes):
         s = float(rng.choice([0.2, 0.3, 0.4]))
-        b = random_free_box(rng, (s, s), [], placed, bounds, (0.0, 0.0), h, gap=2 * r + slack,
-                            region=(0.25 * W, 0.78 * W, 0.0, W))
+        # most boxes leave the agent's width plus the slack to their neighbours; some touch them
+        gap = 2 * r + slack if rng.random() < 0.7 else 0.0
+        b = random_free_box(rng, (s, s), [], placed, bounds, (0.0, 0.0), h, gap=gap,
+                            region=(0.2 * W, 0.78 * W, 0.0, W))
         if b is None:
             continue
         movables[f"box{k + 1}"] = b
