@@ -18,11 +18,12 @@ from conftest import ROOT
 
 # small versions of each family (the defaults of the big ones take seconds)
 SMALL = {"grid": {"cells": 7}, "rooms": {"rooms": 2, "room_size": 1.2}, "maze": {"cells": 4},
-         "clutter": {"size": 4.0, "boxes": 12}, "warehouse": {"size": 8.0, "boxes": 20, "reach": 4.0}}
+         "clutter": {"size": 4.0, "boxes": 12}, "warehouse": {"size": 6.0, "boxes": 12, "reach": 3.0, "obstacle_moves": 3}}
 
 
-def _write(family, seed, out, options=None):
-    gen = generate(family, seed, SMALL[family] if options is None else options)
+def _write(family, seed, out, options=None, check=True):
+    # check=False skips the per-move checker runs (the output is the same; the test checks the result)
+    gen = generate(family, seed, SMALL[family] if options is None else options, check=check)
     scene_path, sol_path = generate_cli.write(gen, out, picture=False)
     return gen, scene_path, sol_path
 
@@ -30,7 +31,7 @@ def _write(family, seed, out, options=None):
 @pytest.mark.parametrize("family", FAMILIES)
 def test_family_is_deterministic_loads_and_its_solution_passes_the_checker(family, tmp_path):
     gen, scene_path, sol_path = _write(family, 3, tmp_path / "a")
-    _, scene_again, sol_again = _write(family, 3, tmp_path / "b")
+    _, scene_again, sol_again = _write(family, 3, tmp_path / "b", check=False)
     assert scene_path.read_bytes() == scene_again.read_bytes()
     assert sol_path.read_bytes() == sol_again.read_bytes()
     scene = load_scene(scene_path)                      # loads and validates
@@ -44,7 +45,7 @@ def test_family_is_deterministic_loads_and_its_solution_passes_the_checker(famil
     goal = scene.object(scene.goal_object)
     assert not scene.goal.contains(goal.pose.x, goal.pose.y), "the scramble left the goal object at its goal"
     # a different seed, a different puzzle
-    _, other, _ = _write(family, 4, tmp_path / "c")
+    _, other, _ = _write(family, 4, tmp_path / "c", check=False)
     assert other.read_bytes() != scene_path.read_bytes()
 
 
