@@ -173,21 +173,71 @@ def _released_connects(world: World, body: str, q, D, pick: int, centre) -> bool
         world.mov[i, :2] = saved
 
 
-def _choose_far(rng, goal, min_hops: int, outside_goal: bool, body_half):
+def _goal_distance(world: World, goal: tuple) -> np.ndarray:
+    """Hop distances on the walk lattice (walls only) from the goal centre, shape (nx, ny); a node
+    the disc cannot take gets the smallest finite value of its 3 x 3 neighbourhood (a box pushed
+    against a wall has its centre there); inf where neither is known."""
+    from .world import bfs
+    node, he, ve = world._wall_masks
+    lat = world.lat
+    gi = min(max(int(round((goal[0] - lat.x0) / lat.h)), 0), lat.nx - 1)
+    gj = min(max(int(round((goal[1] - lat.y0) / lat.h)), 0), lat.ny - 1)
+    best = None
+    for di in range(-3, 4):
+        for dj in range(-3, 4):
+            i, j = gi + di, gj + dj
+            if 0 <= i < lat.nx and 0 <= j < lat.ny and node[i, j]:
+                d = di * di + dj * dj
+                if best is None or d < best[0]:
+                    best = (d, i, j)
+    if best is None:
+        return np.full((lat.nx, lat.ny), np.inf)
+    dist, _ = bfs(node, he, ve, best[1] * lat.ny + best[2])
+    g = dist.reshape(lat.nx, lat.ny)
+    filled = g.copy()
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            sh = np.full_like(g, np.inf)
+            sh[max(di, 0):lat.nx + min(di, 0), max(dj, 0):lat.ny + min(dj, 0)] = \
+                g[max(-di, 0):lat.nx + min(-di, 0), max(-dj, 0):lat.ny + min(-dj, 0)]
+            filled = np.where(np.isfinite(g), g, np.fmin(filled, sh))
+    return filled
+
+
+def _choose_far(rng, goal, min_hops: int, outside_goal: bool, body_half, world: World = None,
+                goal_dist: np.ndarray = None):
+    """Among the reachable displacements (at least ``min_hops`` away), one of the quarter farthest
+    from the goal along the floor (``goal_dist``; without it: farthest from where the box is)."""
     gx, gy, gsx, gsy = goal
 
     def choose(D, dist, centre):
         n = len(D)
         finite = np.flatnonzero(np.isfinite(dist) & (dist >= min_hops))
+        px = centre[0] + D[finite // n]
+        py = centre[1] + D[finite % n]
         if outside_goal and len(finite):
-            px = centre[0] + D[finite // n]
-            py = centre[1] + D[finite % n]
             # well outside the goal region: the object's box does not even meet it
             away = (np.abs(px - gx) > gsx / 2 + body_half[0]) | (np.abs(py - gy) > gsy / 2 + body_half[1])
-            finite = finite[away]
+            finite, px, py = finite[away], px[away], py[away]
         if len(finite) == 0:
             return None
-        d = dist[finite]
+        if goal_dist is not None:
+            lat = world.lat
+            i = np.clip(np.rint((px - lat.x0) / lat.h).astype(int), 0, lat.nx - 1)
+            j = np.clip(np.rint((py - lat.y0) / lat.h).astype(int), 0, lat.ny - 1)
+            d = goal_dist[i, j]
+            d = np.where(np.isfinite(d), d, -1.0)
+            # only carries that take the object farther from its goal than it is
+            ci = min(max(int(round((centre[0] - lat.x0) / lat.h)), 0), lat.nx - 1)
+            cj = min(max(int(round((centre[1] - lat.y0) / lat.h)), 0), lat.ny - 1)
+            here = goal_dist[ci, cj]
+            if np.isfinite(here):
+                farther = d > here
+                finite, d = finite[farther], d[farther]
+                if len(finite) == 0:
+                    return None
+        else:
+            d = dist[finite]
         cut = np.quantile(d, 0.75)
         top = finite[d >= cut]
         return int(top[rng.integers(len(top))])
@@ -233,13 +283,14 @@ def scramble(world: World, goal: tuple, rng: np.random.Generator, spec: Scramble
 
     goal_path: list = []
     done = 0
+    gdist = _goal_distance(world, goal)
     for attempt in range(spec.goal_moves * 4):
         if done >= spec.goal_moves:
             break
         last = done == spec.goal_moves - 1
-        m = _try_move(world, go, rng, spec, _choose_far(rng, goal, min_hops, True, (ghx, ghy)))
+        m = _try_move(world, go, rng, spec, _choose_far(rng, goal, min_hops, True, (ghx, ghy), world, gdist))
         if m is None and not last:
-            m = _try_move(world, go, rng, spec, _choose_far(rng, goal, min_hops, False, (ghx, ghy)))
+            m = _try_move(world, go, rng, spec, _choose_far(rng, goal, min_hops, False, (ghx, ghy), world, gdist))
         if keep(m):
             done += 1
             goal_path.extend((p[0] + m.offset[0], p[1] + m.offset[1]) for p in _dense(m.carry, world.h))
