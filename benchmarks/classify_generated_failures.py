@@ -1,10 +1,14 @@
 # usage: .venv/bin/python benchmarks/classify_generated_failures.py out/gen_bench/*.json  (bench --scenes records)
 """For every failed run: does the scene fail without its movable boxes too (walls alone), and
 does the goal object's disc-inflated footprint fit at the goal centre?"""
-import dataclasses, json, sys, time, math
+import dataclasses
+import json
+import sys
+
 from segman_ros.core import planner
-from segman_ros.core.scene import load_scene
 from segman_ros.core.errors import PlanningError
+from segman_ros.core.scene import load_scene
+
 out = []
 for jf in sys.argv[1:]:
     for r in json.load(open(jf)):
@@ -24,7 +28,8 @@ for jf in sys.argv[1:]:
             nob = "solved"
         except PlanningError as e:
             nob = e.message.split(";")[0][:90]
-        rec = {"task": r["task"], "failure": r["failure"][:100], "no_boxes": nob, "disc_at_goal_centre_clearance": round(d, 4)}
+        rec = {"task": r["task"], "failure": r["failure"][:100], "no_boxes": nob,
+               "disc_at_goal_centre_clearance": round(d, 4)}
         out.append(rec)
         print(json.dumps(rec), flush=True)
 print(json.dumps({"classified": len(out)}))

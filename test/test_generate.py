@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+from conftest import ROOT
 
 from segman_ros.cli import generate as generate_cli
 from segman_ros.core import checker
@@ -14,11 +15,10 @@ from segman_ros.core.options import PlannerOptions
 from segman_ros.core.plan import Plan
 from segman_ros.core.scene import load_scene
 
-from conftest import ROOT
-
 # small versions of each family (the defaults of the big ones take seconds)
 SMALL = {"grid": {"cells": 7}, "rooms": {"rooms": 2, "room_size": 1.2}, "maze": {"cells": 4},
-         "clutter": {"size": 4.0, "boxes": 12}, "warehouse": {"size": 6.0, "boxes": 12, "reach": 3.0, "obstacle_moves": 3}}
+         "clutter": {"size": 4.0, "boxes": 12},
+         "warehouse": {"size": 6.0, "boxes": 12, "reach": 3.0, "obstacle_moves": 3}}
 
 
 def _write(family, seed, out, options=None, check=True):

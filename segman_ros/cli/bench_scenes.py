@@ -89,7 +89,8 @@ def table(rows: list[dict]) -> str:
     lines = [head, "-" * len(head)]
     for r in rows:
         fails = ", ".join(f"{k} x{v}" for k, v in sorted(r["failures"].items(), key=lambda kv: -kv[1])) or "-"
-        lines.append(f"{r['family']:10s} | {r['solved']:>3d}/{r['runs']:<4d} | {f(r['median']):>8s} {f(r['max']):>7s} | "
+        lines.append(f"{r['family']:10s} | {r['solved']:>3d}/{r['runs']:<4d} | "
+                     f"{f(r['median']):>8s} {f(r['max']):>7s} | "
                      f"{f(r['pnp_median'], 1):>8s} {f(r['solution_pnp_median'], 1):>8s} "
                      f"{r['at_or_below_bound']:>7d} | {fails}")
     lines.append("median s: planner time over solved runs; PnP: medians over solved runs, ours and the stored "

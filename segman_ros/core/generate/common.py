@@ -3,7 +3,6 @@ random free placements."""
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any, Optional
 
 import numpy as np

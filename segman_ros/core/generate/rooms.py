@@ -95,6 +95,7 @@ def design(rng: np.random.Generator, options: dict) -> Design:
         placed.append(b)
     agent = random_free_agent(rng, r, walls, placed, bounds, (0.0, 0.0), u)
     spec = ScrambleSpec(goal_moves=opt(options, "goal_moves", DEFAULTS["goal_moves"], int),
-                        obstacle_moves=opt(options, "obstacle_moves", 2 * (len(movables) - 1), int), reach=total / 2, hotspots=hot)
+                        obstacle_moves=opt(options, "obstacle_moves", 2 * (len(movables) - 1), int),
+                        reach=total / 2, hotspots=hot)
     return Design(bounds, r, u, (0.0, 0.0), walls, movables, "obj", (gx, gy, gs, gs), agent, spec,
                   title=f"rooms {R}x{R}, doors {door:g} m, {len(movables) - 1} boxes")

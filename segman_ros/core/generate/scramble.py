@@ -25,7 +25,7 @@ from .. import checker
 from ..options import PlannerOptions
 from ..plan import Plan, Statistics, TrajectoryBuilder
 from ..scene import Agent, Body, Bounds, Box, GoalRegion, Pose2D, Scene
-from .world import EPS, Move, World, near, simplify
+from .world import EPS, Move, World, simplify
 
 
 class GenerationError(RuntimeError):
@@ -304,11 +304,14 @@ def scramble(world: World, goal: tuple, rng: np.random.Generator, spec: Scramble
         if done >= spec.obstacle_moves or not obstacles:
             break
         # obstacles nearest the goal object's way first: those are the ones that can block it
-        body = obstacles[int(rng.integers(len(obstacles)))] if len(obstacles) < 8 else _near_pick(world, obstacles, hot, rng)
+        body = (obstacles[int(rng.integers(len(obstacles)))] if len(obstacles) < 8
+                else _near_pick(world, obstacles, hot, rng))
         # up to three carries of the same box towards the hot spots (a zero-slack corridor lets
         # one carry go straight only); stop once it sits on them
         for _ in range(3):
-            if done >= spec.obstacle_moves or not keep(_try_move(world, body, rng, spec, _choose_hot(rng, hot, min_hops))):
+            if done >= spec.obstacle_moves:
+                break
+            if not keep(_try_move(world, body, rng, spec, _choose_hot(rng, hot, min_hops))):
                 break
             done += 1
             bx, by = world.box(body)[:2]
@@ -337,7 +340,8 @@ def _near_pick(world, obstacles, hot, rng):
     d = np.full(len(obstacles), np.inf)
     for chunk in range(0, len(hot), 256):
         hc = hot[chunk:chunk + 256]
-        d = np.minimum(d, ((pos[:, None, 0] - hc[None, :, 0]) ** 2 + (pos[:, None, 1] - hc[None, :, 1]) ** 2).min(axis=1))
+        d2 = (pos[:, None, 0] - hc[None, :, 0]) ** 2 + (pos[:, None, 1] - hc[None, :, 1]) ** 2
+        d = np.minimum(d, d2.min(axis=1))
     order = np.argsort(d, kind="stable")[:8]
     return obstacles[int(order[rng.integers(len(order))])]
 

@@ -34,7 +34,6 @@ def design(rng: np.random.Generator, options: dict) -> Design:
     seg_len = (W - 2 * cross - (n_seg - 1) * cross) / n_seg
     xs = [(cross + k * (seg_len + cross), cross + k * (seg_len + cross) + seg_len) for k in range(n_seg)]
     walls = []
-    y = 0.0
     hot = []
     widths = []
     # an aisle at the bottom, then shelf rows and aisles until the hall is full
