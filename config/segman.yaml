@@ -9,7 +9,7 @@ segman_planner:
     max_acceleration: 1.0  # Agent acceleration limit used to time the trajectory, m/s^2.
     frame_id: "map"  # Frame of the published trajectory and markers.
     record: true  # Record each plan to an MCAP bag under bag_dir.
-    bag_dir: "bags"  # Directory of the recorded bags (relative: to the working directory).
+    bag_dir: "bags"  # Directory of the recorded bags (relative: to the working directory); set at start.
     queue_size: 0  # Requests that may wait while a plan runs; beyond that BUSY.
     worker_start_timeout: 20.0  # Time allowed for a planning worker process to start, s.
     # --- planner

@@ -92,11 +92,17 @@ def test_yaml_text_of_fuzzed_scenes(data):
 
 
 def test_enormous_object_list():
+    # Up to the documented limit a scene loads (and validates quickly); one more is refused by
+    # its count, before any body is read.
     data = yaml.safe_load((sc.builtin_scene_dir() / "corner.yaml").read_text())
     data["objects"] += [{"id": f"o{i}", "x": -1.9 + 0.0019 * i, "y": 1.0, "size": [0.001, 0.001]}
-                        for i in range(2000)]
+                        for i in range(sc.MAX_OBJECTS - len(data["objects"]))]
     scene = sc.scene_from_dict(data)
-    assert len(scene.objects) == 2001
+    assert len(scene.objects) == sc.MAX_OBJECTS
+    data["objects"].append({"id": "one_more", "x": 0.0, "y": 1.0, "size": "not even read"})
+    with pytest.raises(SceneError) as info:
+        sc.scene_from_dict(data)
+    assert info.value.field == "objects" and f"at most {sc.MAX_OBJECTS}" in info.value.reason
 
 
 # The message round trips need segman_msgs: `ros` tests, never skipped (conftest.py).

@@ -68,9 +68,11 @@ def dataclasses_equal(a: sc.Scene, b: sc.Scene) -> bool:
 def test_rotated_composite_round_trip():
     scene = sc.load_builtin_scene("lock")
     obj1 = scene.object("obj1")
-    turned = scene.with_object_pose("obj1", sc.Pose2D(obj1.pose.x, obj1.pose.y, 0.3))
+    # -0.1 rad keeps it clear of the walls (0.3 would put it into wall2_h: rejected since objects
+    # are checked against the walls, see test_scene.py)
+    turned = scene.with_object_pose("obj1", sc.Pose2D(obj1.pose.x, obj1.pose.y, -0.1))
     back = conv.scene_from_msg(conv.scene_to_msg(turned))
-    assert back.object("obj1").pose.yaw == pytest.approx(0.3)
+    assert back.object("obj1").pose.yaw == pytest.approx(-0.1)
     assert back.object("obj1").world_boxes()[1] == pytest.approx(turned.object("obj1").world_boxes()[1])
 
 

@@ -75,11 +75,19 @@ def test_every_planning_error_fills_the_error_fields(error):
     assert response.seed == 1 and outcome.error is error and not outcome.bug
 
 
-def test_request_failures_keep_the_request_seed_and_name_the_phase():
+def test_request_failures_return_the_seed_that_would_have_been_used_and_name_the_phase():
     never = pytest.fail
-    response, outcome = _answer(PlanManipulation.Request(scene_name="corner", goal_object_id="ghost"), never)
-    assert (response.error_code, response.failed_phase, response.seed) == (ErrorCode.UNKNOWN_OBJECT, "validation", -1)
+    params = PlannerOptions(seed=7)
+    response, outcome = _answer(PlanManipulation.Request(scene_name="corner", goal_object_id="ghost"), never, params)
+    # seed -1 asks for the seed parameter: the failure says which seed that is (main returned -1)
+    assert (response.error_code, response.failed_phase, response.seed) == (ErrorCode.UNKNOWN_OBJECT, "validation", 7)
     assert outcome.error.origin == "request"
+    bad_override = [KeyValue(key="reference_node_score", value="banana")]
+    response, _ = _answer(PlanManipulation.Request(scene_name="corner", overrides=bad_override), never, params)
+    assert (response.error_code, response.failed_phase, response.seed) == (ErrorCode.INVALID_OVERRIDE, "request", 7)
+    response, _ = _answer(PlanManipulation.Request(scene_name="corner", seed=3, time_limit=math.nan,
+                                                   overrides=bad_override), never, params)
+    assert response.seed == 3
     goal = Box(size_x=0.2, size_y=0.2)
     goal.pose.theta = 0.3
     response, _ = _answer(PlanManipulation.Request(scene_name="corner", goal=[goal]), never)

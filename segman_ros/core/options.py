@@ -9,15 +9,26 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+import os
+from typing import Any, Callable
 
 from .errors import InvalidOverrideError
+from .scene import shown
+
+MAX_TEXT_BYTES = 4096   # an option value given as text (an override), UTF-8 bytes
+MAX_ITEMS = 64          # values in a list option
+BOOL_WORDS = {"true": True, "yes": True, "on": True, "1": True,
+              "false": False, "no": False, "off": False, "0": False}  # YAML's, any case
 
 
 def _opt(default: Any, description: str, lo: float | None = None, hi: float | None = None,
-         read_only: bool = False):
+         read_only: bool = False, check: Callable[[Any], Any] | None = None, constraints: str = ""):
+    """``check``: a further check of a parsed value; returns the value to use (normalised) or
+    raises ``ValueError`` with the reason. ``constraints``: what it checks, in words (shown by
+    ``ros2 param describe`` as the parameter's additional constraints)."""
     return dataclasses.field(default=default, metadata={
-        "description": description, "min": lo, "max": hi, "read_only": read_only})
+        "description": description, "min": lo, "max": hi, "read_only": read_only, "check": check,
+        "constraints": constraints})
 
 
 def _tune(default: Any, description: str, lo: float | None = None, hi: float | None = None):
@@ -280,66 +291,128 @@ def parse_option(key: str, value: Any) -> Any:
 
 
 def _parse(key: str, field: dataclasses.Field, value: Any) -> Any:
+    """One option value (text from a request, a ROS parameter value, plain data from a bag) as
+    its field's type, range-checked; raises ``InvalidOverrideError`` naming the option. Strict:
+    a boolean is true/false (or yes/no, on/off, 1/0 in any case), a number is never a boolean,
+    a list has 1 to ``MAX_ITEMS`` values, a text at most ``MAX_TEXT_BYTES`` bytes."""
     default = field.default
+    if isinstance(value, str) and len(value.encode("utf-8", "surrogatepass")) > MAX_TEXT_BYTES:
+        raise InvalidOverrideError(f"option '{shown(key)}': a value of {len(value.encode('utf-8', 'surrogatepass'))} "
+                                   f"bytes; at most {MAX_TEXT_BYTES}")
     try:
         if isinstance(default, str):
             if not isinstance(value, str):
                 raise ValueError("not a string")
             parsed, numbers = value, ()
-        elif isinstance(default, tuple) and default and isinstance(default[0], str):
-            parsed = tuple(str(v) for v in value)
-            numbers = ()
-        elif isinstance(default, tuple) and default and all(type(v) is int for v in default):
-            items = value
-            if isinstance(value, str):
-                items = [v for v in value.strip().strip("[]").split(",") if v.strip()]
-            if any(isinstance(v, float) and not v.is_integer() for v in items):
-                raise ValueError("not a list of integers")
-            parsed = tuple(int(str(v).strip()) if isinstance(v, str) else int(v) for v in items)
-            if not parsed:
-                raise ValueError("empty list")
-            numbers = parsed
         elif isinstance(default, tuple):
-            items = value
-            if isinstance(value, str):
-                items = [v for v in value.strip().strip("[]").split(",") if v.strip()]
-            parsed: Any = tuple(float(v) for v in items)
-            if not parsed:
-                raise ValueError("empty list")
-            numbers = parsed
+            items = _items(value)
+            if default and isinstance(default[0], str):
+                if not all(isinstance(v, str) for v in items):
+                    raise ValueError("not a list of strings")
+                parsed, numbers = tuple(v.strip() if isinstance(value, str) else v for v in items), ()
+            elif default and all(type(v) is int for v in default):
+                parsed = numbers = tuple(_integer(v) for v in items)
+            else:
+                parsed = numbers = tuple(_number(v) for v in items)
         elif isinstance(default, bool):
-            parsed = value if isinstance(value, bool) else str(value).strip().lower() in ("1", "true", "yes", "on")
-            numbers = ()
+            parsed, numbers = _boolean(value), ()
         elif isinstance(default, int):
-            if isinstance(value, float) and not value.is_integer():
-                raise ValueError("not an integer")
-            parsed = int(str(value).strip()) if isinstance(value, str) else int(value)
+            parsed = _integer(value)
             numbers = (parsed,)
         else:
-            parsed = float(value)
+            parsed = _number(value)
             numbers = (parsed,)
     except (TypeError, ValueError) as exc:
-        raise InvalidOverrideError(f"option '{key}': cannot read {value!r} as "
+        raise InvalidOverrideError(f"option '{shown(key)}': cannot read {shown(repr(value))} as "
                                    f"{type(default).__name__} ({exc})") from None
     lo, hi = field.metadata["min"], field.metadata["max"]
     for n in numbers:
         if not math.isfinite(n):
-            raise InvalidOverrideError(f"option '{key}': {n} is not finite")
+            raise InvalidOverrideError(f"option '{shown(key)}': {n} is not finite")
         if (lo is not None and n < lo) or (hi is not None and n > hi):
-            raise InvalidOverrideError(f"option '{key}': {n} is outside [{lo}, {hi}]")
+            raise InvalidOverrideError(f"option '{shown(key)}': {n} is outside [{lo}, {hi}]")
+    check = field.metadata.get("check")
+    if check is not None:
+        try:
+            parsed = check(parsed)
+        except ValueError as exc:
+            raise InvalidOverrideError(f"option '{shown(key)}': {shown(repr(value))} {exc}") from None
     return parsed
+
+
+def _items(value: Any) -> list:
+    """The values of a list option: a list (or tuple), or its text ``[a, b]`` / ``a, b``."""
+    if isinstance(value, str):
+        items: Any = [v for v in value.strip().strip("[]").split(",") if v.strip()]
+    elif isinstance(value, (list, tuple)):
+        items = list(value)
+    else:
+        raise ValueError("not a list")
+    if not items:
+        raise ValueError("empty list")
+    if len(items) > MAX_ITEMS:
+        raise ValueError(f"{len(items)} values; at most {MAX_ITEMS}")
+    return items
+
+
+def _boolean(value: Any) -> bool:
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, str) and value.strip().lower() in BOOL_WORDS:
+        return BOOL_WORDS[value.strip().lower()]
+    raise ValueError("not true or false (nor yes/no, on/off, 1/0)")
+
+
+def _integer(value: Any) -> int:
+    if isinstance(value, bool):
+        raise ValueError("a boolean is not an integer")
+    if isinstance(value, float):
+        if not value.is_integer():
+            raise ValueError("not an integer")
+        return int(value)
+    return int(value.strip()) if isinstance(value, str) else int(value)
+
+
+def _number(value: Any) -> float:
+    if isinstance(value, bool):
+        raise ValueError("a boolean is not a number")
+    return float(value.strip()) if isinstance(value, str) else float(value)
+
+
+def two_names(value: tuple[str, ...]) -> tuple[str, ...]:
+    """The agent's two joint names (``joint_names``): x, then y."""
+    if len(value) != 2 or not all(v.strip() and v.isprintable() for v in value):
+        raise ValueError("is not two non-empty names")
+    return value
+
+
+def directory(value: str) -> str:
+    """A directory to write into (``bag_dir``): normalised (``bags/../out//`` -> ``out``);
+    never empty, the file system root, or text with control characters."""
+    if not value.strip():
+        raise ValueError("is empty")
+    if not value.isprintable():
+        raise ValueError("contains a control character")
+    normal = os.path.normpath(value)
+    if not normal.strip("/"):
+        raise ValueError("is the file system root")
+    return normal
 
 
 @dataclasses.dataclass(frozen=True)
 class NodeOptions(_OptionsMixin):
     """Parameters of the ROS node itself (the planner's are PlannerOptions)."""
 
-    joint_names: tuple[str, ...] = _opt(("agent_x", "agent_y"), "Names of the agent's two prismatic joints in the published trajectory.", read_only=True)
+    joint_names: tuple[str, ...] = _opt(("agent_x", "agent_y"), "Names of the agent's two prismatic joints in the published trajectory.", read_only=True,
+                                        check=two_names, constraints="a list of exactly 2 non-empty names (the x joint, then the y joint)")
     max_velocity: float = _opt(0.5, "Agent speed limit used to time the trajectory, m/s.", 0.01, 10.0)
     max_acceleration: float = _opt(1.0, "Agent acceleration limit used to time the trajectory, m/s^2.", 0.01, 100.0)
     frame_id: str = _opt("map", "Frame of the published trajectory and markers.", read_only=True)
     record: bool = _opt(True, "Record each plan to an MCAP bag under bag_dir.")
-    bag_dir: str = _opt("bags", "Directory of the recorded bags (relative: to the working directory).")
+    bag_dir: str = _opt("bags", "Directory of the recorded bags (relative: to the working directory); set at start.",
+                        check=directory, constraints="not empty, not the file system root; normalised")
     queue_size: int = _opt(0, "Requests that may wait while a plan runs; beyond that BUSY.", 0, 64)
     worker_start_timeout: float = _opt(20.0, "Time allowed for a planning worker process to start, s.", 1.0, 600.0)
 

@@ -16,11 +16,31 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from typing import Any, Callable, Optional, Protocol
 
-from .errors import InvalidRequestError, NoSceneError, PlanningError, SceneError
-from .options import PlannerOptions
-from .scene import GoalRegion, Scene, load_builtin_scene, scene_from_dict, scene_to_dict
+from .errors import (
+    InvalidOverrideError,
+    InvalidRequestError,
+    NoSceneError,
+    PlanningError,
+    PlanningTimeout,
+    SceneError,
+    UnknownObjectError,
+)
+from .options import FIELDS, PlannerOptions
+from .scene import (
+    MAX_OBJECTS,
+    GoalRegion,
+    Scene,
+    check_count,
+    check_name,
+    check_yaw,
+    load_builtin_scene,
+    scene_from_dict,
+    scene_to_dict,
+    shown,
+)
 
 # Every value ``failed_phase`` can hold on a failure (empty on success), in request order.
 FAILED_PHASES = {
@@ -41,6 +61,12 @@ phase that was running."""
 
 SCENE_SOURCES = ("builtin", "inline", "topic")
 
+# A request's own time limit must lie within the time_limit parameter's range (README,
+# "Interfaces"); below or above it is INVALID_REQUEST with the limit in the message.
+MIN_TIME_LIMIT = float(FIELDS["time_limit"].metadata["min"])   # s
+MAX_TIME_LIMIT = float(FIELDS["time_limit"].metadata["max"])   # s
+MAX_OVERRIDES = len(FIELDS)    # one per planner option at most
+
 
 @dataclasses.dataclass(frozen=True)
 class GoalSpec:
@@ -53,7 +79,8 @@ class GoalSpec:
     size_y: float
 
     def region(self, field: str = "goal.pose.theta") -> GoalRegion:
-        if self.yaw and math.isfinite(self.yaw) and abs(math.remainder(self.yaw, math.pi / 2)) > 1e-9:
+        yaw = check_yaw(field, self.yaw)  # finite, within +-MAX_YAW
+        if yaw and abs(math.remainder(yaw, math.pi / 2)) > 1e-9:
             raise SceneError(field, "the goal region is axis-aligned; theta must be a multiple of 90 degrees")
         return GoalRegion(self.x, self.y, self.size_x, self.size_y)
 
@@ -107,6 +134,10 @@ class PlanningJob:
     time_limit: float          # s, > 0 and finite
     scene_source: str = ""     # one of SCENE_SOURCES
     scene_age: float = 0.0     # s since the scene arrived on the topic; 0 otherwise
+    # time.monotonic() instant when the request's time is up: its arrival plus its time limit
+    # (None offline). Reading, validating, planning and recording all count; it stays in this
+    # process (the worker gets what is left as its time limit).
+    deadline: Optional[float] = dataclasses.field(default=None, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (it crosses into the worker process)."""
@@ -129,24 +160,41 @@ class PlanningJob:
                             progress=progress, cancel=cancel)
 
 
-def make_job(request: PlanRequest, parameters: PlannerOptions, scenes: SceneSource) -> PlanningJob:
+# Less than this left of a request's time when planning would start: TIMEOUT at once, with the
+# request's own limit in the message (a planner call this short cannot plan anything).
+MIN_PLANNING_TIME = 0.05  # s
+
+
+def make_job(request: PlanRequest, parameters: PlannerOptions, scenes: SceneSource,
+             arrival: Optional[float] = None, clock: Callable[[], float] = time.monotonic) -> PlanningJob:
     """The planning job of ``request`` under the node's ``parameters``.
 
     Raises a ``PlanningError`` with ``phase`` ("request" or "validation") and ``origin``
     "request" for a request that cannot be planned; the checks run in this order: scene choice,
-    scene, goal object / goal / relocatable ids, overrides, time limit.
+    scene, goal object / goal / relocatable ids, overrides, time limit. ``arrival``: the
+    ``clock()`` instant the request arrived; the job's ``deadline`` is its arrival plus its
+    time limit, and a request whose time ran out while it was read is a TIMEOUT here (phase
+    "validation", origin "deadline").
     """
     try:
         scene, source, age = _select_scene(request, scenes)
         scene = _apply_goal(scene, request)
         options = parameters
         if request.overrides:
-            options = options.with_overrides(dict(request.overrides))
-        return PlanningJob(scene=scene, options=options, seed=resolve_seed(request.seed, options),
-                           time_limit=resolve_time_limit(request.time_limit, options),
-                           scene_source=source, scene_age=age)
+            options = options.with_overrides(_overrides(request.overrides))
+        limit = resolve_time_limit(request.time_limit, options)
+        job = PlanningJob(scene=scene, options=options, seed=resolve_seed(request.seed, options),
+                          time_limit=limit, scene_source=source, scene_age=age,
+                          deadline=None if arrival is None else arrival + limit)
     except PlanningError as error:
         raise attribute(error, phase="request", origin="request")
+    if job.deadline is not None:
+        now = clock()
+        if job.deadline - now < MIN_PLANNING_TIME:
+            raise PlanningTimeout(f"time limit of {limit:g} s reached before planning started (reading "
+                                  f"and validating the request took {now - arrival:.3f} s)",
+                                  phase="validation", origin="deadline")
+    return job
 
 
 def resolve_seed(seed: Optional[int], options: PlannerOptions) -> int:
@@ -156,12 +204,31 @@ def resolve_seed(seed: Optional[int], options: PlannerOptions) -> int:
 
 def resolve_time_limit(time_limit: Optional[float], options: PlannerOptions) -> float:
     """A request's time limit: its own when > 0, else the time_limit parameter (NaN counts as
-    not given); an infinite one is an ``InvalidRequestError``."""
+    not given). One that is infinite, below ``MIN_TIME_LIMIT`` or above ``MAX_TIME_LIMIT`` (the
+    parameter's range) is an ``InvalidRequestError`` naming the limit: never silently changed."""
     if time_limit is None or not time_limit > 0:
         return float(options.time_limit)
     if not math.isfinite(time_limit):
         raise InvalidRequestError(f"time_limit must be finite (got {time_limit})", "request")
+    if time_limit < MIN_TIME_LIMIT:
+        raise InvalidRequestError(f"time_limit {time_limit:g} s is below the minimum of {MIN_TIME_LIMIT:g} s "
+                                  f"(0 or less: the node's time_limit parameter)", "request")
+    if time_limit > MAX_TIME_LIMIT:
+        raise InvalidRequestError(f"time_limit {time_limit:g} s is above the maximum of {MAX_TIME_LIMIT:g} s",
+                                  "request")
     return float(time_limit)
+
+
+def _overrides(pairs: tuple[tuple[str, str], ...]) -> dict[str, str]:
+    """A request's ``(key, text)`` overrides as a mapping: at most one per option, each key once."""
+    if len(pairs) > MAX_OVERRIDES:
+        raise InvalidOverrideError(f"{len(pairs)} overrides; at most {MAX_OVERRIDES} (one per planner option)")
+    out: dict[str, str] = {}
+    for key, text in pairs:
+        if key in out:
+            raise InvalidOverrideError(f"option '{shown(key)}' is overridden twice")
+        out[key] = text
+    return out
 
 
 def attribute(error: PlanningError, phase: str = "", origin: str = "") -> PlanningError:
@@ -184,12 +251,19 @@ def _select_scene(request: PlanRequest, scenes: SceneSource) -> tuple[Scene, str
 
 def _apply_goal(scene: Scene, request: PlanRequest) -> Scene:
     """The scene a request plans on: its goal object, goal region and relocatable overrides."""
-    goal = request.goal.region() if request.goal is not None else None
+    if request.goal_object:
+        check_name("goal_object_id", request.goal_object)
+    check_count("relocatable_ids", len(request.relocatable), MAX_OBJECTS, "relocatable ids")
+    for i, rid in enumerate(request.relocatable):
+        check_name(f"relocatable_ids[{i}]", rid)
+    goal = request.goal.region("goal[0].pose.theta") if request.goal is not None else None
     if request.goal_object or goal is not None:
         scene = scene.with_goal(goal_object=request.goal_object or None, goal=goal)
     if request.relocatable:
-        for rid in request.relocatable:
-            scene.object(rid)  # raises UnknownObjectError
+        ids = {o.id for o in scene.objects}
+        for i, rid in enumerate(request.relocatable):
+            if rid not in ids:
+                raise UnknownObjectError(f"relocatable_ids[{i}]", f"no movable object with id '{rid}'")
         scene = dataclasses.replace(scene, relocatable=tuple(
             r for r in request.relocatable if r != scene.goal_object))
     return scene

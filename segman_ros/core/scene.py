@@ -11,8 +11,9 @@ import dataclasses
 import math
 import os
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
+import numpy as np
 import yaml
 
 from . import geometry
@@ -154,16 +155,91 @@ class Scene:
         return scene
 
 
+# ----------------------------------------------------------------------------- limits
+# Documented in README.md ("Scene files"). Counts are checked before anything is built from a
+# file or a message, so an oversized scene costs nothing but its rejection.
+
+MAX_MAGNITUDE = 1.0e6    # m (or degrees): beyond this a number is a mistake, and its geometry overflows
+MAX_BOUNDS_SIDE = 1000.0  # m: the bounds' extent in x and in y (a +-100 m hall is 200 m per side)
+MAX_YAW_DEG = 3600.0     # degrees (ten turns) in files; MAX_YAW in radians in messages
+MAX_YAW = math.radians(MAX_YAW_DEG)
+MAX_WALLS = 1000         # walls in a scene
+MAX_OBJECTS = 200        # movable objects in a scene (also: entries of the relocatable list)
+MAX_PARTS = 16           # boxes of one body
+MAX_BOXES = 2000         # boxes of all walls and objects together
+MAX_NAME_BYTES = 255     # UTF-8 bytes of a scene name, a title, a body id (like a file name)
+SHOWN_CHARS = 64         # at most this much of a caller's text is quoted back in a message
+
+
+def shown(text: Any, limit: int = SHOWN_CHARS) -> str:
+    """A caller's text as a message or a log line may quote it: at most ``limit`` characters,
+    control and other unprintable characters escaped (no line breaks: one log line stays one)."""
+    text = str(text)
+    out = "".join(ch if ch.isprintable() else ch.encode("unicode_escape", "backslashreplace").decode("ascii")
+                  for ch in text[:limit])
+    if len(text) > limit:
+        out += f"... ({len(text.encode('utf-8', 'surrogatepass'))} bytes)"
+    return out
+
+
+def check_name(field: str, value: Any, empty_ok: bool = False) -> str:
+    """A name or id: a string of at most ``MAX_NAME_BYTES`` UTF-8 bytes, no control characters,
+    not blank (unless ``empty_ok``); raises a ``SceneError`` naming ``field``."""
+    if not isinstance(value, str):
+        raise SceneError(field, f"must be a string (got {shown(repr(value))})")
+    if not value.strip() and not (empty_ok and not value):
+        raise SceneError(field, "must be a non-empty string")
+    size = len(value.encode("utf-8", "surrogatepass"))
+    if size > MAX_NAME_BYTES:
+        raise SceneError(field, f"is {size} bytes long; at most {MAX_NAME_BYTES} ('{shown(value, 32)}')")
+    if not value.isprintable():
+        raise SceneError(field, f"contains a control character ('{shown(value)}')")
+    return value
+
+
+def check_count(field: str, count: int, limit: int, what: str) -> None:
+    if count > limit:
+        raise SceneError(field, f"{count} {what}; a scene has at most {limit}")
+
+
+def check_sizes(walls: Sequence[Any], objects: Sequence[Any], parts: Callable[[Any], int]) -> None:
+    """The counts of a scene about to be built: ``walls`` and ``objects`` (bodies of any form)
+    and ``parts(body)``, the number of boxes of one. Raises a ``SceneError`` before any body is
+    looked at when there are too many."""
+    check_count("walls", len(walls), MAX_WALLS, "walls")
+    check_count("objects", len(objects), MAX_OBJECTS, "objects")
+    total = 0
+    for group, bodies in (("walls", walls), ("objects", objects)):
+        for i, body in enumerate(bodies):
+            n = parts(body)
+            check_count(f"{group}[{i}].parts", n, MAX_PARTS, "boxes in one body")
+            total += n
+    check_count("walls", total, MAX_BOXES, "boxes in walls and objects")
+
+
+def check_yaw(field: str, value: Any, limit: float = MAX_YAW, unit: str = "rad") -> float:
+    v = _finite(field, value)
+    if abs(v) > limit * (1.0 + 1e-9):  # the tolerance covers a round trip through the other unit
+        raise SceneError(field, f"must be within +-{limit:g} {unit} (got {v:g})")
+    return v
+
+
 # ----------------------------------------------------------------------------- validation
 
 def validate_scene(scene: Scene) -> None:
     """Raise a ``SceneError`` subclass naming the first problem found in ``scene``."""
+    check_sizes(scene.walls, scene.objects, lambda body: len(body.boxes))
+    check_name("name", scene.name)
+    check_name("title", scene.title, empty_ok=True)
     b = scene.bounds
     for name in ("x_min", "x_max", "y_min", "y_max"):
         _finite(f"bounds.{name}", getattr(b, name))
     if not (b.x_min < b.x_max and b.y_min < b.y_max):
         raise SceneError("bounds", f"min must be below max (got x {b.x_min}..{b.x_max}, "
                                    f"y {b.y_min}..{b.y_max})")
+    for axis, side in (("x", b.x_max - b.x_min), ("y", b.y_max - b.y_min)):
+        if side > MAX_BOUNDS_SIDE:
+            raise SceneError("bounds", f"span {side:g} m in {axis}; at most {MAX_BOUNDS_SIDE:g} m per side")
     _pose("agent", scene.agent.pose)
     _positive("agent.radius", scene.agent.radius)
 
@@ -171,8 +247,7 @@ def validate_scene(scene: Scene) -> None:
     for group, bodies in (("walls", scene.walls), ("objects", scene.objects)):
         for i, body in enumerate(bodies):
             field = f"{group}[{i}]"
-            if not isinstance(body.id, str) or not body.id.strip():
-                raise SceneError(f"{field}.id", "must be a non-empty string")
+            check_name(f"{field}.id", body.id)
             if body.id in seen:
                 raise SceneError(f"{field}.id", f"duplicate id '{body.id}' (also {seen[body.id]})")
             seen[body.id] = field
@@ -186,10 +261,13 @@ def validate_scene(scene: Scene) -> None:
                 _pose(f"{where}.offset", box.offset)
 
     ids = [o.id for o in scene.objects]
+    check_name("goal_object", scene.goal_object)
     if scene.goal_object not in ids:
         raise UnknownObjectError("goal_object", f"'{scene.goal_object}' is not a movable object "
-                                                f"(objects: {', '.join(ids) or 'none'})")
+                                                f"(objects: {_listed(ids)})")
+    check_count("relocatable", len(scene.relocatable), MAX_OBJECTS, "relocatable ids")
     for i, rid in enumerate(scene.relocatable):
+        check_name(f"relocatable[{i}]", rid)
         if rid not in ids:
             raise UnknownObjectError(f"relocatable[{i}]", f"'{rid}' is not a movable object")
         if rid == scene.goal_object:
@@ -206,28 +284,101 @@ def validate_scene(scene: Scene) -> None:
     if not b.contains(agent.pose.x, agent.pose.y, agent.radius):
         raise StartInCollisionError("agent", f"disc at ({agent.pose.x}, {agent.pose.y}) radius "
                                              f"{agent.radius} is not inside the bounds")
-    goal_body = scene.object(scene.goal_object)
-    for wall in scene.walls:
-        for box in wall.world_boxes():
-            if geometry.disc_box_signed_distance(agent.pose.x, agent.pose.y, agent.radius, box) < -1e-9:
-                raise StartInCollisionError("agent", f"overlaps wall '{wall.id}'")
-            for gbox in goal_body.world_boxes():
-                if geometry.boxes_overlap(gbox, box):
-                    raise StartInCollisionError(
-                        "goal_object", f"'{goal_body.id}' overlaps wall '{wall.id}'")
-    for gbox in goal_body.world_boxes():
-        if not geometry.box_inside_rect(gbox, b.x_min, b.x_max, b.y_min, b.y_max):
-            raise StartInCollisionError("goal_object", f"'{goal_body.id}' is not inside the bounds")
-        if geometry.disc_box_signed_distance(agent.pose.x, agent.pose.y, agent.radius, gbox) < -1e-9:
-            raise StartInCollisionError("agent", f"overlaps the goal object '{goal_body.id}'")
+    wall_boxes = [(wall, box) for wall in scene.walls for box in wall.world_boxes()]
+    for wall, box in wall_boxes:
+        if geometry.disc_box_signed_distance(agent.pose.x, agent.pose.y, agent.radius, box) < -1e-9:
+            raise StartInCollisionError("agent", f"overlaps wall '{wall.id}'")
+    # The goal object first (its errors name the field goal_object), then every other object:
+    # inside the bounds, clear of the walls, clear of the agent. Objects may touch walls and each
+    # other; walls may reach beyond the bounds (they are fixed, the planner never moves them).
+    goal_index = ids.index(scene.goal_object)
+    order = [goal_index] + [i for i in range(len(scene.objects)) if i != goal_index]
+    owners, boxes = [], []
+    for i in order:
+        for box in scene.objects[i].world_boxes():
+            owners.append(i)
+            boxes.append(box)
+
+    def where(i: int) -> str:
+        return "goal_object" if i == goal_index else f"objects[{i}]"
+
+    hit = _first_overlap(boxes, [box for _, box in wall_boxes])
+    if hit is not None:
+        body = scene.objects[owners[hit[0]]]
+        raise StartInCollisionError(where(owners[hit[0]]),
+                                    f"'{body.id}' overlaps wall '{wall_boxes[hit[1]][0].id}'")
+    arr = np.asarray(boxes, dtype=float)
+    c, s = np.abs(np.cos(arr[:, 2])), np.abs(np.sin(arr[:, 2]))
+    ex, ey = (arr[:, 3] * c + arr[:, 4] * s) / 2.0, (arr[:, 3] * s + arr[:, 4] * c) / 2.0
+    tol = 1e-9
+    outside = ((arr[:, 0] - ex < b.x_min - tol) | (arr[:, 0] + ex > b.x_max + tol)
+               | (arr[:, 1] - ey < b.y_min - tol) | (arr[:, 1] + ey > b.y_max + tol))
+    if outside.any():
+        i = owners[int(np.argmax(outside))]
+        raise StartInCollisionError(where(i), f"'{scene.objects[i].id}' is not inside the bounds")
+    for i, box in zip(owners, boxes):
+        if geometry.disc_box_signed_distance(agent.pose.x, agent.pose.y, agent.radius, box) < -1e-9:
+            what = "the goal object" if i == goal_index else "object"
+            raise StartInCollisionError("agent", f"overlaps {what} '{scene.objects[i].id}'")
 
 
-MAX_MAGNITUDE = 1.0e6  # m (or rad): beyond this a number is a mistake, and its geometry overflows
+def _listed(names: Sequence[str], most: int = 10) -> str:
+    if not names:
+        return "none"
+    more = f", ... ({len(names)} in all)" if len(names) > most else ""
+    return ", ".join(names[:most]) + more
+
+
+def _first_overlap(boxes_a: Sequence[geometry.BoxTuple], boxes_b: Sequence[geometry.BoxTuple],
+                   tolerance: float = 1e-9, chunk: int = 65536) -> tuple[int, int] | None:
+    """The first pair (i, j) of boxes that share interior area, as ``geometry.boxes_overlap``
+    decides (separating axes, touching does not count); None when no pair does. Vectorised: a
+    scene at the size limits is checked in milliseconds, not the minutes of pair-by-pair calls."""
+    if not len(boxes_a) or not len(boxes_b):
+        return None
+    a, b = np.asarray(boxes_a, dtype=float), np.asarray(boxes_b, dtype=float)
+
+    def frame(arr):
+        c, s = np.cos(arr[:, 2]), np.sin(arr[:, 2])
+        axes = np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], 1)  # (n, 2 axes, 2)
+        half = arr[:, 3:5] / 2.0
+        extent = np.stack([half[:, 0] * np.abs(c) + half[:, 1] * np.abs(s),
+                           half[:, 0] * np.abs(s) + half[:, 1] * np.abs(c)], -1)  # bounding box
+        return arr[:, :2], axes, half, extent
+
+    ca, axa, ha, ea = frame(a)
+    cb, axb, hb, eb = frame(b)
+    # Candidates: pairs whose bounding boxes overlap (row by row, so memory stays small).
+    rows, cols = [], []
+    step = max(1, chunk // len(b))
+    for start in range(0, len(a), step):
+        sl = slice(start, start + step)
+        near = np.all(np.abs(ca[sl, None, :] - cb[None, :, :]) < ea[sl, None, :] + eb[None, :, :] + tolerance, -1)
+        r, c = np.nonzero(near)
+        rows.append(r + start)
+        cols.append(c)
+    ii, jj = np.concatenate(rows), np.concatenate(cols)
+    for start in range(0, len(ii), chunk):
+        i, j = ii[start:start + chunk], jj[start:start + chunk]
+        dots = np.abs(np.einsum("nkd,nld->nkl", axa[i], axb[j]))   # |u_k(a) . u_l(b)|
+        delta = ca[i] - cb[j]
+        # On a's axes: a's radius is its half size, b's the projection of its half sizes.
+        da = np.einsum("nd,nkd->nk", delta, axa[i])
+        ra, rb = ha[i], np.einsum("nkl,nl->nk", dots, hb[j])
+        over_a = np.minimum(da + ra, rb) - np.maximum(da - ra, -rb)
+        db = np.einsum("nd,nld->nl", delta, axb[j])
+        ra2, rb2 = np.einsum("nkl,nk->nl", dots, ha[i]), hb[j]
+        over_b = np.minimum(db + ra2, rb2) - np.maximum(db - ra2, -rb2)
+        hit = np.all(over_a > tolerance, -1) & np.all(over_b > tolerance, -1)
+        if hit.any():
+            k = int(np.argmax(hit))
+            return int(i[k]), int(j[k])
+    return None
 
 
 def _finite(field: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise SceneError(field, f"must be a number (got {value!r})")
+        raise SceneError(field, f"must be a number (got {shown(repr(value))})")
     if not math.isfinite(value):
         raise SceneError(field, f"must be finite (got {value})")
     if abs(value) > MAX_MAGNITUDE:
@@ -245,7 +396,7 @@ def _positive(field: str, value: Any) -> float:
 def _pose(field: str, pose: Pose2D) -> None:
     _finite(f"{field}.x", pose.x)
     _finite(f"{field}.y", pose.y)
-    _finite(f"{field}.yaw", pose.yaw)
+    check_yaw(f"{field}.yaw", pose.yaw)
 
 
 # ----------------------------------------------------------------------------- files
@@ -272,13 +423,17 @@ def builtin_scene_names() -> list[str]:
 
 
 def load_builtin_scene(name: str) -> Scene:
-    if not name or "/" in name or name.startswith("."):
+    """A scene of ``config/scenes`` by name. Errors name the scene, never the directory (they go
+    back to callers on other machines)."""
+    check_name("scene_name", name)
+    if "/" in name or "\\" in name or name.startswith("."):
         raise SceneError("scene_name", f"'{name}' is not a built-in scene name")
-    path = builtin_scene_dir() / f"{name}.yaml"
-    if not path.is_file():
+    try:
+        text = (builtin_scene_dir() / f"{name}.yaml").read_text()
+    except (OSError, ValueError):
         raise SceneError("scene_name", f"no built-in scene '{name}' "
-                                       f"(known: {', '.join(builtin_scene_names())})")
-    return load_scene(path)
+                                       f"(known: {', '.join(builtin_scene_names())})") from None
+    return scene_from_yaml(text, default_name=name)
 
 
 def resolve_scene(name_or_path: str) -> Scene:
@@ -309,24 +464,27 @@ def scene_from_yaml(text: str, default_name: str = "scene") -> Scene:
 def scene_from_dict(data: Any, default_name: str = "scene") -> Scene:
     """Build and validate a scene from the file schema's plain data."""
     d = _Reader(data, "")
+    walls, objects = d.list("walls"), d.list("objects")
+    check_sizes(walls, objects, _Reader.part_count)
     bounds = d.sub("bounds")
     agent = d.sub("agent")
     goal = d.sub("goal")
     goal_size = goal.pair("size")
-    objects = tuple(_body(r) for r in d.list("objects"))
+    objects = tuple(_body(r) for r in objects)
     goal_object = d.str("goal_object")
     relocatable = d.get("relocatable")
     if relocatable is None:
         relocatable = [o.id for o in objects if o.id != goal_object]
     elif not isinstance(relocatable, list) or not all(isinstance(r, str) for r in relocatable):
         raise SceneError("relocatable", "must be a list of object ids")
+    name, title = d.get("name"), d.get("title")
     scene = Scene(
-        name=str(d.get("name") or default_name),
-        title=str(d.get("title") or ""),
+        name=check_name("name", str(name)) if name else default_name,
+        title=check_name("title", str(title), empty_ok=True) if title else "",
         bounds=Bounds(bounds.num("x_min"), bounds.num("x_max"), bounds.num("y_min"), bounds.num("y_max")),
-        agent=Agent(Pose2D(agent.num("x"), agent.num("y"), math.radians(agent.num("yaw_deg", 0.0))),
+        agent=Agent(Pose2D(agent.num("x"), agent.num("y"), math.radians(agent.yaw("yaw_deg"))),
                     agent.num("radius")),
-        walls=tuple(_body(r) for r in d.list("walls")),
+        walls=tuple(_body(r) for r in walls),
         objects=objects,
         goal_object=goal_object,
         goal=GoalRegion(goal.num("x"), goal.num("y"), goal_size[0], goal_size[1]),
@@ -337,7 +495,7 @@ def scene_from_dict(data: Any, default_name: str = "scene") -> Scene:
 
 
 def _body(r: "_Reader") -> Body:
-    pose = Pose2D(r.num("x"), r.num("y"), math.radians(r.num("yaw_deg", 0.0)))
+    pose = Pose2D(r.num("x"), r.num("y"), math.radians(r.yaw("yaw_deg")))
     if r.get("parts") is not None:
         if r.get("size") is not None:
             raise SceneError(f"{r.path}.size", "give either size or parts, not both")
@@ -345,7 +503,7 @@ def _body(r: "_Reader") -> Body:
         for p in r.list("parts"):
             sx, sy = p.pair("size")
             boxes.append(Box(sx, sy, Pose2D(p.num("x", 0.0), p.num("y", 0.0),
-                                            math.radians(p.num("yaw_deg", 0.0)))))
+                                            math.radians(p.yaw("yaw_deg")))))
         boxes = tuple(boxes)
     else:
         sx, sy = r.pair("size")
@@ -389,16 +547,23 @@ class _Reader:
             value = default
         return _finite(self._field(key), value)
 
+    def yaw(self, key: str) -> float:
+        """An angle in degrees (default 0), within +-MAX_YAW_DEG."""
+        value = self.data.get(key)
+        return 0.0 if value is None else check_yaw(self._field(key), value, MAX_YAW_DEG, "degrees")
+
     def str(self, key: str) -> str:
-        value = self.require(key)
-        if not isinstance(value, str):
-            raise SceneError(self._field(key), f"must be a string (got {value!r})")
-        return value
+        return check_name(self._field(key), self.require(key))
+
+    def part_count(self) -> int:
+        """How many boxes this body has (for the size limits, before it is read)."""
+        parts = self.data.get("parts")
+        return len(parts) if isinstance(parts, list) else 1
 
     def pair(self, key: str) -> tuple[float, float]:
         value = self.require(key)
         if not isinstance(value, (list, tuple)) or len(value) != 2:
-            raise SceneError(self._field(key), f"must be a list of two numbers (got {value!r})")
+            raise SceneError(self._field(key), f"must be a list of two numbers (got {shown(repr(value))})")
         return (_finite(f"{self._field(key)}[0]", value[0]), _finite(f"{self._field(key)}[1]", value[1]))
 
 

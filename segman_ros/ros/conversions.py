@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 from builtin_interfaces.msg import Duration
@@ -19,6 +21,7 @@ from std_msgs.msg import ColorRGBA
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
+from ..core import scene as core_scene
 from ..core.errors import PlanningError
 from ..core.options import NodeOptions
 from ..core.plan import PickPlaceStep as CorePickPlaceStep
@@ -69,8 +72,8 @@ def goal_to_msg(goal: GoalRegion) -> BoxMsg:
                   size_x=float(goal.size_x), size_y=float(goal.size_y))
 
 
-def goal_from_msg(msg: BoxMsg) -> GoalRegion:
-    return goal_spec_from_msg(msg).region()
+def goal_from_msg(msg: BoxMsg, field: str = "goal.pose.theta") -> GoalRegion:
+    return goal_spec_from_msg(msg).region(field)
 
 
 def goal_spec_from_msg(msg: BoxMsg) -> GoalSpec:
@@ -93,8 +96,24 @@ def fill_error(response, error: PlanningError) -> None:
     place they are filled."""
     response.success = False
     response.error_code = int(error.code)
-    response.error_msg = error.message
-    response.failed_phase = error.phase
+    response.error_msg = public_text(error.message)
+    response.failed_phase = error.phase or "request"  # every failure names one of FAILED_PHASES
+
+
+MAX_ERROR_CHARS = 4000  # error_msg beyond this is cut (callers get the cause, not a novel)
+_PACKAGE_ROOT = str(Path(__file__).resolve().parents[2])  # the checkout or site-packages dir
+
+
+def public_text(text: str) -> str:
+    """A message as it may leave the machine: no absolute paths of this machine's install or
+    home (``/home/me/segman_ros/core/x.py`` -> ``segman_ros/core/x.py``), at most
+    ``MAX_ERROR_CHARS`` characters."""
+    for root, shown_as in ((_PACKAGE_ROOT, ""), (os.path.expanduser("~"), "~/")):
+        if root and root != "/":
+            text = text.replace(root.rstrip("/") + "/", shown_as)
+    if len(text) > MAX_ERROR_CHARS:
+        text = text[:MAX_ERROR_CHARS] + f"... ({len(text)} characters)"
+    return text
 
 
 def copy_fields(src, dst):
@@ -164,8 +183,25 @@ def path_marker(ns: str, kind: str, points, frame_id: str, stamp, marker_id: int
     return m
 
 
+def check_scene_msg(msg: SceneMsg) -> None:
+    """What is checked on a scene message before anything is converted: its size (the limits of
+    ``core/scene.py``, so an oversized scene is refused in microseconds) and its angles in the
+    message's own terms (``walls[0].pose.theta``, radians), so no later stage names a field or a
+    value the caller never sent."""
+    core_scene.check_sizes(msg.walls, msg.objects, lambda body: len(body.boxes))
+    core_scene.check_count("relocatable_ids", len(msg.relocatable_ids), core_scene.MAX_OBJECTS,
+                           "relocatable ids")
+    core_scene.check_yaw("agent.pose.theta", msg.agent.pose.theta)
+    for group, bodies in (("walls", msg.walls), ("objects", msg.objects)):
+        for i, body in enumerate(bodies):
+            core_scene.check_yaw(f"{group}[{i}].pose.theta", body.pose.theta)
+            for j, box in enumerate(body.boxes):
+                core_scene.check_yaw(f"{group}[{i}].boxes[{j}].pose.theta", box.pose.theta)
+
+
 def scene_from_msg(msg: SceneMsg) -> Scene:
     """A validated core scene; raises a ``SceneError`` subclass naming the bad field."""
+    check_scene_msg(msg)
     objects = tuple(body_from_msg(b) for b in msg.objects)
     relocatable = tuple(msg.relocatable_ids)
     scene = Scene(

@@ -25,9 +25,11 @@ gets ``BUSY``, or waits when ``queue_size`` allows.
 from __future__ import annotations
 
 import itertools
+import shutil
 import sys
 import threading
 import time
+from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
@@ -44,13 +46,16 @@ from visualization_msgs.msg import MarkerArray
 from .. import version
 from ..core.errors import BusyError, ErrorCode, PlanningError
 from ..core.options import NODE_FIELDS, NodeOptions, PlannerOptions
+from ..core.scene import shown
 from . import bag, conversions, parameters, requests
 from .qos import LATCHED
 from .session import forward_python_logging, ros_session
 from .worker import PlanWorker, child_main
 
-# Node parameters that shape the node at start: read-only.
-START_ONLY = ("queue_size", "worker_start_timeout")
+# Node parameters that shape the node at start: read-only. ``bag_dir`` too: no peer on the
+# domain may point the node's writes somewhere else while it runs.
+START_ONLY = ("queue_size", "worker_start_timeout", "bag_dir")
+STALE_BAG_AGE = 60.0  # s: a temporary bag folder untouched this long was left by an interrupted write
 
 
 class PlannerNode(Node):
@@ -65,6 +70,8 @@ class PlannerNode(Node):
 
         node_opts = self.node_options()
         self.planner_options()  # a bad value from a parameter file stops the node here, by name
+        for name in clean_stale_bags(node_opts.bag_dir):
+            self.get_logger().info(f"removed the interrupted bag {name} from {node_opts.bag_dir}")
         self._provenance = {"segman_version": version.package_version(), "git_commit": version.git_commit()}
         self._slots = threading.BoundedSemaphore(1 + node_opts.queue_size)
         self._run_lock = threading.Lock()
@@ -139,7 +146,7 @@ class PlannerNode(Node):
     def _on_scene(self, msg: SceneMsg) -> None:
         with self._scene_lock:
             self._latest_scene = (msg, time.monotonic())
-        self.get_logger().info(f"scene '{msg.name}' received ({len(msg.objects)} objects)")
+        self.get_logger().info(f"scene '{shown(msg.name)}' received ({len(msg.objects)} objects)")
 
     def _latest(self):
         with self._scene_lock:
@@ -170,7 +177,7 @@ class PlannerNode(Node):
         request_id = next(self._request_ids)
         started = time.monotonic()
         node_opts = self.node_options()
-        response.seed = int(request.seed)
+        response.seed = requests.early_seed(request, self.planner_options())
         if not self._slots.acquire(blocking=False):
             error = BusyError("another plan is running and the queue is full (parameter queue_size)",
                               phase="queue", origin="queue")
@@ -186,10 +193,10 @@ class PlannerNode(Node):
 
                 def run(job) -> dict:
                     self._current_request = request_id
-                    return self._worker.plan(job.to_dict(), started + job.time_limit,
+                    return self._worker.plan(job.to_dict(), job.deadline,
                                              on_progress=feedback, is_canceled=canceled)
 
-                outcome = requests.answer(request, response, params, node_opts, scenes, run, now)
+                outcome = requests.answer(request, response, params, node_opts, scenes, run, now, arrival=started)
                 response.planning_time = time.monotonic() - started
                 if outcome.error is not None:
                     self._log_failure(request_id, outcome.error)
@@ -239,6 +246,26 @@ class PlannerNode(Node):
     def destroy_node(self):
         self._worker.stop()
         return super().destroy_node()
+
+
+def clean_stale_bags(bag_dir: str, older_than: float = STALE_BAG_AGE) -> list[str]:
+    """Remove the temporary folders (``.plan_*.tmp``) that interrupted writes left in ``bag_dir``
+    and that nobody touched for ``older_than`` s (a node sharing the folder may be writing a
+    fresh one); return their names. A missing or unreadable folder is left to recording."""
+    removed = []
+    try:
+        candidates = list(Path(bag_dir).glob(".plan_*.tmp"))
+    except OSError:
+        return removed
+    now = time.time()
+    for path in candidates:
+        try:
+            if path.is_dir() and not path.is_symlink() and now - path.stat().st_mtime >= older_than:
+                shutil.rmtree(path)
+                removed.append(path.name)
+        except OSError:
+            pass
+    return removed
 
 
 def request_as_service(request) -> PlanManipulation.Request:

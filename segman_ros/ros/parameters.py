@@ -13,7 +13,7 @@ from typing import Any, Callable, Iterable, TypeVar
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
 from ..core.errors import InvalidOverrideError
-from ..core.options import leaf_fields
+from ..core.options import MAX_ITEMS, leaf_fields
 
 T = TypeVar("T")
 
@@ -69,7 +69,28 @@ def descriptor(field: dataclasses.Field, read_only: bool = False) -> ParameterDe
             d.type = ParameterType.PARAMETER_INTEGER_ARRAY
         else:
             d.type = ParameterType.PARAMETER_DOUBLE_ARRAY
+    d.additional_constraints = constraints(field)
     return d
+
+
+def constraints(field: dataclasses.Field) -> str:
+    """What ``options._parse`` checks beyond the descriptor's own ranges, in words: for a list,
+    its length and every element's range (a ROS descriptor has no ranges for arrays), unless
+    the option's own check says it all; the option's own check. Shown by ``ros2 param describe``
+    as "Additional constraints"."""
+    meta, default = field.metadata, field.default
+    parts = []
+    if isinstance(default, tuple) and not meta.get("constraints"):
+        kind = "strings" if default and isinstance(default[0], str) else (
+            "integers" if default and all(type(v) is int for v in default) else "numbers")
+        text = f"a list of 1 to {MAX_ITEMS} {kind}"
+        if meta["min"] is not None or meta["max"] is not None:
+            lo, hi = meta["min"], meta["max"]
+            text += f", each in [{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}]"
+        parts.append(text)
+    if meta.get("constraints"):
+        parts.append(meta["constraints"])
+    return "; ".join(parts)
 
 
 def ros_value(value: Any) -> Any:

@@ -11,10 +11,10 @@ import dataclasses
 import time
 from typing import Any, Callable, Optional
 
-from ..core.errors import InternalError, NoSceneError, PlanningError
+from ..core.errors import InternalError, NoSceneError, PlanningError, PlanningTimeout
 from ..core.options import NodeOptions, PlannerOptions
 from ..core.plan import Plan
-from ..core.request import PlanningJob, attribute, make_job
+from ..core.request import PlanningJob, attribute, make_job, resolve_seed
 from ..core.scene import Scene, load_builtin_scene
 from . import conversions
 
@@ -86,17 +86,25 @@ class Outcome:
     bug: bool = False      # the error is a bug of this layer (not a PlanningError raised on purpose)
 
 
-Runner = Callable[[PlanningJob], dict]  # a job -> the plan's dict (``Plan.to_dict()``); raises PlanningError
+# A job -> the plan's dict (``Plan.to_dict()``); raises PlanningError. The job's ``deadline``
+# (a time.monotonic() instant, None offline) is when the request's time is up.
+Runner = Callable[[PlanningJob], dict]
 
 
 def answer(request, response, parameters: PlannerOptions, node_opts: NodeOptions, scenes: MessageScenes,
-           run: Runner, stamp: Callable[[], Any] = lambda: None) -> Outcome:
+           run: Runner, stamp: Callable[[], Any] = lambda: None, arrival: Optional[float] = None) -> Outcome:
     """Fill ``response`` for ``request``: the job (``make_job``), its plan (``run``), the
-    response fields (``conversions.fill_response`` / ``fill_error``)."""
+    response fields (``conversions.fill_response`` / ``fill_error``).
+
+    ``arrival``: the ``time.monotonic()`` instant the request arrived (the node's callback
+    entry). The request's time limit runs from then: reading and validating it count, and the
+    job's ``deadline`` tells ``run`` when time is up. A failure before planning still returns
+    the seed that would have been used."""
     outcome = Outcome()
     stage = "request"
     try:
-        job = make_job(conversions.request_from_msg(request), parameters, scenes)
+        response.seed = early_seed(request, parameters)
+        job = make_job(conversions.request_from_msg(request), parameters, scenes, arrival=arrival)
         outcome.job = job
         response.seed = job.seed
         response.scene_age = job.scene_age
@@ -106,9 +114,23 @@ def answer(request, response, parameters: PlannerOptions, node_opts: NodeOptions
         outcome.plan = conversions.fill_response(response, plan_dict, job.scene, node_opts, stamp())
     except PlanningError as error:
         outcome.error = attribute(error, phase=stage)
+        job = outcome.job
+        if isinstance(error, PlanningTimeout) and stage == "planning" and job is not None \
+                and job.deadline is not None:
+            # The planner knew only the time left; say which limit that was.
+            error.message += f" (the request's time limit of {job.time_limit:g} s counts from its arrival)"
     except Exception as exc:  # a bug in this layer must not kill the node
         outcome.error = InternalError(f"{type(exc).__name__}: {exc}", phase=stage, origin="node")
         outcome.bug = True
     if outcome.error is not None:
         conversions.fill_error(response, outcome.error)
     return outcome
+
+
+def early_seed(request, parameters: PlannerOptions) -> int:
+    """The seed a request would plan with (its own when >= 0, else the seed parameter): what a
+    response carries even when the request fails before planning (BUSY, a bad override)."""
+    try:
+        return resolve_seed(int(request.seed), parameters)
+    except (TypeError, ValueError, OverflowError):
+        return int(parameters.seed)
