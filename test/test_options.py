@@ -83,3 +83,68 @@ def test_bad_overrides(key, value, words):
     with pytest.raises(InvalidOverrideError) as info:
         parse_option(key, value)
     assert words in str(info.value) and info.value.code == ErrorCode.INVALID_OVERRIDE
+
+
+# ----------------------------------------------------------------------------- strict values
+
+@pytest.mark.parametrize("text,value", [("true", True), ("False", False), ("YES", True), ("no", False),
+                                        ("On", True), ("off", False), ("1", True), ("0", False),
+                                        (" true ", True), (True, True), (0, False)])
+def test_booleans_take_the_yaml_spellings(text, value):
+    assert parse_option("reference_node_score", text) is value
+
+
+@pytest.mark.parametrize("text", ["banana", "", "2", "-1", "truthy", "nein", 2, 0.5, [True]])
+def test_anything_else_is_not_a_boolean(text):
+    # main read every unknown word as false: `reference_node_score: 'banana'` planned with eq. 2
+    with pytest.raises(InvalidOverrideError) as info:
+        parse_option("reference_node_score", text)
+    assert "reference_node_score" in info.value.message and info.value.code == ErrorCode.INVALID_OVERRIDE
+    with pytest.raises(InvalidOverrideError):
+        PlannerOptions().with_overrides({"reference_node_score": "banana"})
+
+
+@pytest.mark.parametrize("key,value", [("alpha", True), ("max_expansions", False), ("rrt_step_sizes", [True])])
+def test_a_boolean_is_not_a_number(key, value):
+    with pytest.raises(InvalidOverrideError):
+        parse_option(key, value)
+
+
+def test_list_and_text_lengths_are_bounded():
+    from segman_ros.core.options import MAX_ITEMS, MAX_TEXT_BYTES
+    assert parse_option("rrt_step_sizes", [0.1] * MAX_ITEMS) == (0.1,) * MAX_ITEMS
+    with pytest.raises(InvalidOverrideError) as info:
+        parse_option("rrt_step_sizes", "[" + ", ".join(["0.1"] * (MAX_ITEMS + 1)) + "]")
+    assert f"at most {MAX_ITEMS}" in info.value.message
+    with pytest.raises(InvalidOverrideError) as info:
+        parse_option("alpha", "0" * (MAX_TEXT_BYTES + 1))
+    assert f"at most {MAX_TEXT_BYTES}" in info.value.message and len(info.value.message) < 200
+
+
+def test_messages_quote_a_bad_value_short_and_on_one_line():
+    with pytest.raises(InvalidOverrideError) as info:
+        parse_option("alpha", "x\n" * 1000)
+    assert "\n" not in info.value.message and len(info.value.message) < 300
+    with pytest.raises(InvalidOverrideError) as info:
+        PlannerOptions().with_overrides({"a\nb" * 1000: "1"})
+    assert "\n" not in info.value.message.split("(known:")[0] and len(info.value.message.split("(known:")[0]) < 200
+
+
+@pytest.mark.parametrize("value", ["", "   ", "/", "//", "/./", "/..", "bags\n"])
+def test_bag_dir_is_never_empty_or_the_root(value):
+    with pytest.raises(InvalidOverrideError) as info:
+        NodeOptions().with_values({"bag_dir": value})
+    assert "bag_dir" in info.value.message
+
+
+def test_bag_dir_is_normalised():
+    assert NodeOptions().with_values({"bag_dir": "out//bags/../bags/"}).bag_dir == "out/bags"
+    assert NodeOptions().with_values({"bag_dir": "/tmp/x/"}).bag_dir == "/tmp/x"
+    assert NodeOptions().bag_dir == "bags"
+
+
+def test_joint_names_are_two():
+    assert NodeOptions().with_values({"joint_names": ["x", "y"]}).joint_names == ("x", "y")
+    for bad in (["x"], ["x", "y", "z"], ["x", " "], "xy"):
+        with pytest.raises(InvalidOverrideError):
+            NodeOptions().with_values({"joint_names": bad})

@@ -126,3 +126,89 @@ def test_a_job_runs_with_any_planner_object():
 
     assert _job(scene_name="corner", seed=2).run(planner=Recorder()) == "plan"
     assert calls == [("corner", 2, 60.0)]
+
+
+# ----------------------------------------------------------------------------- strict values, limits
+
+@pytest.mark.parametrize("limit,words", [(0.001, "below the minimum of 0.1 s"), (0.099, "below the minimum"),
+                                         (3600.5, "above the maximum of 3600 s"), (1e9, "above the maximum"),
+                                         (1e308, "above the maximum")])
+def test_a_time_limit_outside_the_parameter_range_is_refused_with_the_limit(limit, words):
+    # main raised 0.001 s silently to 0.05 s (in the worker) and planned 1e9 s
+    error = _error(scene_name="corner", time_limit=limit)
+    assert error.code == ErrorCode.INVALID_REQUEST and error.phase == "request" and words in error.message
+
+
+def test_time_limits_at_the_ends_of_the_range_are_kept():
+    from segman_ros.core.request import MAX_TIME_LIMIT, MIN_TIME_LIMIT
+    assert (MIN_TIME_LIMIT, MAX_TIME_LIMIT) == (0.1, 3600.0)
+    assert _job(scene_name="corner", time_limit=0.1).time_limit == 0.1
+    assert _job(scene_name="corner", time_limit=3600.0).time_limit == 3600.0
+    assert _job(scene_name="corner", time_limit=-5.0).time_limit == PlannerOptions().time_limit
+
+
+def test_a_garbage_boolean_override_is_invalid():
+    error = _error(scene_name="corner", overrides=(("reference_node_score", "banana"),))
+    assert error.code == ErrorCode.INVALID_OVERRIDE and error.phase == "request"
+    assert _job(scene_name="corner", overrides=(("reference_node_score", "off"),)).options.reference_node_score is False
+
+
+def test_overrides_once_each():
+    error = _error(scene_name="corner", overrides=(("alpha", "0.1"), ("alpha", "0.2")))
+    assert error.code == ErrorCode.INVALID_OVERRIDE and "twice" in error.message
+    error = _error(scene_name="corner", overrides=tuple((f"k{i}", "1") for i in range(1000)))
+    assert error.code == ErrorCode.INVALID_OVERRIDE and "at most" in error.message
+
+
+@pytest.mark.parametrize("fields,field", [
+    (dict(scene_name="x" * 100_000), "scene_name"),
+    (dict(scene_name="corner\nWARN fake log line"), "scene_name"),
+    (dict(scene_name="corner\x00"), "scene_name"),
+    (dict(scene_name="corner", goal_object="g" * 256), "goal_object_id"),
+    (dict(scene_name="corner", goal_object="obj\r"), "goal_object_id"),
+    (dict(scene_name="two_blocks", relocatable=("obj1", "r" * 300)), "relocatable_ids[1]"),
+    (dict(scene_name="two_blocks", relocatable=tuple(f"o{i}" for i in range(1000))), "relocatable_ids"),
+])
+def test_over_long_names_and_control_characters_are_invalid_scenes(fields, field):
+    # main: a 100 kB scene_name gave INTERNAL "File name too long" with the scene directory's path
+    error = _error(**fields)
+    assert error.code == ErrorCode.INVALID_SCENE and error.field == field and error.phase == "validation"
+    assert len(error.message) < 300 and "\n" not in error.message and "\r" not in error.message
+    assert "\x00" not in error.message
+
+
+def test_name_limit_is_255_bytes():
+    from segman_ros.core.scene import MAX_NAME_BYTES
+    assert MAX_NAME_BYTES == 255
+    assert _error(scene_name="c" * 255).code == ErrorCode.INVALID_SCENE  # no such scene, but a name
+    assert "no built-in scene" in _error(scene_name="c" * 255).message
+    assert "bytes" in _error(scene_name="\u00e9" * 128).message  # 256 bytes in UTF-8
+
+
+def test_errors_never_show_the_scene_directory():
+    from segman_ros.core.scene import builtin_scene_dir
+    root = str(builtin_scene_dir().parents[1])
+    for fields in (dict(scene_name="maze_medium"), dict(scene_name="x" * 5000), dict(scene_name="corner\x00"),
+                   dict(scene_name="..")):
+        assert root not in _error(**fields).message
+
+
+@pytest.mark.parametrize("yaw", [math.nan, math.inf, -math.inf, 1e300])
+def test_a_non_finite_goal_yaw_is_refused(yaw):
+    # main accepted NaN and inf (the multiple-of-90 check skipped non-finite values) and planned
+    error = _error(scene_name="corner", goal=GoalSpec(0.0, 0.0, yaw, 0.3, 0.3))
+    assert error.code == ErrorCode.INVALID_SCENE and error.field == "goal[0].pose.theta"
+
+
+def test_the_deadline_runs_from_the_arrival():
+    clock = [100.0]
+    job = make_job(PlanRequest(scene_name="corner", time_limit=2.0), PlannerOptions(), Scenes(),
+                   arrival=99.5, clock=lambda: clock[0])
+    assert job.deadline == 101.5 and job.time_limit == 2.0
+    assert make_job(PlanRequest(scene_name="corner"), PlannerOptions(), Scenes()).deadline is None  # offline
+    clock[0] = 101.49  # reading the request used up the time
+    with pytest.raises(errors.PlanningTimeout) as info:
+        make_job(PlanRequest(scene_name="corner", time_limit=2.0), PlannerOptions(), Scenes(),
+                 arrival=99.5, clock=lambda: clock[0])
+    assert info.value.phase == "validation" and info.value.origin == "deadline"
+    assert "time limit of 2 s" in info.value.message and info.value.phase in FAILED_PHASES

@@ -217,3 +217,117 @@ def test_file_on_disk(tmp_path):
     path.write_text(yaml.safe_dump(d))
     scene = sc.resolve_scene(str(path))
     assert scene.name == "mine" and scene.relocatable == ("o1",)
+
+
+# ----------------------------------------------------------------------------- limits and obstacles
+
+def test_an_obstacle_overlapping_a_wall_is_refused_by_name():
+    # main accepted it and planned; objects[1] is o1
+    err = _error(lambda d: d["objects"][1].update(x=0.05, y=-0.5), StartInCollisionError)
+    assert err.field == "objects[1]" and "'o1' overlaps wall 'w'" in err.reason
+    assert err.code == ErrorCode.START_IN_COLLISION
+
+
+def test_an_obstacle_outside_the_bounds_is_refused_by_name():
+    err = _error(lambda d: d["objects"][1].update(x=0.95), StartInCollisionError)
+    assert err.field == "objects[1]" and "bounds" in err.reason
+    err = _error(lambda d: d["objects"][1].update(x=0.5, y=0.7, yaw_deg=45.0, size=[0.5, 0.5]),
+                 StartInCollisionError)  # the corner of a turned box leaves the bounds
+    assert err.field == "objects[1]"
+
+
+def test_the_agent_overlapping_an_obstacle_is_refused():
+    err = _error(lambda d: d["objects"][1].update(x=-0.5, y=0.1), StartInCollisionError)
+    assert err.field == "agent" and "'o1'" in err.reason
+
+
+def test_touching_is_not_overlapping():
+    d = base()
+    d["objects"][1].update(x=0.0, y=-0.3)  # o1's bottom face on the wall's top face (y = -0.4 + 0.2)
+    d["objects"][1]["y"] = -0.4 + 0.2 + 0.1
+    sc.scene_from_dict(d)
+    d["objects"][1].update(x=0.8, y=0.0)    # flush with the bounds' right side
+    d["objects"][1]["x"] = 1.0 - 0.1
+    sc.scene_from_dict(d)
+
+
+def test_walls_may_reach_beyond_the_bounds():
+    d = base()
+    d["walls"].append({"id": "outer", "x": 0.0, "y": 1.05, "size": [3.0, 0.2]})
+    assert len(sc.scene_from_dict(d).walls) == 2
+
+
+def test_obstacle_checks_agree_with_the_pairwise_geometry():
+    import numpy as np
+
+    from segman_ros.core import geometry
+    rng = np.random.default_rng(1)
+    for _ in range(500):
+        a = (rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-4, 4), rng.uniform(0.01, 1), rng.uniform(0.01, 1))
+        b = (rng.uniform(-1, 1), rng.uniform(-1, 1), float(rng.choice([0.0, rng.uniform(-4, 4)])),
+             rng.uniform(0.01, 1), rng.uniform(0.01, 1))
+        assert (sc._first_overlap([a], [b]) is not None) == geometry.boxes_overlap(a, b)
+
+
+def test_bounds_up_to_1000_m_per_side():
+    d = base()
+    d["bounds"] = {"x_min": -100.0, "x_max": 100.0, "y_min": -100.0, "y_max": 100.0}  # a +-100 m hall
+    sc.scene_from_dict(d)
+    d["bounds"] = {"x_min": -500.0, "x_max": 500.0, "y_min": -1.0, "y_max": 1.0}
+    sc.scene_from_dict(d)
+    d["bounds"]["x_max"] = 500.5
+    err = _error(lambda x: x.update(bounds=d["bounds"]))
+    assert err.field == "bounds" and "at most 1000 m per side" in err.reason and "1000.5" in err.reason
+    err = _error(lambda x: x.update(bounds={"x_min": -1.0, "x_max": 1.0, "y_min": -1e5, "y_max": 1.0}))
+    assert err.field == "bounds" and " y" in err.reason
+
+
+def test_yaw_is_limited_in_the_unit_it_was_given_in():
+    d = base()
+    d["walls"][0]["yaw_deg"] = sc.MAX_YAW_DEG
+    sc.scene_from_dict(d)
+    err = _error(lambda x: x["walls"][0].__setitem__("yaw_deg", 20_000.0))
+    assert err.field == "walls[0].yaw_deg" and "3600 degrees" in err.reason and "20000" in err.reason
+
+
+@pytest.mark.parametrize("mutate,field", [
+    (lambda d: d["objects"][1].__setitem__("id", "o" * 256), "objects[1].id"),
+    (lambda d: d["objects"][1].__setitem__("id", "o\n1"), "objects[1].id"),
+    (lambda d: d.__setitem__("name", "n" * 300), "name"),
+    (lambda d: d.__setitem__("name", "tiny\x1b[31m"), "name"),
+    (lambda d: d.__setitem__("title", "t" * 300), "title"),
+    (lambda d: d.__setitem__("goal_object", "g" * 300), "goal_object"),
+    (lambda d: d.__setitem__("relocatable", ["r\t"]), "relocatable[0]"),
+])
+def test_long_names_and_control_characters(mutate, field):
+    err = _error(mutate)
+    assert err.field == field and err.code == ErrorCode.INVALID_SCENE
+    assert "\n" not in err.message and "\x1b" not in err.message and len(err.message) < 200
+
+
+@pytest.mark.parametrize("mutate,field,words", [
+    (lambda d: d.__setitem__("walls", [{"id": f"w{i}"} for i in range(sc.MAX_WALLS + 1)]), "walls", "at most 1000"),
+    (lambda d: d["objects"].extend([{}] * sc.MAX_OBJECTS), "objects", "at most 200"),
+    (lambda d: d["objects"][1].update(parts=[{"size": [0.01, 0.01]}] * 17), "objects[1].parts", "at most 16"),
+    (lambda d: d.__setitem__("walls", [{"parts": [{}] * 16}] * 126), "walls", "at most 2000"),
+])
+def test_size_limits_are_checked_before_any_body_is_read(mutate, field, words):
+    err = _error(mutate)
+    assert err.field == field and words in err.reason
+
+
+def test_a_scene_at_the_size_limits_validates_quickly():
+    import time
+    d = base()
+    d["bounds"] = {"x_min": -100.0, "x_max": 100.0, "y_min": -100.0, "y_max": 100.0}
+    d["walls"] = [{"id": f"w{i}", "x": -90.0 + 0.18 * i, "y": -50.0, "yaw_deg": 10.0, "size": [0.1, 0.1]}
+                  for i in range(sc.MAX_WALLS)]
+    d["objects"] = [d["objects"][0]] + [
+        {"id": f"o{i}", "x": -90.0 + 0.18 * i, "y": -49.8, "yaw_deg": 5.0,
+         "parts": [{"x": 0.0, "y": 0.01 * k, "size": [0.05, 0.005]} for k in range(5)]}
+        for i in range(sc.MAX_OBJECTS - 1)]
+    assert sum(1 for w in d["walls"]) + 5 * (sc.MAX_OBJECTS - 1) + 1 <= sc.MAX_BOXES
+    started = time.monotonic()
+    scene = sc.scene_from_dict(d)
+    assert len(scene.walls) == sc.MAX_WALLS and len(scene.objects) == sc.MAX_OBJECTS
+    assert time.monotonic() - started < 2.0  # about 0.1 s; pair by pair it took minutes

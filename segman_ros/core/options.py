@@ -96,7 +96,7 @@ class _OptionsMixin:
         nested: dict[str, Any] = {}
         for key, raw in values.items():
             if key not in fields:
-                raise InvalidOverrideError(f"unknown option '{key}' (known: {', '.join(sorted(fields))})")
+                raise InvalidOverrideError(f"unknown option '{shown(key)}' (known: {', '.join(sorted(fields))})")
             parts = key.split(".")
             node = nested
             for part in parts[:-1]:
@@ -275,7 +275,7 @@ class PlannerOptions(_OptionsMixin):
         for key in overrides:
             if key not in FIELDS:
                 raise InvalidOverrideError(
-                    f"unknown planner option '{key}' (known: {', '.join(sorted(FIELDS))})")
+                    f"unknown planner option '{shown(key)}' (known: {', '.join(sorted(FIELDS))})")
         return self.with_values(dict(overrides))
 
 
@@ -286,7 +286,7 @@ FIELDS = leaf_fields(PlannerOptions)
 def parse_option(key: str, value: Any) -> Any:
     """Convert and range-check one option value given as text or a native value."""
     if key not in FIELDS:
-        raise InvalidOverrideError(f"unknown planner option '{key}' (known: {', '.join(sorted(FIELDS))})")
+        raise InvalidOverrideError(f"unknown planner option '{shown(key)}' (known: {', '.join(sorted(FIELDS))})")
     return _parse(key, FIELDS[key], value)
 
 
@@ -324,7 +324,7 @@ def _parse(key: str, field: dataclasses.Field, value: Any) -> Any:
             numbers = (parsed,)
     except (TypeError, ValueError) as exc:
         raise InvalidOverrideError(f"option '{shown(key)}': cannot read {shown(repr(value))} as "
-                                   f"{type(default).__name__} ({exc})") from None
+                                   f"{type(default).__name__} ({shown(exc)})") from None
     lo, hi = field.metadata["min"], field.metadata["max"]
     for n in numbers:
         if not math.isfinite(n):
