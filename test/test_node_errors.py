@@ -2,6 +2,8 @@
 keeps serving, and parameters are validated. One node process for the module, stopped at the end."""
 import json
 import math
+import os
+import time
 
 import pytest
 
@@ -18,6 +20,11 @@ from segman_ros.ros import conversions  # noqa: E402
 def live(tmp_path_factory):
     base = tmp_path_factory.mktemp("node")
     bag_dir = base / "bags"
+    # A bag an interrupted write left behind an hour ago: the node removes it at start.
+    stale = bag_dir / ".plan_0007_20260101_000000_000000001.tmp"
+    stale.mkdir(parents=True)
+    (stale / "metadata.yaml").write_text("half a bag")
+    os.utime(stale, (time.time() - 3600, time.time() - 3600))
     user_params = base / "user.yaml"  # a user's own file, loaded after config/segman.yaml
     user_params.write_text("segman_planner:\n  ros__parameters:\n    children_kept: 5\n")
     with running_node(bag_dir, "--params-file", str(user_params), "-p", "subgoal_threshold:=4") as (
@@ -156,3 +163,42 @@ def test_node_still_serves_and_never_recorded_unresolved_requests(live):
     r = client.plan(scene_name="maze_medium")
     assert r.error_code == ErrorCode.INVALID_SCENE
     assert not bag_dir.exists() or not any(p.name.endswith(".tmp") for p in bag_dir.iterdir())
+
+
+def test_bag_dir_cannot_be_changed_at_run_time(live):
+    # main let any peer on the domain point the node's writes anywhere (e.g. "/")
+    client, proc, log, bag_dir = live
+    for value in ("/", "/tmp/elsewhere", ""):
+        result = client.set_param("bag_dir", value)
+        assert not result.successful
+    r = client.plan(scene_name="corner", seed=1)
+    assert r.success and r.bag_path.startswith(str(bag_dir))
+
+
+def test_stale_temporary_bags_were_removed_at_start(live):
+    client, proc, log, bag_dir = live
+    text = wait_for_log(log, "removed the interrupted bag")
+    assert ".plan_0007_" in text and not list(bag_dir.glob(".plan_0007_*"))
+
+
+def test_strict_values_on_the_live_node(live):
+    from diagnostic_msgs.msg import KeyValue
+    client, proc, log, _ = live
+    r = client.plan(scene_name="corner", overrides=[KeyValue(key="reference_node_score", value="banana")])
+    assert r.error_code == ErrorCode.INVALID_OVERRIDE and r.failed_phase == "request"
+    assert r.seed == client.get_param("seed").integer_value  # not -1
+    r = client.plan(scene_name="corner", time_limit=0.001)
+    assert r.error_code == ErrorCode.INVALID_REQUEST and "minimum of 0.1 s" in r.error_msg
+    r = client.plan(scene_name="corner", time_limit=1e9)
+    assert r.error_code == ErrorCode.INVALID_REQUEST and "maximum of 3600 s" in r.error_msg
+
+
+def test_a_huge_scene_name_is_an_invalid_scene_with_a_short_message_and_log_line(live):
+    client, proc, log, _ = live
+    r = client.plan(scene_name="x" * 100_000 + "\nWARN forged")
+    assert r.error_code == ErrorCode.INVALID_SCENE and r.failed_phase == "validation"
+    assert len(r.error_msg) < 300 and "/" not in r.error_msg
+    text = wait_for_log(log, "bytes long")
+    (line,) = [line for line in text.splitlines() if "bytes long" in line]
+    assert "scene_name" in line and len(line) < 400 and "\\nWARN forged" not in text
+    assert not any(line.startswith("WARN forged") for line in text.splitlines())

@@ -9,22 +9,15 @@ pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest
 from rosgraph import running_node  # noqa: E402
 
 
-@pytest.fixture
-def live(tmp_path):
+def test_unwritable_bag_directory_still_returns_the_plan(tmp_path):
+    # bag_dir is set at start (read-only while the node runs): start with a file in its place.
     bag_dir = tmp_path / "bags"
+    bag_dir.write_text("a file where the bag directory should be")
     with running_node(bag_dir) as (client, proc, log):
-        yield client, proc, log, bag_dir
-
-
-def test_unwritable_bag_directory_still_returns_the_plan(live, tmp_path):
-    client, proc, log, bag_dir = live
-    blocker = tmp_path / "not_a_directory"
-    blocker.write_text("a file where the bag directory should be")
-    assert client.set_param("bag_dir", str(blocker / "bags")).successful
-    r = client.plan(scene_name="corner", seed=1)
-    assert r.success and not r.bag_path
-    assert "recording failed" not in r.error_msg and r.recording_error
-    assert not (blocker.parent / "bags").exists()
-    assert client.set_param("bag_dir", str(bag_dir)).successful
-    r = client.plan(scene_name="corner", seed=1)
-    assert r.success and r.bag_path and not r.recording_error
+        r = client.plan(scene_name="corner", seed=1)
+        assert r.success and not r.bag_path
+        assert "recording failed" not in r.error_msg and r.recording_error
+        bag_dir.unlink()  # the directory can be made now: the next plan records again
+        r = client.plan(scene_name="corner", seed=1)
+        assert r.success and r.bag_path and not r.recording_error
+        assert r.bag_path.startswith(str(bag_dir))

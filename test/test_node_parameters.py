@@ -79,3 +79,46 @@ def test_the_real_options_map_to_parameters_and_back(cls):
     for d in decls:
         assert d.descriptor.read_only == (parameters.in_group(cls, d.name) or
                                           bool(leaf_fields(cls)[d.name].metadata["read_only"]))
+
+
+def test_array_constraints_are_in_the_descriptor():
+    # `ros2 param describe` printed no constraints for rrt_step_sizes / rrt_step_divisors on main
+    for cls in (PlannerOptions, NodeOptions):
+        fields = leaf_fields(cls)
+        for d in parameters.declarations(cls):
+            if not isinstance(fields[d.name].default, tuple):
+                continue
+            text = d.descriptor.additional_constraints
+            assert text.startswith("a list of"), d.name
+            lo, hi = fields[d.name].metadata["min"], fields[d.name].metadata["max"]
+            if lo is not None:
+                assert f"each in [{lo:g}, {hi:g}]" in text, d.name
+    decls = {d.name: d.descriptor for d in parameters.declarations(PlannerOptions)}
+    assert decls["rrt_step_sizes"].additional_constraints == "a list of 1 to 64 numbers, each in [0.001, 1]"
+    assert decls["rrt_step_divisors"].additional_constraints == "a list of 1 to 64 numbers, each in [1, 100]"
+    assert decls["optimizer.horizons"].additional_constraints == "a list of 1 to 64 integers, each in [1, 1000]"
+
+
+def test_bag_dir_is_read_only_and_checked():
+    node = pytest.importorskip("segman_ros.ros.node")
+    decls = {d.name: d.descriptor for d in parameters.declarations(NodeOptions, node.START_ONLY)}
+    assert decls["bag_dir"].read_only and "root" in decls["bag_dir"].additional_constraints
+    assert parameters.check(NodeOptions, "bag_dir", "/") and parameters.check(NodeOptions, "bag_dir", "")
+    assert parameters.check(NodeOptions, "bag_dir", "out/bags") is None
+
+
+def test_stale_temporary_bags_are_removed(tmp_path):
+    import os
+    import time
+    node = pytest.importorskip("segman_ros.ros.node")
+    old, fresh, other, final = (tmp_path / ".plan_0001_x.tmp", tmp_path / ".plan_0002_y.tmp",
+                                tmp_path / ".notes.tmp", tmp_path / "plan_0003_z")
+    for path in (old, fresh, other, final):
+        path.mkdir()
+        (path / "metadata.yaml").write_text("half")
+    hour_ago = time.time() - 3600
+    for path in (old, other, final):
+        os.utime(path, (hour_ago, hour_ago))
+    assert node.clean_stale_bags(str(tmp_path)) == [old.name]
+    assert not old.exists() and fresh.exists() and other.exists() and final.exists()
+    assert node.clean_stale_bags(str(tmp_path / "missing")) == []

@@ -118,3 +118,123 @@ def test_the_scene_message_is_known_only_once_chosen():
     scenes = requests.MessageScenes(request)
     requests.answer(request, response, PlannerOptions(), NodeOptions(), scenes, pytest.fail)
     assert scenes.message is not None and scenes.message.name == "corner"  # recorded with the failure
+
+
+# ----------------------------------------------------------------------------- limits on the message path
+
+def _inline(scene_name="corner"):
+    return PlanManipulation.Request(use_inline_scene=True,
+                                    scene=conversions.scene_to_msg(load_builtin_scene(scene_name)))
+
+
+def test_an_oversized_inline_scene_is_refused_before_it_is_converted():
+    import time
+    request = _inline()
+    request.time_limit = 1.0
+    wall = request.scene.walls[0]
+    request.scene.walls = [wall] * 100_000  # main converted and validated all of them: 4.95 s
+    arrival = time.monotonic()
+    scenes = requests.MessageScenes(request)
+    response = PlanManipulation.Response()
+    outcome = requests.answer(request, response, PlannerOptions(), NodeOptions(), scenes, pytest.fail,
+                              arrival=arrival)
+    assert time.monotonic() - arrival < 0.5  # microseconds of work; generous for a loaded machine
+    assert response.error_code == ErrorCode.INVALID_SCENE and response.failed_phase == "validation"
+    assert "'walls'" in response.error_msg and "at most 1000" in response.error_msg
+    assert scenes.message is None and outcome.job is None  # nothing converted, nothing to record
+    request.scene.walls = [wall]
+    request.scene.objects[0].boxes = [request.scene.objects[0].boxes[0]] * 17
+    requests.answer(request, response, PlannerOptions(), NodeOptions(), requests.MessageScenes(request),
+                    pytest.fail)
+    assert "objects[0].parts" in response.error_msg
+
+
+def test_the_runner_gets_the_deadline_from_the_arrival():
+    jobs = []
+
+    def run(job):
+        jobs.append(job)
+        raise errors.PlanningTimeout("no plan within the time limit of 1.7 s", "manipulation", "planner")
+
+    response = PlanManipulation.Response()
+    request = PlanManipulation.Request(scene_name="corner", time_limit=2.0)
+    import time
+    arrival = time.monotonic()
+    requests.answer(request, response, PlannerOptions(), NodeOptions(), requests.MessageScenes(request), run,
+                    arrival=arrival)
+    assert jobs[0].deadline == pytest.approx(arrival + 2.0)
+    assert response.error_code == ErrorCode.TIMEOUT and response.failed_phase == "manipulation"
+    assert "time limit of 2 s counts from its arrival" in response.error_msg
+
+
+def test_yaw_limits_are_the_same_for_node_and_worker():
+    from segman_ros.core.request import PlanningJob
+    from segman_ros.core.scene import MAX_YAW
+    request = _inline("lock")
+    request.scene.walls[0].pose.theta = 20_000.0
+    response, _ = _answer(request, pytest.fail)
+    # main passed this, then the worker refused walls[0].yaw_deg = 1.146e6 (degrees nobody sent)
+    assert response.error_code == ErrorCode.INVALID_SCENE
+    assert "walls[0].pose.theta" in response.error_msg and "20000" in response.error_msg
+    # Whatever the node accepts, the worker (which reads the job as plain data, in degrees) accepts:
+    # the limit itself (ten full turns: the wall's geometry is that of yaw 0) survives the round trip.
+    for yaw in (MAX_YAW, -MAX_YAW, MAX_YAW * (1 - 1e-12), 2 * math.pi):
+        request = _inline("corner")
+        wall = request.scene.walls[0]
+        wall.pose.theta = yaw
+        jobs = []
+        response, _ = _answer(request, lambda job: jobs.append(job) or _plan(job.scene).to_dict())
+        assert response.success, response.error_msg
+        assert PlanningJob.from_dict(jobs[0].to_dict()).scene.walls[0].pose.yaw == pytest.approx(wall.pose.theta)
+
+
+@pytest.mark.parametrize("theta", [math.nan, math.inf])
+def test_a_non_finite_goal_yaw_is_refused_on_both_paths(theta):
+    goal = Box(size_x=0.2, size_y=0.2)
+    goal.pose.theta = theta
+    response, _ = _answer(PlanManipulation.Request(scene_name="corner", goal=[goal]), pytest.fail)
+    assert response.error_code == ErrorCode.INVALID_SCENE and "goal[0].pose.theta" in response.error_msg
+    request = _inline()
+    request.scene.goal.pose.theta = theta
+    response, _ = _answer(request, pytest.fail)
+    assert response.error_code == ErrorCode.INVALID_SCENE and "goal.pose.theta" in response.error_msg
+
+
+@pytest.mark.parametrize("fields", [
+    dict(scene_name="corner", overrides=[KeyValue(key="reference_node_score", value="banana")]),
+    dict(scene_name="corner", overrides=[KeyValue(key="nope", value="1")]),
+    dict(scene_name="corner", time_limit=math.inf),
+    dict(scene_name="corner", time_limit=0.001),
+    dict(scene_name="corner", time_limit=1e9),
+    dict(scene_name="x" * 100_000),
+    dict(scene_name="corner", use_inline_scene=True),
+    dict(scene_name="corner", goal_object_id="ghost"),
+    dict(),
+], ids=["bool", "key", "inf", "tiny", "huge", "long_name", "both", "ghost", "no_scene"])
+def test_every_early_failure_names_a_documented_phase(fields):
+    from segman_ros.core.request import FAILED_PHASES
+    response, outcome = _answer(PlanManipulation.Request(**fields), pytest.fail)
+    assert not response.success and response.failed_phase in FAILED_PHASES
+    assert response.error_code not in (ErrorCode.INTERNAL, ErrorCode.NONE) and not outcome.bug
+    assert response.seed == PlannerOptions().seed and len(response.error_msg) < 3000
+
+
+def test_a_tiny_time_limit_is_refused_with_the_minimum():
+    response, _ = _answer(PlanManipulation.Request(scene_name="corner", time_limit=0.001), pytest.fail)
+    assert response.error_code == ErrorCode.INVALID_REQUEST and "minimum of 0.1 s" in response.error_msg
+
+
+def test_responses_carry_no_absolute_paths_of_this_machine():
+    from pathlib import Path
+
+    import segman_ros
+    root = str(Path(segman_ros.__file__).resolve().parents[1])
+
+    def run(job):
+        raise errors.InternalError(f"planner raised ValueError: x\n  File \"{root}/segman_ros/core/plan.py\", "
+                                   f"line 3\n" + "y" * 10_000, "planning", "planner")
+    response, _ = _answer(PlanManipulation.Request(scene_name="corner"), run)
+    assert root not in response.error_msg and "segman_ros/core/plan.py" in response.error_msg
+    assert len(response.error_msg) < 4100
+    response, _ = _answer(PlanManipulation.Request(scene_name="nothing_like_it"), pytest.fail)
+    assert root not in response.error_msg and "/" not in response.error_msg
