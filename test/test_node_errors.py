@@ -202,3 +202,14 @@ def test_a_huge_scene_name_is_an_invalid_scene_with_a_short_message_and_log_line
     (line,) = [line for line in text.splitlines() if "bytes long" in line]
     assert "scene_name" in line and len(line) < 400 and "\\nWARN forged" not in text
     assert not any(line.startswith("WARN forged") for line in text.splitlines())
+
+
+def test_an_oversized_inline_scene_is_answered_within_its_time_limit(live):
+    # main converted and validated every wall first: 100,000 walls with a 1 s limit took 4.95 s.
+    # planning_time runs from the request's arrival at the node (rclpy has deserialized it by then).
+    client = live[0]
+    msg = conversions.scene_to_msg(load_builtin_scene("corner"))
+    msg.walls = [msg.walls[0]] * 20_000
+    r = client.plan(use_inline_scene=True, scene=msg, time_limit=1.0)
+    assert r.error_code == ErrorCode.INVALID_SCENE and "at most 1000" in r.error_msg
+    assert r.planning_time < 0.5

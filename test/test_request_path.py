@@ -205,10 +205,13 @@ def test_the_deadline_runs_from_the_arrival():
     job = make_job(PlanRequest(scene_name="corner", time_limit=2.0), PlannerOptions(), Scenes(),
                    arrival=99.5, clock=lambda: clock[0])
     assert job.deadline == 101.5 and job.time_limit == 2.0
-    assert make_job(PlanRequest(scene_name="corner"), PlannerOptions(), Scenes()).deadline is None  # offline
-    clock[0] = 101.49  # reading the request used up the time
+    # planning ends early enough to answer and record (corner: 5 boxes)
+    assert job.planning_deadline == pytest.approx(101.5 - 0.03 - 5 * 0.0003)
+    offline = make_job(PlanRequest(scene_name="corner"), PlannerOptions(), Scenes())
+    assert offline.deadline is None and offline.planning_deadline is None and offline.reserve == 0.0
+    clock[0] = 101.44  # reading the request used up the time
     with pytest.raises(errors.PlanningTimeout) as info:
         make_job(PlanRequest(scene_name="corner", time_limit=2.0), PlannerOptions(), Scenes(),
                  arrival=99.5, clock=lambda: clock[0])
     assert info.value.phase == "validation" and info.value.origin == "deadline"
-    assert "time limit of 2 s" in info.value.message and info.value.phase in FAILED_PHASES
+    assert "time limit of 2 s leaves no time" in info.value.message and info.value.phase in FAILED_PHASES

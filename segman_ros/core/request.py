@@ -138,6 +138,12 @@ class PlanningJob:
     # (None offline). Reading, validating, planning and recording all count; it stays in this
     # process (the worker gets what is left as its time limit).
     deadline: Optional[float] = dataclasses.field(default=None, compare=False)
+    reserve: float = dataclasses.field(default=0.0, compare=False)  # s kept for answering and recording
+
+    @property
+    def planning_deadline(self) -> Optional[float]:
+        """When planning must end so that the response and the bag are done by ``deadline``."""
+        return None if self.deadline is None else self.deadline - self.reserve
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (it crosses into the worker process)."""
@@ -163,6 +169,16 @@ class PlanningJob:
 # Less than this left of a request's time when planning would start: TIMEOUT at once, with the
 # request's own limit in the message (a planner call this short cannot plan anything).
 MIN_PLANNING_TIME = 0.05  # s
+# Time kept back from planning for what follows it (the response, markers, the bag), measured on
+# the project's 2-core machine: about 0.3 ms per box of the scene (0.45 s at MAX_BOXES) plus a base.
+ANSWER_RESERVE = 0.03        # s
+ANSWER_RESERVE_PER_BOX = 0.0003  # s
+
+
+def answer_reserve(scene: Scene) -> float:
+    """Seconds kept from planning for answering and recording a plan of ``scene``."""
+    boxes = sum(len(b.boxes) for b in scene.walls) + sum(len(b.boxes) for b in scene.objects)
+    return ANSWER_RESERVE + ANSWER_RESERVE_PER_BOX * boxes
 
 
 def make_job(request: PlanRequest, parameters: PlannerOptions, scenes: SceneSource,
@@ -185,15 +201,16 @@ def make_job(request: PlanRequest, parameters: PlannerOptions, scenes: SceneSour
         limit = resolve_time_limit(request.time_limit, options)
         job = PlanningJob(scene=scene, options=options, seed=resolve_seed(request.seed, options),
                           time_limit=limit, scene_source=source, scene_age=age,
-                          deadline=None if arrival is None else arrival + limit)
+                          deadline=None if arrival is None else arrival + limit,
+                          reserve=0.0 if arrival is None else answer_reserve(scene))
     except PlanningError as error:
         raise attribute(error, phase="request", origin="request")
-    if job.deadline is not None:
+    if job.planning_deadline is not None:
         now = clock()
-        if job.deadline - now < MIN_PLANNING_TIME:
-            raise PlanningTimeout(f"time limit of {limit:g} s reached before planning started (reading "
-                                  f"and validating the request took {now - arrival:.3f} s)",
-                                  phase="validation", origin="deadline")
+        if job.planning_deadline - now < MIN_PLANNING_TIME:
+            raise PlanningTimeout(f"time limit of {limit:g} s leaves no time to plan (reading and validating "
+                                  f"the request took {now - arrival:.3f} s; answering and recording this "
+                                  f"scene needs about {job.reserve:.2f} s)", phase="validation", origin="deadline")
     return job
 
 

@@ -193,7 +193,7 @@ class PlannerNode(Node):
 
                 def run(job) -> dict:
                     self._current_request = request_id
-                    return self._worker.plan(job.to_dict(), job.deadline,
+                    return self._worker.plan(job.to_dict(), job.planning_deadline,
                                              on_progress=feedback, is_canceled=canceled)
 
                 outcome = requests.answer(request, response, params, node_opts, scenes, run, now, arrival=started)

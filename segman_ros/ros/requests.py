@@ -87,7 +87,8 @@ class Outcome:
 
 
 # A job -> the plan's dict (``Plan.to_dict()``); raises PlanningError. The job's ``deadline``
-# (a time.monotonic() instant, None offline) is when the request's time is up.
+# (a time.monotonic() instant, None offline) is when the request's time is up, its
+# ``planning_deadline`` when planning must end to leave time for the response and the bag.
 Runner = Callable[[PlanningJob], dict]
 
 
