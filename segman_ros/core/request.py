@@ -170,7 +170,7 @@ class PlanningJob:
 # request's own limit in the message (a planner call this short cannot plan anything).
 MIN_PLANNING_TIME = 0.05  # s
 # Time kept back from planning for what follows it (the response, markers, the bag), measured on
-# the project's 2-core machine: about 0.3 ms per box of the scene (0.45 s at MAX_BOXES) plus a base.
+# the project's 2-core machine: about 0.3 ms per box of the scene (0.6 s at MAX_BOXES) plus a base.
 ANSWER_RESERVE = 0.03        # s
 ANSWER_RESERVE_PER_BOX = 0.0003  # s
 
