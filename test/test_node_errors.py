@@ -166,11 +166,11 @@ def test_node_still_serves_and_never_recorded_unresolved_requests(live):
 
 
 def test_bag_dir_cannot_be_changed_at_run_time(live):
-    # main let any peer on the domain point the node's writes anywhere (e.g. "/")
+    # main let any peer on the domain point the node's writes anywhere (even "/"; "/" and "" are
+    # refused at start too: test_options.py). Only a harmless directory here, in case it regresses.
     client, proc, log, bag_dir = live
-    for value in ("/", "/tmp/elsewhere", ""):
-        result = client.set_param("bag_dir", value)
-        assert not result.successful
+    result = client.set_param("bag_dir", str(bag_dir.parent / "elsewhere"))
+    assert not result.successful and client.get_param("bag_dir").string_value == str(bag_dir)
     r = client.plan(scene_name="corner", seed=1)
     assert r.success and r.bag_path.startswith(str(bag_dir))
 
