@@ -2,17 +2,16 @@
 ROS graph). Reads the bag with ``segman_ros.ros.bag.read_bag`` and turns the recorded scene,
 request and response into a core plan with ``segman_ros.ros.conversions``.
 
-Messages are found by type, not by topic, so both bag layouts read: the request and response
-recorded as ``segman_msgs/srv/PlanManipulation_Request``/``_Response`` messages, or as service
-events (``segman_msgs/srv/PlanManipulation_Event``, the way ``ros2 bag record --services``
-writes them), or an action goal and result (``segman_msgs/action/PlanManipulation_Goal``/``_Result``).
+Messages are found by type, not by topic (``ros.bag.plan_messages``), so every bag layout reads:
+service events (``segman_msgs/srv/PlanManipulation_Event``, the way ``ros2 bag record --services``
+writes them), the request and response as messages of their own (the layout before), or an
+action goal and result.
 """
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Optional
 
-SCENE_TYPE = "segman_msgs/msg/Scene"
 DEFAULT_FOLDER = Path("out") / "replay"
 
 
@@ -20,33 +19,12 @@ class NothingToAnimate(ValueError):
     """The bag holds no successful plan (no scene, no response, or a failed request)."""
 
 
-def _deserialize(data: bytes, cls):
-    from rclpy.serialization import deserialize_message
-    return deserialize_message(data, cls)
-
-
 def recorded_plan(bag_path) -> tuple:
     """(scene, plan) of the last successful plan a bag recorded; raises ``NothingToAnimate``."""
-    from segman_msgs.srv import PlanManipulation
-
     from ..ros import bag, conversions
 
     messages, _ = bag.read_bag(bag_path)
-    scene_msg = request = response = None
-    for m in messages:
-        kind = m.type_name
-        if kind == SCENE_TYPE:
-            scene_msg = m.to_ros()
-        elif kind in ("segman_msgs/srv/PlanManipulation_Request", "segman_msgs/action/PlanManipulation_Goal"):
-            request = m.to_ros()
-        elif kind in ("segman_msgs/srv/PlanManipulation_Response", "segman_msgs/action/PlanManipulation_Result"):
-            response = m.to_ros()
-        elif kind == "segman_msgs/srv/PlanManipulation_Event":
-            event = _deserialize(m.data, PlanManipulation.Event)
-            if len(event.request):
-                request = event.request[0]
-            if len(event.response):
-                response = event.response[0]
+    scene_msg, request, response = bag.plan_messages(messages)
     name = Path(bag_path).name
     if scene_msg is None or response is None:
         raise NothingToAnimate(f"{name}: no recorded scene and plan response to animate")

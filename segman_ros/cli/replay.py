@@ -1,17 +1,36 @@
-"""segman replay: re-plan a recorded bag offline and compare, or republish it into a live graph."""
+"""segman replay: re-plan a recorded bag offline and compare, or republish it into a live graph.
+
+Nothing in a bag is trusted: ``ros.bag.read_bag`` checks the files and CRCs, the recorded
+parameters are validated as the node validates them (``PlannerOptions.from_dict``,
+``NodeOptions.from_dict``) and the recorded request takes the node's request path. A bag that
+fails any of this is reported as one line with exit code ``CORRUPT``."""
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 
 HELP = "Re-plan a recorded bag with its seed and parameters and compare with the recorded result."
 
+MATCH, MISMATCH, USAGE, CORRUPT, INTERNAL = 0, 1, 2, 3, 4
+EXIT_CODES = f"""exit codes:
+  {MATCH}  match (or --publish / --animate done)
+  {MISMATCH}  mismatch: the replayed result differs from the recorded one (a diff is printed);
+     with --animate: the bag holds no successful plan to draw
+  {USAGE}  usage error (bad arguments)
+  {CORRUPT}  corrupt or malformed bag: missing path, not a folder, bad metadata.yaml, a file
+     outside the bag folder, truncated or corrupt mcap (CRC), invalid recorded parameters
+     or seed; one line on stderr says what
+  {INTERNAL}  internal error of segman replay itself (one line on stderr)"""
+
 TRAJECTORY_TOLERANCE = 1e-6  # m; same seed and parameters give the same plan, up to float noise
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EXIT_CODES
     parser.add_argument("bag", help="bag folder written by the node")
     parser.add_argument("--publish", action="store_true",
                         help="republish the recorded messages with their recorded timing instead")
@@ -21,11 +40,50 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "default out/replay/<bag name>.gif)")
 
 
-def _find(messages, suffix: str):
-    for m in messages:
-        if m.topic.endswith(suffix):
-            return m
-    return None
+class CorruptBag(ValueError):
+    """A bag that cannot be replayed as recorded (``ros.bag.BagError`` and invalid recorded values)."""
+
+
+def _json_mapping(custom: dict, key: str, name: str) -> dict:
+    if key not in custom:
+        raise CorruptBag(f"{name}: custom_data has no '{key}'")
+    try:
+        value = json.loads(custom[key])
+    except ValueError as exc:
+        raise CorruptBag(f"{name}: custom_data '{key}' is not JSON ({exc})") from None
+    if not isinstance(value, dict):
+        raise CorruptBag(f"{name}: custom_data '{key}' is not a JSON object")
+    return value
+
+
+def _one_line(text: str, limit: int = 200) -> str:
+    text = " ".join(str(text).split())
+    if " (known: " in text:
+        text = text.split(" (known: ")[0]
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def recorded_options(custom: dict, name: str):
+    """(PlannerOptions, NodeOptions, seed) recorded in a bag's custom data, validated as the node
+    validates parameters; raises ``CorruptBag``."""
+    from ..core.errors import PlanningError
+    from ..core.options import NodeOptions, PlannerOptions
+    seed = custom.get("seed")
+    if seed is None:
+        raise CorruptBag(f"{name}: custom_data has no 'seed'")
+    try:
+        int(seed, 10)
+    except (TypeError, ValueError):
+        raise CorruptBag(f"{name}: recorded seed {str(seed)[:40]!r} is not an integer") from None
+    loaded = []
+    for key, cls in (("parameters", PlannerOptions), ("node_parameters", NodeOptions)):
+        data = _json_mapping(custom, key, name)
+        try:
+            loaded.append(cls.from_dict(data))
+        except (PlanningError, ValueError, TypeError) as exc:
+            message = getattr(exc, "message", None) or str(exc)
+            raise CorruptBag(f"{name}: recorded {key} rejected: {_one_line(message)}") from None
+    return loaded[0], loaded[1], int(seed)
 
 
 def replan(bag_path: str):
@@ -33,21 +91,20 @@ def replan(bag_path: str):
 
     The recorded request goes through the node's own request path (``ros.requests.answer``)
     with the recorded scene, planner parameters and node parameters; the plan runs in this
-    process instead of a worker."""
+    process instead of a worker. Raises ``CorruptBag`` or ``ros.bag.BagError`` for a bag that
+    cannot be trusted."""
     from segman_msgs.srv import PlanManipulation
 
-    from ..core.options import NodeOptions, PlannerOptions
     from ..ros import bag, requests
 
     messages, custom = bag.read_bag(bag_path)
-    scene_rec, req_rec, resp_rec = (_find(messages, s) for s in ("/scene", "/plan/request", "/plan/response"))
-    if not (scene_rec and req_rec and resp_rec):
-        raise ValueError(f"{bag_path}: not a plan bag (needs scene, plan/request, plan/response)")
-    request, recorded = req_rec.to_ros(), resp_rec.to_ros()
-    params = PlannerOptions.from_dict(json.loads(custom.get("parameters", "{}")))
-    node_opts = NodeOptions.from_dict(json.loads(custom.get("node_parameters", "{}")))
+    name = os.path.basename(os.path.normpath(str(bag_path)))
+    scene, request, recorded = bag.plan_messages(messages)
+    if scene is None or request is None or recorded is None:
+        raise CorruptBag(f"{name}: not a plan bag (needs the scene, the request and the response)")
+    params, node_opts, _seed = recorded_options(custom, name)
     fresh = PlanManipulation.Response(seed=int(request.seed))
-    requests.answer(request, fresh, params, node_opts, requests.RecordedScenes(request, scene_rec.to_ros()),
+    requests.answer(request, fresh, params, node_opts, requests.RecordedScenes(request, scene),
                     run=lambda job: job.run().to_dict())
     return recorded, fresh
 
@@ -86,6 +143,7 @@ def publish(bag_path: str, rate: float) -> int:
     from ..ros.qos import LATCHED
     from ..ros.session import ros_session
     messages, _ = bag.read_bag(bag_path)
+    bag.plan_messages(messages)  # every recorded message decodes as its type
     with ros_session("segman_replay") as node:
         pubs = {}
         for m in messages:
@@ -102,7 +160,7 @@ def publish(bag_path: str, rate: float) -> int:
     return 0
 
 
-def main(args: argparse.Namespace) -> int:
+def _run(args: argparse.Namespace) -> int:
     if getattr(args, "animate", None):
         from . import _animate_bag
         return _animate_bag.main(args.bag, args.animate)
@@ -116,9 +174,27 @@ def main(args: argparse.Namespace) -> int:
           f"{len(fresh.trajectory.points)} points")
     if diffs:
         print("MISMATCH:\n  " + "\n  ".join(diffs))
-        return 1
+        return MISMATCH
     print("match")
-    return 0
+    return MATCH
+
+
+def main(args: argparse.Namespace) -> int:
+    """Exit codes: see ``EXIT_CODES``. A corrupt bag is one line on stderr, never a traceback."""
+    from ..ros.bag import BagError
+    try:
+        return _run(args)
+    except (BagError, CorruptBag) as exc:
+        print(f"segman replay: corrupt bag: {_one_line(exc, 300)}", file=sys.stderr)
+        return CORRUPT
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # a bug of ours, not of the bag: still one line
+        if os.environ.get("SEGMAN_DEBUG"):
+            raise
+        print(f"segman replay: internal error: {type(exc).__name__}: {_one_line(exc, 300)} "
+              f"(SEGMAN_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return INTERNAL
 
 
 if __name__ == "__main__":

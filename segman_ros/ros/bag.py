@@ -1,12 +1,20 @@
 """Recording plans as rosbag2 bags with MCAP storage, readable by ``ros2 bag``, rosbags and mcap.
 
 A bag is a folder ``<name>/`` holding ``metadata.yaml`` and ``<name>_0.mcap`` (profile ``ros2``,
-one ``ros2msg`` schema per type with its dependencies appended, ``cdr`` messages). Messages are
-encoded by mcap-ros2-support from the schema text, not by ``rclpy.serialization``: Fast DDS's
-buffers carry trailing slack that rosbags rejects (see README, "Bags").
+``cdr`` messages, one schema per type with its dependencies appended). Messages are encoded by
+mcap-ros2-support from the schema text, not by ``rclpy.serialization``: Fast DDS's buffers carry
+trailing slack that rosbags rejects (see README, "Bags").
+
+Service calls are recorded as Jazzy records them (``ros2 bag record --services``): service events
+(``<pkg>/srv/<Srv>_Event``: ``service_msgs/ServiceEventInfo`` plus the request or the response)
+on ``<service>/_service_event``. Their schema is ``ros2idl`` (the interfaces' own IDL): rosbags
+files ``ros2msg`` definitions of ``srv`` types under ``<pkg>/srv/msg/...`` and then cannot find
+the bag's type, while it keeps IDL names as they are. Every other type has a ``ros2msg`` schema.
 
 The folder is written as ``.<name>.tmp`` and renamed when complete, so a killed process never
-leaves a half-written bag under a final name.
+leaves a half-written bag under a final name. ``read_bag`` trusts nothing in a bag: it checks
+the metadata, confines the files to the bag folder, validates chunk, data and summary CRCs and
+compares the summary and the metadata with what it read; any fault is one ``BagError``.
 """
 from __future__ import annotations
 
@@ -32,7 +40,7 @@ from mcap_ros2._dynamic import serialize_dynamic
 
 PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
               "int32", "uint32", "int64", "uint64", "string", "wstring"}
-_SECTIONS = {"srv": ("Request", "Response"), "action": ("Goal", "Result", "Feedback")}
+_SECTIONS = {"srv": ("Request", "Response", "Event"), "action": ("Goal", "Result", "Feedback")}
 
 # QoS offered by the recorded topics, in metadata.yaml's v9 form (reliable, transient local).
 _QOS_LATCHED = [{
@@ -41,6 +49,12 @@ _QOS_LATCHED = [{
     "liveliness": "automatic", "liveliness_lease_duration": {"sec": 0, "nsec": 0},
     "avoid_ros_namespace_conventions": False,
 }]
+# Service events are published reliable and volatile (rcl's service introspection publisher).
+_QOS_EVENTS = [{**_QOS_LATCHED[0], "depth": 10, "durability": "volatile"}]
+
+
+def _qos(type_name: str) -> list[dict]:
+    return _QOS_EVENTS if is_service_event(type_name) else _QOS_LATCHED
 
 
 def _share_dir(package: str) -> Path:
@@ -69,6 +83,8 @@ def _split_type(type_name: str) -> tuple[str, str, str, str]:
 @lru_cache(maxsize=None)
 def _definition_text(type_name: str) -> str:
     pkg, kind, name, section = _split_type(type_name)
+    if section == "Event":
+        raise ValueError(f"{type_name}: a service event has no .msg text (see service_event_idl)")
     text = (_share_dir(pkg) / kind / f"{name}.{kind}").read_text()
     if section:
         text = re.split(r"^---\s*$", text, flags=re.M)[_SECTIONS[kind].index(section)]
@@ -113,6 +129,119 @@ def message_definition(type_name: str) -> str:
     return out
 
 
+SEPARATOR = "=" * 80 + "\n"
+
+
+def is_service_event(type_name: str) -> bool:
+    """``pkg/srv/Name_Event``: the type of a service's ``_service_event`` topic."""
+    parts = type_name.split("/")
+    return len(parts) == 3 and parts[1] == "srv" and parts[2].endswith("_Event")
+
+
+def _closure(types: list[str]) -> list[str]:
+    seen: list[str] = []
+    pending = list(types)
+    while pending:
+        dep = pending.pop(0)
+        if dep not in seen:
+            seen.append(dep)
+            pending.extend(_dependencies(dep, _definition_text(dep)))
+    return seen
+
+
+def _idl_text(pkg: str, kind: str, name: str) -> str:
+    """An interface's generated IDL without its ``#include`` lines (its dependencies follow it
+    in the schema; rosbags' IDL parser takes no preprocessor lines)."""
+    text = (_share_dir(pkg) / kind / f"{name}.idl").read_text()
+    return re.sub(r"^#include .*\n", "", text, flags=re.M).strip("\n") + "\n"
+
+
+@lru_cache(maxsize=None)
+def service_event_idl(type_name: str) -> str:
+    """The ``ros2idl`` schema of ``pkg/srv/Srv_Event``, in rosbag2's form (every definition after a
+    separator and ``IDL: <type>``): the event struct as rosidl generates it, the service's IDL
+    (request and response) and the IDL of every message they use.
+
+    The request and response structs are declared in the package's ``msg`` module: rosbags
+    (0.11.9) writes a ``.msg`` text for every nested type when it converts a bag and asserts that
+    nested names are ``pkg/msg/...``; the CDR is the same. For the same reason the topic's
+    ``type_description_hash`` is left empty (it hashes the nested names)."""
+    pkg, _, name, _ = _split_type(type_name)
+    srv = f"{pkg}::msg::{name}"
+    event = (f"module {pkg} {{\n  module srv {{\n    struct {name}_Event {{\n"
+             f"      service_msgs::msg::ServiceEventInfo info;\n\n"
+             f"      sequence<{srv}_Request, 1> request;\n\n"
+             f"      sequence<{srv}_Response, 1> response;\n    }};\n  }};\n}};\n")
+    out = SEPARATOR + f"IDL: {type_name}\n" + event
+    service = re.sub(r"^(\s*)module srv \{", r"\1module msg {", _idl_text(pkg, "srv", name), count=1, flags=re.M)
+    out += SEPARATOR + f"IDL: {pkg}/msg/{name}\n" + service
+    roots = ["service_msgs/msg/ServiceEventInfo"]
+    for section in ("Request", "Response"):
+        part = f"{pkg}/srv/{name}_{section}"
+        roots += _dependencies(part, _definition_text(part))
+    for dep in _closure(roots):
+        dpkg, dkind, dname = dep.split("/")
+        out += SEPARATOR + f"IDL: {dep}\n" + _idl_text(dpkg, dkind, dname)
+    return out
+
+
+def schema_for(type_name: str) -> tuple[str, str]:
+    """(schema encoding, schema text) written for a type: ``ros2idl`` for service events, else ``ros2msg``."""
+    if is_service_event(type_name):
+        return "ros2idl", service_event_idl(type_name)
+    return SchemaEncoding.ROS2, message_definition(type_name)
+
+
+def _plain(value: Any) -> Any:
+    """A generated message as nested dicts and lists (the CDR encoder takes no numpy arrays)."""
+    if hasattr(value, "get_fields_and_field_types"):
+        return {k: _plain(getattr(value, k)) for k in value.get_fields_and_field_types()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if type(value).__module__ == "numpy":
+        return value.tolist()
+    return value
+
+
+@lru_cache(maxsize=None)
+def encoder(type_name: str):
+    """The CDR encoder of a type (a generated message -> bytes), from its ``ros2msg`` text.
+
+    mcap-ros2-support's parser predates service events (it refuses ``..._Event`` names), so an
+    event is encoded as the identical message ``pkg/msg/<Srv>ServiceEvent`` with the same fields."""
+    if not is_service_event(type_name):
+        return serialize_dynamic(type_name, message_definition(type_name))[type_name]
+    pkg, _, name, _ = _split_type(type_name)
+    alias = f"{pkg}/msg/{name}ServiceEvent"
+    text = (f"service_msgs/ServiceEventInfo info\n{name}_Request[<=1] request\n{name}_Response[<=1] response\n")
+    for section in ("Request", "Response"):
+        text += SEPARATOR + f"MSG: {pkg}/{name}_{section}\n" + _definition_text(f"{pkg}/srv/{name}_{section}")
+    roots = ["service_msgs/msg/ServiceEventInfo"]
+    for section in ("Request", "Response"):
+        part = f"{pkg}/srv/{name}_{section}"
+        roots += _dependencies(part, _definition_text(part))
+    for dep in _closure(roots):
+        dpkg, _, dname = dep.split("/")
+        text += SEPARATOR + f"MSG: {dpkg}/{dname}\n" + _definition_text(dep)
+    encode = serialize_dynamic(alias, text)[alias]
+    return lambda msg: encode(_plain(msg))
+
+
+def service_event(service_cls, event_type: int, time_ns: int, sequence_number: int,
+                  request: Any = None, response: Any = None):
+    """A ``<Srv>_Event`` as the server side publishes it (REQUEST_RECEIVED with the request,
+    RESPONSE_SENT with the response), stamped ``time_ns``."""
+    event = service_cls.Event()
+    event.info.event_type = event_type
+    event.info.stamp.sec, event.info.stamp.nanosec = divmod(int(time_ns), 1_000_000_000)
+    event.info.sequence_number = int(sequence_number)
+    if request is not None:
+        event.request = [request]
+    if response is not None:
+        event.response = [response]
+    return event
+
+
 @lru_cache(maxsize=None)
 def type_hash(type_name: str) -> str:
     """The RIHS01 type description hash that the interface's generated JSON records."""
@@ -155,7 +284,6 @@ def write_bag(bag_dir: str | os.PathLike, name: str, records: list[BagRecord],
         mcap_name = f"{name}_0.mcap"
         counts: dict[str, int] = {}
         types: dict[str, str] = {}
-        qos_text = yaml.safe_dump(_QOS_LATCHED, sort_keys=False)
         with open(tmp / mcap_name, "wb") as stream:
             writer = McapWriter(stream, compression=CompressionType.ZSTD)
             writer.start(profile=Profile.ROS2, library="segman_ros")
@@ -164,13 +292,13 @@ def write_bag(bag_dir: str | os.PathLike, name: str, records: list[BagRecord],
             for rec in sorted(records, key=lambda r: r.time_ns):
                 tname = ros_type_name(rec.message)
                 if tname not in schemas:
-                    text = message_definition(tname)
-                    sid = writer.register_schema(tname, SchemaEncoding.ROS2, text.encode())
-                    schemas[tname] = (sid, serialize_dynamic(tname, text)[tname])
+                    encoding, text = schema_for(tname)
+                    schemas[tname] = (writer.register_schema(tname, encoding, text.encode()), encoder(tname))
                 sid, encode = schemas[tname]
                 if rec.topic not in channels:
+                    qos = yaml.safe_dump(_qos(tname), sort_keys=False)
                     channels[rec.topic] = writer.register_channel(
-                        rec.topic, MessageEncoding.CDR, sid, metadata={"offered_qos_profiles": qos_text})
+                        rec.topic, MessageEncoding.CDR, sid, metadata={"offered_qos_profiles": qos})
                 writer.add_message(channels[rec.topic], log_time=rec.time_ns, publish_time=rec.time_ns,
                                    data=encode(rec.message), sequence=counts.get(rec.topic, 0))
                 counts[rec.topic] = counts.get(rec.topic, 0) + 1
@@ -190,8 +318,9 @@ def write_bag(bag_dir: str | os.PathLike, name: str, records: list[BagRecord],
             "message_count": len(records),
             "topics_with_message_count": [
                 {"topic_metadata": {"name": topic, "type": types[topic], "serialization_format": "cdr",
-                                    "offered_qos_profiles": _QOS_LATCHED,
-                                    "type_description_hash": type_hash(types[topic])},
+                                    "offered_qos_profiles": _qos(types[topic]),
+                                    "type_description_hash": ("" if is_service_event(types[topic])
+                                                              else type_hash(types[topic]))},
                  "message_count": counts[topic]}
                 for topic in counts],
             "compression_format": "",
@@ -248,14 +377,189 @@ def message_class(type_name: str) -> type:
     return getattr(cls, section) if section else cls
 
 
+class BagError(ValueError):
+    """A bag that cannot be trusted: missing, malformed, corrupt or pointing outside its folder.
+    The message is one line that names the bag."""
+
+
+MAX_CHUNK_BYTES = 512 * 1024 * 1024  # a chunk claiming more when decompressed is corrupt
+
+
+def _metadata(path: Path) -> dict:
+    meta = path / "metadata.yaml"
+    if not meta.is_file():
+        raise BagError(f"{path.name}: no metadata.yaml")
+    try:
+        doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise BagError(f"{path.name}: metadata.yaml is not YAML ({first})") from None
+    info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f"{path.name}: metadata.yaml has no rosbag2_bagfile_information mapping")
+    if info.get("storage_identifier") != "mcap":
+        raise BagError(f"{path.name}: storage {info.get('storage_identifier')!r} is not mcap")
+    if not isinstance(info.get("version"), int) or not 1 <= info["version"] <= 9:
+        raise BagError(f"{path.name}: metadata version {info.get('version')!r} is not 1..9")
+    files = info.get("relative_file_paths")
+    if not isinstance(files, list) or not files or not all(isinstance(f, str) for f in files):
+        raise BagError(f"{path.name}: relative_file_paths must be a non-empty list of file names")
+    custom = info.get("custom_data") or {}
+    if not isinstance(custom, dict) or not all(isinstance(k, str) for k in custom):
+        raise BagError(f"{path.name}: custom_data must be a mapping of strings")
+    topics = info.get("topics_with_message_count")
+    if not isinstance(topics, list):
+        raise BagError(f"{path.name}: topics_with_message_count must be a list")
+    return info
+
+
+def _bag_file(path: Path, rel: str) -> Path:
+    """``rel`` as a file directly inside the bag folder; anything else is refused."""
+    if not rel or "/" in rel or "\\" in rel or rel in (".", "..") or "\0" in rel:
+        raise BagError(f"{path.name}: file {rel[:80]!r} is not a file name inside the bag folder")
+    target = path / rel
+    if target.resolve().parent != path.resolve() or target.is_symlink():
+        raise BagError(f"{path.name}: file {rel[:80]!r} is outside the bag folder")
+    if not target.is_file():
+        raise BagError(f"{path.name}: file {rel!r} is missing")
+    return target
+
+
+def _summary_crc_ok(data: bytes) -> bool:
+    """The footer's summary CRC (which mcap's reader does not check): CRC32 of the summary section
+    through the footer's summary_offset_start field."""
+    import struct
+    import zlib
+    footer = data[-8 - 29:-8]
+    if len(footer) != 29 or footer[0] != 0x02:
+        return False
+    summary_start, _offset_start, crc = struct.unpack("<QQI", footer[9:])
+    if crc == 0:
+        return True
+    if summary_start == 0 or summary_start > len(data) - 8 - 29:
+        return False
+    return zlib.crc32(data[summary_start:len(data) - 8 - 4]) == crc
+
+
+def _read_mcap(path: Path, file: Path, topics: dict[str, tuple[str, int]]) -> list["RecordedMessage"]:
+    import io
+
+    from mcap.records import Channel, Chunk, Message, Schema, Statistics
+    from mcap.stream_reader import StreamReader, breakup_chunk
+    data = file.read_bytes()
+    name = f"{path.name}/{file.name}"
+    if len(data) < 8 + 29 + 8:
+        raise BagError(f"{name}: {'empty' if not data else 'truncated'} mcap file ({len(data)} bytes)")
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    out: list[RecordedMessage] = []
+    statistics = None
+    reader = StreamReader(io.BytesIO(data), validate_crcs=True, emit_chunks=True, record_size_limit=len(data))
+
+    def take(record) -> None:
+        nonlocal statistics
+        if isinstance(record, Schema):
+            schemas[record.id] = record
+        elif isinstance(record, Channel):
+            channels[record.id] = record
+        elif isinstance(record, Statistics):
+            statistics = record
+        elif isinstance(record, Message):
+            channel = channels.get(record.channel_id)
+            schema = schemas.get(channel.schema_id) if channel is not None else None
+            if schema is None:
+                raise BagError(f"{name}: a message on an unknown channel or schema")
+            out.append(RecordedMessage(channel.topic, schema.name, record.log_time, bytes(record.data)))
+    try:
+        for record in reader.records:
+            if isinstance(record, Chunk):
+                if record.uncompressed_size > MAX_CHUNK_BYTES:
+                    raise BagError(f"{name}: a chunk claims {record.uncompressed_size} bytes uncompressed")
+                for inner in breakup_chunk(record, validate_crc=True):
+                    take(inner)
+            else:
+                take(record)
+    except BagError:
+        raise
+    except Exception as exc:  # the mcap and zstd libraries raise many kinds on a corrupt file
+        detail = str(exc).strip().splitlines()[0][:160] if str(exc).strip() else ""
+        raise BagError(f"{name}: corrupt mcap ({type(exc).__name__}{': ' + detail if detail else ''})") from None
+    if not _summary_crc_ok(data):
+        raise BagError(f"{name}: summary CRC mismatch")
+    if statistics is None:
+        raise BagError(f"{name}: no summary statistics")
+    if statistics.message_count != len(out):
+        raise BagError(f"{name}: summary counts {statistics.message_count} messages, the file holds {len(out)}")
+    for channel in channels.values():
+        schema = schemas.get(channel.schema_id)
+        expected = topics.get(channel.topic)
+        if expected is None or schema is None or schema.name != expected[0]:
+            raise BagError(f"{name}: channel {channel.topic!r} is not in metadata.yaml as recorded")
+    counts: dict[str, int] = {}
+    for m in out:
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+    for topic, (_type, count) in topics.items():
+        if counts.get(topic, 0) != count:
+            raise BagError(f"{name}: metadata.yaml counts {count} messages on {topic!r}, "
+                           f"the file holds {counts.get(topic, 0)}")
+    return out
+
+
 def read_bag(path: str | os.PathLike) -> tuple[list[RecordedMessage], dict[str, str]]:
-    """Messages of a bag folder written by ``write_bag`` (in log-time order) and its custom data."""
-    from mcap.reader import make_reader
+    """Messages of a bag folder written by ``write_bag`` (in log-time order) and its custom data.
+
+    Raises ``BagError`` (one line) for anything wrong with the bag: a missing path, a file given
+    for a folder, missing or malformed metadata, a file outside the folder, a truncated or corrupt
+    mcap (chunk, data-section and summary CRCs), or counts that disagree with the metadata."""
     path = Path(path)
-    info = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    messages = []
+    if not path.exists():
+        raise BagError(f"{path}: no such bag folder")
+    if not path.is_dir():
+        raise BagError(f"{path}: not a bag folder (a bag is a folder with metadata.yaml)")
+    info = _metadata(path)
+    topics: dict[str, tuple[str, int]] = {}
+    for entry in info["topics_with_message_count"]:
+        try:
+            meta = entry["topic_metadata"]
+            topic, tname, count = meta["name"], meta["type"], entry["message_count"]
+        except (TypeError, KeyError):
+            raise BagError(f"{path.name}: malformed topics_with_message_count entry") from None
+        if not (isinstance(topic, str) and isinstance(tname, str) and isinstance(count, int)):
+            raise BagError(f"{path.name}: malformed topics_with_message_count entry")
+        topics[topic] = (tname, count)
+    messages: list[RecordedMessage] = []
     for rel in info["relative_file_paths"]:
-        with open(path / rel, "rb") as stream:
-            for schema, channel, message in make_reader(stream).iter_messages(log_time_order=True):
-                messages.append(RecordedMessage(channel.topic, schema.name, message.log_time, message.data))
-    return messages, dict(info.get("custom_data") or {})
+        messages.extend(_read_mcap(path, _bag_file(path, rel), topics))
+    messages.sort(key=lambda m: m.time_ns)
+    return messages, {k: str(v) for k, v in (info.get("custom_data") or {}).items()}
+
+
+REQUEST_RECEIVED, RESPONSE_SENT = 1, 2  # service_msgs/ServiceEventInfo event types
+
+
+def plan_messages(messages: list[RecordedMessage]):
+    """(scene, request, response) of a plan bag, found by type so that every layout reads: the
+    service events (``segman_msgs/srv/PlanManipulation_Event``), the request and response as
+    messages of their own (the layout before), or an action goal and result. Missing parts are
+    None; raises ``BagError`` when a message does not decode."""
+    scene = request = response = None
+    for m in messages:
+        try:
+            if m.type_name == "segman_msgs/msg/Scene":
+                scene = m.to_ros()
+            elif m.type_name in ("segman_msgs/srv/PlanManipulation_Request",
+                                 "segman_msgs/action/PlanManipulation_Goal"):
+                request = m.to_ros()
+            elif m.type_name in ("segman_msgs/srv/PlanManipulation_Response",
+                                 "segman_msgs/action/PlanManipulation_Result"):
+                response = m.to_ros()
+            elif m.type_name == "segman_msgs/srv/PlanManipulation_Event":
+                event = m.to_ros()
+                if len(event.request):
+                    request = event.request[0]
+                if len(event.response):
+                    response = event.response[0]
+        except Exception as exc:  # CDR that does not decode as its type
+            raise BagError(f"{m.topic}: a {m.type_name} message does not decode "
+                           f"({type(exc).__name__})") from None
+    return scene, request, response

@@ -168,7 +168,7 @@ class PlannerNode(Node):
 
     def _handle(self, request, response, feedback, canceled):
         request_id = next(self._request_ids)
-        started = time.monotonic()
+        started, received_ns = time.monotonic(), self.get_clock().now().nanoseconds
         node_opts = self.node_options()
         response.seed = int(request.seed)
         if not self._slots.acquire(blocking=False):
@@ -195,15 +195,20 @@ class PlannerNode(Node):
                     self._log_failure(request_id, outcome.error)
                     if outcome.bug:
                         return response
-                markers = None
+                markers, published_ns = None, 0
                 if response.success:
                     markers = conversions.plan_markers(outcome.job.scene, outcome.plan, node_opts.frame_id,
                                                        response.trajectory.header.stamp)
+                    published_ns = self.get_clock().now().nanoseconds
                     self._trajectory_pub.publish(response.trajectory)
                     self._marker_pub.publish(markers)
                 if node_opts.record and scenes.message is not None:
                     options = outcome.job.options if outcome.job is not None else params
-                    self._record(request_id, node_opts, scenes.message, request, response, markers, options)
+                    latest = self._latest()  # the scene's receive time when it came from the topic
+                    scene_ns = (received_ns - int((started - latest[1]) * 1e9)
+                                if latest is not None and latest[0] is scenes.message else received_ns)
+                    self._record(request_id, node_opts, scenes.message, request, response, markers, options,
+                                 (scene_ns, received_ns, published_ns))
         finally:
             self._slots.release()
         if response.success:
@@ -218,15 +223,23 @@ class PlannerNode(Node):
         self.get_logger().warning(f"request {request_id}: {error.code.name}{where}{source}: {error.message}")
 
     # ------------------------------------------------------------------ recording
-    def _record(self, request_id, node_opts, scene_msg, request, response, markers, options) -> None:
-        now = self.get_clock().now().nanoseconds
-        ns = self.get_fully_qualified_name()
-        records = [bag.BagRecord(f"{ns}/scene", scene_msg, now),
-                   bag.BagRecord(f"{ns}/plan/request", request_as_service(request), now + 1),
-                   bag.BagRecord(f"{ns}/plan/response", response_as_service(response), now + 2)]
+    def _record(self, request_id, node_opts, scene_msg, request, response, markers, options, stamps) -> None:
+        """The plan as a bag, under the live names and with the times messages were received or
+        sent: the scene (``/scene``), the call as service events (``<service>/_service_event``:
+        request received, response sent; an action goal is recorded as the same call), and the
+        published trajectory and markers."""
+        scene_ns, received_ns, published_ns = stamps
+        sent_ns = max(self.get_clock().now().nanoseconds, published_ns, received_ns)
+        events = self.resolve_service_name("~/plan") + "/_service_event"
+        records = [
+            bag.BagRecord(self.resolve_topic_name("scene"), scene_msg, scene_ns),
+            bag.BagRecord(events, bag.service_event(PlanManipulation, bag.REQUEST_RECEIVED, received_ns, request_id,
+                                                    request=request_as_service(request)), received_ns),
+            bag.BagRecord(events, bag.service_event(PlanManipulation, bag.RESPONSE_SENT, sent_ns, request_id,
+                                                    response=response_as_service(response)), sent_ns)]
         if response.success:
-            records.append(bag.BagRecord(f"{ns}/trajectory", response.trajectory, now + 3))
-            records.append(bag.BagRecord(f"{ns}/markers", markers, now + 4))
+            records.append(bag.BagRecord(self._trajectory_pub.topic_name, response.trajectory, published_ns))
+            records.append(bag.BagRecord(self._marker_pub.topic_name, markers, published_ns))
         custom = bag.custom_data(request_id=request_id, seed=response.seed, options=options,
                                  node_options=node_opts, provenance=self._provenance)
         try:
