@@ -2,74 +2,77 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   relative_file_paths:
-  - plan_0004_20261213_215420_189159217_0.mcap
+  - plan_0004_20261215_050213_706192625_0.mcap
   duration:
-    nanoseconds: 4
+    nanoseconds: 758462128
   starting_time:
-    nanoseconds_since_epoch: 1797198860188941452
+    nanoseconds_since_epoch: 1797310932945475382
   message_count: 5
   topics_with_message_count:
   - topic_metadata:
-      name: /segman_planner/scene
+      name: /scene
       type: segman_msgs/msg/Scene
       serialization_format: cdr
-      offered_qos_profiles: &id001
+      offered_qos_profiles: &id004
       - history: keep_last
         depth: 1
         reliability: reliable
         durability: transient_local
-        deadline:
+        deadline: &id001
           sec: 0
           nsec: 0
-        lifespan:
+        lifespan: &id002
           sec: 0
           nsec: 0
         liveliness: automatic
-        liveliness_lease_duration:
+        liveliness_lease_duration: &id003
           sec: 0
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_7149a0e59bc612b30c5771b884225c7508fe8195a3e3d39c1b35ff8c00b5cd73
     message_count: 1
   - topic_metadata:
-      name: /segman_planner/plan/request
-      type: segman_msgs/srv/PlanManipulation_Request
+      name: /segman_planner/plan/_service_event
+      type: segman_msgs/srv/PlanManipulation_Event
       serialization_format: cdr
-      offered_qos_profiles: *id001
-      type_description_hash: RIHS01_bf3a7ffb9ff864d8755d8a0c23d586d99ecc03a03ea4a2e600af869e8e1c65af
-    message_count: 1
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 10
+        reliability: reliable
+        durability: volatile
+        deadline: *id001
+        lifespan: *id002
+        liveliness: automatic
+        liveliness_lease_duration: *id003
+        avoid_ros_namespace_conventions: false
+      type_description_hash: ''
+    message_count: 2
   - topic_metadata:
-      name: /segman_planner/plan/response
-      type: segman_msgs/srv/PlanManipulation_Response
-      serialization_format: cdr
-      offered_qos_profiles: *id001
-      type_description_hash: RIHS01_3650e3ce07cc5445e3da347a7d0aefce4741262adbd749452bc5077de99822d4
-    message_count: 1
-  - topic_metadata:
-      name: /segman_planner/trajectory
+      name: /trajectory
       type: trajectory_msgs/msg/JointTrajectory
       serialization_format: cdr
-      offered_qos_profiles: *id001
+      offered_qos_profiles: *id004
       type_description_hash: RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
     message_count: 1
   - topic_metadata:
-      name: /segman_planner/markers
+      name: /markers
       type: visualization_msgs/msg/MarkerArray
       serialization_format: cdr
-      offered_qos_profiles: *id001
+      offered_qos_profiles: *id004
       type_description_hash: RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
     message_count: 1
   compression_format: ''
   compression_mode: ''
   files:
-  - path: plan_0004_20261213_215420_189159217_0.mcap
+  - path: plan_0004_20261215_050213_706192625_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797198860188941452
+      nanoseconds_since_epoch: 1797310932945475382
     duration:
-      nanoseconds: 4
+      nanoseconds: 758462128
     message_count: 5
   custom_data:
     segman_version: 0.1.0
+    git_commit: 54ef87d8ae6e9a5e2ddf08565bfa78a16f313f47
     request_id: '4'
     seed: '0'
     parameters: '{"seed": 0, "time_limit": 60.0, "max_outer_iterations": 20, "subgoal_threshold":
@@ -82,8 +85,23 @@ rosbag2_bagfile_information:
       0.5, "dtw_threshold": 0.25, "alpha": 0.3, "gamma": 0.8, "max_expansions": 50,
       "children_kept": 3, "log_window": 3.0, "log_cell": 0.1, "placement_samples":
       8, "reference_node_score": true, "check_resolution": 0.005, "check_tolerance":
-      0.001}'
+      0.001, "phase1": {"contact_spacing": 0.005, "fine_spacing": 0.001, "backoff_extra":
+      0.001, "backoff_turns": [0.0, 30.0, -30.0, 60.0, -60.0], "run_share": 0.25,
+      "run_fine_points": 60, "refine_step": 0.005, "score_samples": 40, "ahead_samples":
+      60, "heading_lookahead": 4, "pick_guide_length": 1.0, "reach_fine_cell": 0.005,
+      "reach_margin": 0.3, "reach_step": 0.12, "centre_cap": 0.15, "blocker_extra":
+      0.01, "escape_tries": 4, "escape_min": 0.05, "escape_max": 0.25}, "phase2":
+      {"min_move": 0.03, "contact_gap": 1e-06, "same_place": 0.02, "carry_tries":
+      2, "pair_cell": 0.02, "pair_contacts": 3, "pair_spread": 0.15, "room_search":
+      8, "soft_end_candidates": 400, "line_step": 0.02, "approach_rrt_limit": 0.5,
+      "dtw_points": 50, "approach_step_factor": 4.0}, "optimizer": {"horizons": [12,
+      24, 48], "agent_slots": 4, "object_slots": 4, "contact_slots": 8, "cost_scale":
+      100.0, "touch_band": 0.2, "timing_spacing": 0.01, "step_clearance_factor": 1.6,
+      "min_step_length": 0.01, "verify_step": 0.005, "straight_spacing": 0.01, "straight_check_step":
+      0.001}, "caches": {"optimizer_structures": 32, "optimizer_steps": 8, "contact_solvers":
+      8, "wall_grids": 17, "static_free_grids": 24, "reach_maps": 8, "search_entries":
+      256}}'
     node_parameters: '{"joint_names": ["agent_x", "agent_y"], "max_velocity": 0.5,
-      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_p2zj5kes/bags",
+      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_2zi2u299/bags",
       "queue_size": 0, "worker_start_timeout": 20.0}'
   ros_distro: jazzy
