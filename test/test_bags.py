@@ -1,4 +1,5 @@
-"""Bags: two independent readers decode what the writer wrote; writing is atomic."""
+"""Bags: rosbags' plain API, rosbags-convert and mcap-ros2-support read what the writer wrote;
+service calls as Jazzy records them; writing is atomic."""
 import os
 import time
 from pathlib import Path
@@ -12,35 +13,37 @@ from segman_ros.core.scene import load_builtin_scene  # noqa: E402
 from segman_ros.ros import bag, conversions  # noqa: E402
 
 
-def read_with_rosbags(path: Path) -> dict:
-    """topic -> decoded messages, with the pure-Python rosbags reader and its own CDR decoder."""
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-    store = get_typestore(Stores.ROS2_JAZZY)
+EVENT_TOPIC = "/segman_planner/plan/_service_event"
+EVENT_TYPE = "segman_msgs/srv/PlanManipulation_Event"
+
+
+def read_with_rosbags(path: Path, typestore=None) -> dict:
+    """topic -> decoded messages, with rosbags' plain high-level API (no registration, no renaming)."""
+    from rosbags.highlevel import AnyReader
     out: dict = {}
-    with Reader(path) as reader:
-        for conn in reader.connections:
-            if conn.msgtype not in store.types:
-                types = get_types_from_msg(conn.msgdef.data, conn.msgtype)
-                # rosbags files service types under pkg/srv/msg/...; keep the bag's own name
-                own = next(k for k in types if k.rsplit("/", 1)[-1] == conn.msgtype.rsplit("/", 1)[-1])
-                types[conn.msgtype] = types.pop(own)
-                store.register(types)
+    kwargs = {} if typestore is None else {"default_typestore": typestore}
+    with AnyReader([path], **kwargs) as reader:
         for conn, _, raw in reader.messages():
-            out.setdefault(conn.topic, []).append(store.deserialize_cdr(raw, conn.msgtype))
+            out.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
     return out
 
 
 def read_with_mcap(path: Path) -> dict:
-    """topic -> decoded messages, with mcap-ros2-support's decoder (from the schema text)."""
+    """topic -> decoded messages, with mcap-ros2-support's decoder (from the ros2msg schema text).
+
+    Service events are left out: mcap-ros2-support (0.6.0) has no decoder for their ``ros2idl``
+    schema and its parser refuses ``..._Event`` type names in ``ros2msg`` too; ``read_bag``
+    (rclpy's CDR) and rosbags decode them."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     info = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    topics = [t["topic_metadata"]["name"] for t in info["topics_with_message_count"]
+              if not bag.is_service_event(t["topic_metadata"]["type"])]
     out: dict = {}
     for rel in info["relative_file_paths"]:
         with open(path / rel, "rb") as stream:
             reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-            for _schema, channel, _message, decoded in reader.iter_decoded_messages():
+            for _schema, channel, _message, decoded in reader.iter_decoded_messages(topics=topics):
                 out.setdefault(channel.topic, []).append(decoded)
     return out
 
@@ -55,22 +58,53 @@ def _records():
     request = PlanManipulation.Request(scene_name="lock", seed=4, overrides=[KeyValue(key="alpha", value="0.4")])
     response = PlanManipulation.Response(success=True, seed=4, trajectory=traj, error_msg="é ok")
     scene = conversions.scene_to_msg(load_builtin_scene("lock"))
-    return [bag.BagRecord("/segman_planner/scene", scene, now),
-            bag.BagRecord("/segman_planner/plan/request", request, now + 1),
-            bag.BagRecord("/segman_planner/plan/response", response, now + 2),
-            bag.BagRecord("/trajectory", traj, now + 3)]
+    received, published, sent = now, now + 250_000_000, now + 260_000_000
+    return [bag.BagRecord("/scene", scene, now - 2_000_000_000),
+            bag.BagRecord(EVENT_TOPIC, bag.service_event(PlanManipulation, bag.REQUEST_RECEIVED, received, 7,
+                                                         request=request), received),
+            bag.BagRecord(EVENT_TOPIC, bag.service_event(PlanManipulation, bag.RESPONSE_SENT, sent, 7,
+                                                         response=response), sent),
+            bag.BagRecord("/trajectory", traj, published)]
 
 
-def test_both_readers_decode_every_message(tmp_path):
+@pytest.mark.parametrize("store", ["bag definitions", "jazzy typestore"])
+def test_rosbags_anyreader_opens_the_bag_as_is(tmp_path, store):
+    from rosbags.typesys import Stores, get_typestore
     path = bag.write_bag(tmp_path, "b", _records(), {"seed": "4", "parameters": "{}"})
-    assert sorted(os.listdir(path)) == ["b_0.mcap", "metadata.yaml"]
-    a, b = read_with_rosbags(path), read_with_mcap(path)
-    assert sorted(a) == sorted(b) == sorted(r.topic for r in _records())
+    a = read_with_rosbags(path, None if store == "bag definitions" else get_typestore(Stores.ROS2_JAZZY))
+    assert sorted(a) == sorted({r.topic for r in _records()})
     assert a["/trajectory"][0].points[49].positions[0] == pytest.approx(0.49)
+    received, sent = a[EVENT_TOPIC]
+    assert received.info.event_type == bag.REQUEST_RECEIVED and len(received.response) == 0
+    assert received.request[0].overrides[0].value == "0.4" and received.request[0].scene_name == "lock"
+    assert sent.info.event_type == bag.RESPONSE_SENT and sent.response[0].error_msg == "é ok"
+    assert sent.info.sequence_number == 7
+    assert len(a["/scene"][0].objects[1].boxes) == 3  # Lock's composite
+
+
+def test_mcap_ros2_support_decodes_every_message_topic(tmp_path):
+    path = bag.write_bag(tmp_path, "b", _records(), {"seed": "4"})
+    assert sorted(os.listdir(path)) == ["b_0.mcap", "metadata.yaml"]
+    b = read_with_mcap(path)
+    assert sorted(b) == ["/scene", "/trajectory"]
     assert b["/trajectory"][0].points[49].positions[1] == pytest.approx(-0.98)
-    assert a["/segman_planner/plan/request"][0].overrides[0].value == "0.4"
-    assert b["/segman_planner/plan/response"][0].error_msg == "é ok"
-    assert len(a["/segman_planner/scene"][0].objects[1].boxes) == 3  # Lock's composite
+    assert len(b["/scene"][0].objects[1].boxes) == 3
+
+
+def test_service_events_follow_jazzy(tmp_path):
+    """``<service>/_service_event`` with ``<pkg>/srv/<Srv>_Event``, as ``ros2 bag record --services``."""
+    from segman_msgs.srv import PlanManipulation
+    path = bag.write_bag(tmp_path, "b", _records(), {})
+    messages, _ = bag.read_bag(path)
+    events = [m for m in messages if m.topic == EVENT_TOPIC]
+    assert {m.type_name for m in events} == {EVENT_TYPE}
+    decoded = [m.to_ros() for m in events]
+    assert all(isinstance(e, PlanManipulation.Event) for e in decoded)
+    assert [e.info.event_type for e in decoded] == [bag.REQUEST_RECEIVED, bag.RESPONSE_SENT]
+    for m, e in zip(events, decoded):  # stamped with the event's own time
+        assert e.info.stamp.sec * 1_000_000_000 + e.info.stamp.nanosec == m.time_ns
+    scene, request, response = bag.plan_messages(messages)
+    assert request.scene_name == "lock" and response.success and len(scene.objects) > 1
 
 
 def test_metadata_is_rosbag2_v9_with_custom_data(tmp_path):
@@ -79,9 +113,53 @@ def test_metadata_is_rosbag2_v9_with_custom_data(tmp_path):
     assert info["version"] == 9 and info["storage_identifier"] == "mcap"
     assert info["message_count"] == 4 and info["custom_data"]["seed"] == "4"
     types = {t["topic_metadata"]["name"]: t["topic_metadata"]["type"] for t in info["topics_with_message_count"]}
-    assert types["/trajectory"] == "trajectory_msgs/msg/JointTrajectory"
+    assert types == {"/scene": "segman_msgs/msg/Scene", EVENT_TOPIC: EVENT_TYPE,
+                     "/trajectory": "trajectory_msgs/msg/JointTrajectory"}
     assert all(t["topic_metadata"]["type_description_hash"].startswith("RIHS01_")
-               for t in info["topics_with_message_count"])
+               for t in info["topics_with_message_count"] if t["topic_metadata"]["type"] != EVENT_TYPE)
+    assert info["duration"]["nanoseconds"] == 2_260_000_000  # the records' own times, not now + 1 ns
+
+
+@pytest.mark.parametrize("target", ["rosbag1", "mcap"])
+def test_rosbags_convert(tmp_path, target):
+    """``rosbags-convert`` (installed with rosbags from requirements.txt) converts the bag.
+
+    To rosbag1 the service events are left out (``--exclude-msgtype``): ROS 1 has no ``srv``
+    message types and rosbags' rosbag1 writer asserts ``/msg/`` in every type name."""
+    import subprocess
+    import sys
+    tool = Path(sys.executable).with_name("rosbags-convert")
+    assert tool.exists(), "rosbags-convert is not installed in the venv"
+    path = bag.write_bag(tmp_path, "b", _records(), {})
+    if target == "rosbag1":
+        dst, extra = tmp_path / "b.bag", ["--exclude-msgtype", EVENT_TYPE]
+    else:
+        dst, extra = tmp_path / "b_mcap", ["--dst-storage", "mcap"]
+    done = subprocess.run([str(tool), "--src", str(path), "--dst", str(dst), *extra],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    if target == "rosbag1":
+        from rosbags.highlevel import AnyReader
+        with AnyReader([dst]) as reader:
+            got = {c.topic: reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()}
+        assert sorted(got) == ["/scene", "/trajectory"]
+        assert got["/trajectory"].points[49].positions[0] == pytest.approx(0.49)
+        assert len(got["/scene"].objects[1].boxes) == 3
+        return
+    # rosbags writes its own ros2msg text for the event type, which its reader then files under
+    # srv/msg/ again; so the converted MCAP is checked with mcap's reader and rclpy's CDR.
+    from mcap.reader import make_reader
+    from rclpy.serialization import deserialize_message
+    (mcap_file,) = dst.glob("*.mcap")
+    got: dict = {}
+    with open(mcap_file, "rb") as stream:
+        for schema, channel, message in make_reader(stream).iter_messages():
+            got.setdefault(channel.topic, []).append(
+                deserialize_message(message.data, bag.message_class(schema.name)))
+    assert sorted(got) == sorted({r.topic for r in _records()})
+    assert [e.info.event_type for e in got[EVENT_TOPIC]] == [bag.REQUEST_RECEIVED, bag.RESPONSE_SENT]
+    assert got[EVENT_TOPIC][1].response[0].error_msg == "é ok"
+    assert got["/trajectory"][0].points[49].positions[0] == pytest.approx(0.49)
 
 
 def test_schema_text_carries_every_dependency():
@@ -96,8 +174,9 @@ def test_own_reader_round_trip(tmp_path):
     path = bag.write_bag(tmp_path, "b", _records(), {"seed": "4"})
     messages, custom = bag.read_bag(path)
     assert custom == {"seed": "4"}
-    assert [m.topic for m in messages] == [r.topic for r in _records()]
-    assert messages[2].to_ros().trajectory.joint_names == ["agent_x", "agent_y"]
+    assert [m.topic for m in messages] == [r.topic for r in sorted(_records(), key=lambda r: r.time_ns)]
+    assert [m.time_ns for m in messages] == sorted(r.time_ns for r in _records())
+    assert messages[-1].to_ros().response[0].trajectory.joint_names == ["agent_x", "agent_y"]
 
 
 def test_unwritable_directory_leaves_nothing(tmp_path):
