@@ -171,11 +171,12 @@ def test_schema_text_carries_every_dependency():
 
 
 def test_own_reader_round_trip(tmp_path):
-    path = bag.write_bag(tmp_path, "b", _records(), {"seed": "4"})
+    records = _records()
+    path = bag.write_bag(tmp_path, "b", records, {"seed": "4"})
     messages, custom = bag.read_bag(path)
     assert custom == {"seed": "4"}
-    assert [m.topic for m in messages] == [r.topic for r in sorted(_records(), key=lambda r: r.time_ns)]
-    assert [m.time_ns for m in messages] == sorted(r.time_ns for r in _records())
+    assert [m.topic for m in messages] == [r.topic for r in sorted(records, key=lambda r: r.time_ns)]
+    assert [m.time_ns for m in messages] == sorted(r.time_ns for r in records)
     assert messages[-1].to_ros().response[0].trajectory.joint_names == ["agent_x", "agent_y"]
 
 
