@@ -122,10 +122,12 @@ def test_every_plan_is_recorded_and_both_readers_agree(scene_first):
     bag = Path(r.bag_path)
     assert bag.parent == bag_dir and (bag / "metadata.yaml").is_file()
     a, b = read_with_rosbags(bag), read_with_mcap(bag)
-    assert sorted(a) == sorted(b)
-    topics = {t.rsplit("/", 1)[-1] if "plan/" not in t else t.split("segman_planner/")[-1] for t in a}
-    assert {"scene", "plan/request", "plan/response", "trajectory", "markers"} <= topics
-    resp = next(v for t, v in b.items() if t.endswith("plan/response"))[0]
+    # live names; the call as Jazzy's service events (mcap-ros2-support cannot decode those)
+    assert sorted(a) == ["/markers", "/scene", "/segman_planner/plan/_service_event", "/trajectory"]
+    assert sorted(b) == ["/markers", "/scene", "/trajectory"]
+    received, sent = a["/segman_planner/plan/_service_event"]
+    assert received.request[0].seed == 6 and received.request[0].scene_name == "corner"
+    resp = sent.response[0]
     assert len(resp.steps) == len(r.steps) and resp.seed == 6
 
 
