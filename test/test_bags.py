@@ -12,7 +12,6 @@ pytestmark = pytest.mark.ros  # needs segman_msgs / ROS; never skipped (conftest
 from segman_ros.core.scene import load_builtin_scene  # noqa: E402
 from segman_ros.ros import bag, conversions  # noqa: E402
 
-
 EVENT_TOPIC = "/segman_planner/plan/_service_event"
 EVENT_TYPE = "segman_msgs/srv/PlanManipulation_Event"
 
