@@ -416,7 +416,8 @@ def _metadata(path: Path) -> dict:
 def _bag_file(path: Path, rel: str) -> Path:
     """``rel`` as a file directly inside the bag folder; anything else is refused."""
     if not rel or "/" in rel or "\\" in rel or rel in (".", "..") or "\0" in rel:
-        raise BagError(f"{path.name}: file {rel[:80]!r} is not a file name inside the bag folder")
+        raise BagError(f"{path.name}: file {rel[:80]!r} is outside the bag folder "
+                       "(a bag names files inside its own folder)")
     target = path / rel
     if target.resolve().parent != path.resolve() or target.is_symlink():
         raise BagError(f"{path.name}: file {rel[:80]!r} is outside the bag folder")
