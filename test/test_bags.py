@@ -244,3 +244,17 @@ def test_a_writer_killed_mid_bag_leaves_only_complete_bags(tmp_path, processes):
         messages, custom = bag.read_bag(path)
         assert len(messages) == 1 and custom["i"] == str(int(path.name[1:]))
         assert len(read_with_mcap(path)["/trajectory"][0].points) == 20000
+
+
+def test_the_layout_before_still_reads(tmp_path):
+    """Bags written before the service events (request and response as messages of their own,
+    under the node's namespace) still give replay its scene, request and response."""
+    records = _records()
+    _, received, sent, traj = records
+    old = [bag.BagRecord("/segman_planner/scene", records[0].message, 1),
+           bag.BagRecord("/segman_planner/plan/request", received.message.request[0], 2),
+           bag.BagRecord("/segman_planner/plan/response", sent.message.response[0], 3),
+           bag.BagRecord("/segman_planner/trajectory", traj.message, 4)]
+    messages, _ = bag.read_bag(bag.write_bag(tmp_path, "old", old, {}))
+    scene, request, response = bag.plan_messages(messages)
+    assert request.scene_name == "lock" and response.error_msg == "é ok" and len(scene.objects[1].boxes) == 3
