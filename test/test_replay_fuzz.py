@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]  # needs segman_msgs; about 30 s
+pytestmark = pytest.mark.ros  # needs segman_msgs; about 5 s
 
 from conftest import ROOT  # noqa: E402
 from test_replay_corrupt import chunk_data_span, mcap_of  # noqa: E402
