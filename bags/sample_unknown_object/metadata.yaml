@@ -2,63 +2,65 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   relative_file_paths:
-  - plan_0001_20261215_050603_962284303_0.mcap
+  - plan_0005_20261215_050213_760680802_0.mcap
   duration:
-    nanoseconds: 2
+    nanoseconds: 4465595
   starting_time:
-    nanoseconds_since_epoch: 1797311163962048785
+    nanoseconds_since_epoch: 1797310933755957850
   message_count: 3
   topics_with_message_count:
   - topic_metadata:
-      name: /segman_planner/scene
+      name: /scene
       type: segman_msgs/msg/Scene
       serialization_format: cdr
-      offered_qos_profiles: &id001
+      offered_qos_profiles:
       - history: keep_last
         depth: 1
         reliability: reliable
         durability: transient_local
-        deadline:
+        deadline: &id001
           sec: 0
           nsec: 0
-        lifespan:
+        lifespan: &id002
           sec: 0
           nsec: 0
         liveliness: automatic
-        liveliness_lease_duration:
+        liveliness_lease_duration: &id003
           sec: 0
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_7149a0e59bc612b30c5771b884225c7508fe8195a3e3d39c1b35ff8c00b5cd73
     message_count: 1
   - topic_metadata:
-      name: /segman_planner/plan/request
-      type: segman_msgs/srv/PlanManipulation_Request
+      name: /segman_planner/plan/_service_event
+      type: segman_msgs/srv/PlanManipulation_Event
       serialization_format: cdr
-      offered_qos_profiles: *id001
-      type_description_hash: RIHS01_bf3a7ffb9ff864d8755d8a0c23d586d99ecc03a03ea4a2e600af869e8e1c65af
-    message_count: 1
-  - topic_metadata:
-      name: /segman_planner/plan/response
-      type: segman_msgs/srv/PlanManipulation_Response
-      serialization_format: cdr
-      offered_qos_profiles: *id001
-      type_description_hash: RIHS01_3650e3ce07cc5445e3da347a7d0aefce4741262adbd749452bc5077de99822d4
-    message_count: 1
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 10
+        reliability: reliable
+        durability: volatile
+        deadline: *id001
+        lifespan: *id002
+        liveliness: automatic
+        liveliness_lease_duration: *id003
+        avoid_ros_namespace_conventions: false
+      type_description_hash: ''
+    message_count: 2
   compression_format: ''
   compression_mode: ''
   files:
-  - path: plan_0001_20261215_050603_962284303_0.mcap
+  - path: plan_0005_20261215_050213_760680802_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797311163962048785
+      nanoseconds_since_epoch: 1797310933755957850
     duration:
-      nanoseconds: 2
+      nanoseconds: 4465595
     message_count: 3
   custom_data:
     segman_version: 0.1.0
-    git_commit: a6e2b1c2ae77b931919f92faa129bf7259c6d1b9
-    request_id: '1'
-    seed: '0'
+    git_commit: 54ef87d8ae6e9a5e2ddf08565bfa78a16f313f47
+    request_id: '5'
+    seed: '-1'
     parameters: '{"seed": 0, "time_limit": 60.0, "max_outer_iterations": 20, "subgoal_threshold":
       3, "subgoal_attempts": 3, "pick_attempts": 10, "rrt_step_sizes": [0.2, 0.05,
       0.03], "rrt_step_divisors": [1.0, 2.0, 6.0], "rrt_time_limit": 1.0, "rrt_clearance":
@@ -86,6 +88,6 @@ rosbag2_bagfile_information:
       8, "wall_grids": 17, "static_free_grids": 24, "reach_maps": 8, "search_entries":
       256}}'
     node_parameters: '{"joint_names": ["agent_x", "agent_y"], "max_velocity": 0.5,
-      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_lbqf707x/bags",
+      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_2zi2u299/bags",
       "queue_size": 0, "worker_start_timeout": 20.0}'
   ros_distro: jazzy
