@@ -2,11 +2,11 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   relative_file_paths:
-  - plan_0003_20261215_050212_869056799_0.mcap
+  - plan_0003_20261215_052623_121380989_0.mcap
   duration:
-    nanoseconds: 478800894
+    nanoseconds: 624573388
   starting_time:
-    nanoseconds_since_epoch: 1797310932389978174
+    nanoseconds_since_epoch: 1797312382496418307
   message_count: 5
   topics_with_message_count:
   - topic_metadata:
@@ -64,15 +64,15 @@ rosbag2_bagfile_information:
   compression_format: ''
   compression_mode: ''
   files:
-  - path: plan_0003_20261215_050212_869056799_0.mcap
+  - path: plan_0003_20261215_052623_121380989_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797310932389978174
+      nanoseconds_since_epoch: 1797312382496418307
     duration:
-      nanoseconds: 478800894
+      nanoseconds: 624573388
     message_count: 5
   custom_data:
     segman_version: 0.1.0
-    git_commit: 54ef87d8ae6e9a5e2ddf08565bfa78a16f313f47
+    git_commit: c6b751021247275684eeaa9327d63fcb2355238b
     request_id: '3'
     seed: '1'
     parameters: '{"seed": 0, "time_limit": 60.0, "max_outer_iterations": 20, "subgoal_threshold":
@@ -102,6 +102,6 @@ rosbag2_bagfile_information:
       8, "wall_grids": 17, "static_free_grids": 24, "reach_maps": 8, "search_entries":
       256}}'
     node_parameters: '{"joint_names": ["agent_x", "agent_y"], "max_velocity": 0.5,
-      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_2zi2u299/bags",
+      "max_acceleration": 1.0, "frame_id": "map", "record": true, "bag_dir": "/tmp/segman_samples_tbvlnv_g/bags",
       "queue_size": 0, "worker_start_timeout": 20.0}'
   ros_distro: jazzy
