@@ -1,6 +1,7 @@
 """A real two-process round trip over localhost DDS, and the environment every child carries."""
 import os
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -11,9 +12,16 @@ from segman_ros import ros_env
 SUPPORT = ROOT / "test" / "support"
 
 
-def _environ_of(pid: int) -> dict:
-    raw = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
-    return dict(item.decode().split("=", 1) for item in raw if b"=" in item)
+def _environ_of(pid: int, timeout: float = 10.0) -> dict:
+    """The environment of a child once it has one: right after fork, before exec, /proc shows
+    an empty environ, so wait (with a deadline) for the exec."""
+    deadline = time.monotonic() + timeout
+    while True:
+        raw = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+        env = dict(item.decode().split("=", 1) for item in raw if b"=" in item)
+        if env or time.monotonic() > deadline:
+            return env
+        time.sleep(0.01)
 
 
 @pytest.mark.ros
