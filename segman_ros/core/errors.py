@@ -59,10 +59,14 @@ class PlanningError(Exception):
     def to_dict(self) -> dict[str, Any]:
         """Plain data that ``error_from_dict`` turns back into the same error (across processes)."""
         data = {"code": int(self.code), "message": self.message, "phase": self.phase, "origin": self.origin}
-        for name in ("field", "reason"):
-            if hasattr(self, name):
+        for name in _EXTRA:
+            if getattr(self, name, None) is not None:
                 data[name] = getattr(self, name)
         return data
+
+
+# Attributes beyond code, message, phase and origin that ``to_dict`` carries when an error has them.
+_EXTRA = ("field", "reason", "stuck_at", "object_path", "narrowest", "cause", "planning_time")
 
 
 class InvalidRequestError(PlanningError):
@@ -78,7 +82,29 @@ class InvalidOverrideError(PlanningError):
 
 
 class NoSolutionError(PlanningError):
+    """No plan exists or none was found. What the planner knew when it stopped, as plain data
+    (None when unknown; ``to_dict`` carries them across processes):
+
+    * ``stuck_at``: (x, y) where the goal object was when the planner gave up;
+    * ``object_path``: the last auxiliary object path tried, [[x, y], ...];
+    * ``narrowest``: the narrowest spot on the way (walls alone), a dict with ``x``, ``y``,
+      ``width`` (m), ``needed`` (m: the moving body's width plus twice the clearance),
+      ``clearance`` (asked, m), ``body`` ("agent" or the object's id);
+    * ``cause``: a short word for the class of failure ("walls", "clearance", "no_contact",
+      "no_object_path", "subgoal_infeasible", "obstacles", ...);
+    * ``planning_time``: seconds spent until the failure.
+    """
+
     code = ErrorCode.NO_SOLUTION
+
+    def __init__(self, message: str, phase: str = "", origin: str = "", *, stuck_at=None,
+                 object_path=None, narrowest=None, cause: str = "", planning_time=None):
+        super().__init__(message, phase, origin)
+        self.stuck_at = stuck_at
+        self.object_path = object_path
+        self.narrowest = narrowest
+        self.cause = cause
+        self.planning_time = planning_time
 
 
 class PlanningTimeout(PlanningError):
@@ -154,7 +180,10 @@ def error_from_dict(data: dict[str, Any]) -> PlanningError:
     error = cls.__new__(cls)  # SceneError and its kind build their message in __init__: restore it as is
     PlanningError.__init__(error, str(data.get("message", "")), str(data.get("phase", "")),
                            str(data.get("origin", "")))
-    for name in ("field", "reason"):
+    if isinstance(error, NoSolutionError):
+        for name in ("stuck_at", "object_path", "narrowest", "cause", "planning_time"):
+            setattr(error, name, data.get(name, "" if name == "cause" else None))
+    for name in _EXTRA:
         if name in data:
             setattr(error, name, data[name])
     return error

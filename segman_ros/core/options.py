@@ -215,7 +215,14 @@ class PlannerOptions(_OptionsMixin):
     rrt_step_divisors: tuple[float, ...] = _opt(
         (1.0, 2.0, 6.0), "A failed Bi-RRT call is retried with its step divided by each of these.", 1.0, 100.0)
     rrt_time_limit: float = _opt(1.0, "Time for one Bi-RRT call, s.", 0.01, 60.0)
-    rrt_clearance: float = _opt(0.002, "Extra clearance kept by RRT paths (discrete checks graze by 0.24 mm), m.", 0.0, 0.1)
+    clearance: float = _opt(
+        0.0, "Least distance plans keep between the agent or a carried object and walls, the bounds and other objects, m. "
+        "0: touching is allowed (a passage exactly as wide as the agent is passable, a start touching a wall is valid); "
+        "plans never penetrate beyond check_tolerance.", 0.0, 1.0)
+    rrt_clearance: float = _opt(
+        0.002, "Margin of Bi-RRT states beyond `clearance`, m; negative: that much overlap is tolerated "
+        "(motions are checked to motion_step, which may add half of it; the checker tolerates check_tolerance).", -0.0009, 0.1)
+    motion_step: float = _opt(0.002, "Least advance of the exact motion checks (a motion may graze half of it beyond the margin), m.", 0.0001, 0.01)
     path_resolution: float = _opt(0.05, "Spacing of waypoints after interpolating an RRT path, m.", 0.005, 1.0)
     prescreen_depth: float = _opt(
         0.05, "A subgoal whose best rigid carry along the path penetrates deeper than this gets no optimizer call, m.", 0.0, 10.0)
@@ -226,7 +233,9 @@ class PlannerOptions(_OptionsMixin):
     optimizer_max_steps: int = _opt(60, "Most time steps in one optimizer problem.", 5, 500)
     optimizer_max_iterations: int = _opt(200, "IPOPT iteration limit per solve.", 10, 10000)
     optimizer_tolerance: float = _opt(1e-6, "IPOPT constraint violation tolerance.", 1e-10, 1e-2)
-    collision_margin: float = _opt(0.002, "Clearance the optimizer keeps from walls and other objects, m.", 0.0, 0.1)
+    collision_margin: float = _opt(
+        0.002, "Margin the optimizer keeps from walls and other objects beyond `clearance`, m; negative: that much "
+        "overlap is tolerated (its solutions are verified to half of check_tolerance).", -0.0009, 0.1)
     position_weight: float = _opt(10.0, "Weight of the soft positionDiff cost (obstacle relocation).", 0.0, 1e6)
 
     # --- phase II: guided forward search for obstacle removal
@@ -254,6 +263,16 @@ class PlannerOptions(_OptionsMixin):
     phase2: PhaseTwoTuning = _group(PhaseTwoTuning, "Phase II internals.")
     optimizer: OptimizerTuning = _group(OptimizerTuning, "Trajectory optimizer internals.")
     caches: CacheSizes = _group(CacheSizes, "Cache sizes (time only, never a plan).")
+
+    @property
+    def path_margin(self) -> float:
+        """The clearance Bi-RRT states keep: ``clearance + rrt_clearance`` (may be slightly negative)."""
+        return self.clearance + self.rrt_clearance
+
+    @property
+    def opt_margin(self) -> float:
+        """The clearance the optimizer keeps: ``clearance + collision_margin``."""
+        return self.clearance + self.collision_margin
 
     def resolve_seed(self, seed: int | None) -> int:
         """A request's seed: its own when given and >= 0, else this ``seed``."""

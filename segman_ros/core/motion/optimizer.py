@@ -61,7 +61,7 @@ STRAIGHT = "straight carry"  # status of a carry solved in closed form
 def clear_margin(options: PlannerOptions) -> float:
     """The clearance a position must have to be clear for the optimizer: the collision margin plus
     twice the smoothing length (the smooth distances under-estimate by up to ``EPS``)."""
-    return options.collision_margin + 2 * EPS
+    return options.opt_margin + 2 * EPS
 
 
 def _sabs(z, eps):
@@ -366,7 +366,7 @@ class SegmentOptimizer:
         obj_path = np.asarray(object_path, dtype=float).reshape(-1, 2)
         target = obj_path[-1]
         delta0 = np.asarray(delta_guess if delta_guess is not None else o0 - a_start, dtype=float)
-        margin = opts.collision_margin
+        margin = opts.opt_margin
 
         # Warm start: time steps spaced by the local clearance (short where it is tight).
         carry_pts, carry_w = self._timing(obj_path, delta0, grasped=True)
@@ -495,7 +495,7 @@ class SegmentOptimizer:
         fine = geometry.densify(obj, tuning.straight_check_step)
         clr = min(float(self.agent_field.clearance_batch(fine - d).min()),
                   float(self.object_field.clearance_batch(fine).min())) - 0.5 * tuning.straight_check_step
-        if clr < self.options.collision_margin:
+        if clr < self.options.opt_margin:
             return None
         return OptResult(True, STRAIGHT, seconds=time.perf_counter() - t0, agent=obj - d, obj=obj,
                          grasp_index=0, delta=d.copy(), min_clearance=clr)
@@ -519,7 +519,7 @@ class SegmentOptimizer:
                              self.object_field.clearance_batch(pts))
         else:
             clr = self.agent_field.clearance_batch(pts)
-        allowed = np.clip(tuning.step_clearance_factor * (clr - opts.collision_margin - 2 * EPS),
+        allowed = np.clip(tuning.step_clearance_factor * (clr - opts.opt_margin - 2 * EPS),
                           tuning.min_step_length, opts.optimizer_step_length)
         seg = np.hypot(*np.diff(pts, axis=0).T)
         need = seg / np.minimum(allowed[:-1], allowed[1:])
@@ -633,7 +633,7 @@ def contact_configuration(opt: SegmentOptimizer, object_pos, delta_pref, delta_s
     slots = _nearest(opt.agent_rows, (o0 - d0)[None, :], n_slots)
     p = np.concatenate([o0, np.asarray(delta_pref, dtype=float), opt._touch_params(d0), slots.ravel()])
     band = opt.options.optimizer.touch_band * opt.options.check_tolerance
-    lbg = np.concatenate([[-band], np.full(n_slots, opt.options.collision_margin)])
+    lbg = np.concatenate([[-band], np.full(n_slots, opt.options.opt_margin)])
     ubg = np.concatenate([[band], np.full(n_slots, np.inf)])
     sol = solver(x0=d0, p=p, lbg=lbg, ubg=ubg)
     st = solver.stats()
@@ -646,7 +646,7 @@ def contact_configuration(opt: SegmentOptimizer, object_pos, delta_pref, delta_s
     res.min_clearance = clr
     ok = res.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     gap = opt.contact_distance(d)
-    res.success = bool(ok and clr >= 0.0 and abs(gap) <= 0.5 * opt.options.check_tolerance)
+    res.success = bool(ok and clr >= min(0.0, opt.options.opt_margin) and abs(gap) <= 0.5 * opt.options.check_tolerance)
     if ok and not res.success:
         res.status = "verification failed"
     res.seconds = time.perf_counter() - t0

@@ -325,7 +325,7 @@ def plan_with_retries(valid: Validity, start, goal, region, step: float, options
         seed = int(rng.integers(1, 2**31 - 1))
         t0 = time.perf_counter()
         path, _ = bi_rrt(valid, start, goal, region, step / divisor, limit, seed,
-                         options.path_resolution, motion_check=max(1e-4, options.rrt_clearance))
+                         options.path_resolution, motion_check=options.motion_step)
         if stats is not None:
             stats.add_rrt_call(time.perf_counter() - t0)
         if path is not None:

@@ -48,7 +48,7 @@ def nearest_object(scene: Scene, point) -> str:
 
 def back_off_distance(options: PlannerOptions) -> float:
     """How far the agent backs off a contact: twice the RRT clearance plus ``phase1.backoff_extra``."""
-    return 2 * options.rrt_clearance + options.phase1.backoff_extra
+    return 2 * max(0.0, options.path_margin) + options.phase1.backoff_extra
 
 
 def back_off_point(scene: Scene, checker, start: np.ndarray, options: PlannerOptions) -> Optional[np.ndarray]:
@@ -66,7 +66,7 @@ def back_off_point(scene: Scene, checker, start: np.ndarray, options: PlannerOpt
 
 
 def agent_checker(scene: Scene, ctx: RunContext) -> rrt.StateChecker:
-    return rrt.scene_checker(scene, None, [], ctx.options.rrt_clearance, caches=ctx.caches)
+    return rrt.scene_checker(scene, None, [], ctx.options.path_margin, caches=ctx.caches)
 
 
 def scene_with_object_at(scene: Scene, o) -> Scene:
@@ -246,7 +246,7 @@ class ContactChooser:
             contacts = o - near
             normals = object_normals(scene_now, scene_now.goal_object, contacts - (o - _position(scene_now)))
             pre = contacts + back_off_distance(self.opts) * normals
-            near = near[field.clearance_batch(pre) >= self.opts.rrt_clearance]
+            near = near[field.clearance_batch(pre) >= self.opts.path_margin]
         if len(near):
             near = near[self.reachable(scene_now, near, o, start)]
         if len(near) == 0:

@@ -23,16 +23,75 @@ def object_position(scene: Scene) -> np.ndarray:
     return np.array([b.pose.x, b.pose.y])
 
 
-def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None) -> Optional[np.ndarray]:
-    """The goal object's path to the goal with RRT range ``step``; ``blocker`` (a box) is an extra
-    obstacle. None when the goal is not connected to the object or the Bi-RRT finds no path."""
+GOAL_INSET = 1e-3    # m: targets and the path's end lie this far inside the goal region
+TARGET_GRID = 9      # candidate targets per side of the goal region
+
+
+def in_goal(scene: Scene, point, inset: float = 0.0) -> bool:
+    """Whether ``point`` (the goal object's centre) lies in the goal region, ``inset`` inside it."""
+    g = scene.goal
+    return bool(abs(point[0] - g.x) <= g.size_x / 2 - inset and abs(point[1] - g.y) <= g.size_y / 2 - inset)
+
+
+def goal_targets(ctx: RunContext, scene: Scene, ring: np.ndarray, quick: bool = False) -> np.ndarray:
+    """Candidate final positions of the goal object's centre inside the goal region, best first.
+
+    A grid of the region (``TARGET_GRID`` per side, ``GOAL_INSET`` inside its edges, the centre
+    included). A candidate must hold the object clear of walls and other objects and be connected
+    to where the object is (the object's own reach map: what the object path allows); it is ranked
+    by how many contacts of the ``ring`` (grasp offsets) leave the agent clear there, i.e. from how
+    many sides the agent can reach it (up to a quarter of the ring counts the same), then by its
+    distance to the region's centre. Candidates no contact can hold are dropped; when none is
+    left the region's centre is returned alone (the path planner then says why). ``quick``: the
+    centre alone when a quarter of the ring holds it there (the other candidates are asked for
+    when it fails)."""
+    opts = ctx.options
+    g = scene.goal
+    hx, hy = max(0.0, g.size_x / 2 - GOAL_INSET), max(0.0, g.size_y / 2 - GOAL_INSET)
+    u = np.linspace(-1.0, 1.0, TARGET_GRID)
+    cand = np.array([(g.x, g.y)] + [(g.x + a * hx, g.y + b * hy) for a in u for b in u])
+    oid = scene.goal_object
+    start = object_position(scene)
+    cap = max(1.0, 0.25 * len(ring))
+    agent = rrt.scene_checker(scene, None, [oid], opts.path_margin, caches=ctx.caches)
+    if quick and np.count_nonzero(agent.all.clearance_batch(cand[0] - ring) >= opts.path_margin) >= cap:
+        return cand[:1]  # the centre is reachable from many sides: aim there first
+    obj = rrt.scene_checker(scene, oid, [], opts.path_margin, inflate_to_agent=False, caches=ctx.caches)
+    ok = np.array([obj(*c) for c in cand])
+    if ok.any():
+        reach = rrt.ReachMap(obj, scene, start)
+        ok[ok] = reach.reachable(cand[ok])
+    counts = np.zeros(len(cand))
+    for k in np.flatnonzero(ok):
+        counts[k] = np.count_nonzero(agent.all.clearance_batch(cand[k] - ring) >= opts.path_margin)
+    keep = counts > 0
+    if not keep.any():
+        return cand[:1]
+    order = sorted(np.flatnonzero(keep), key=lambda k: (-min(counts[k], cap), float(np.hypot(*(cand[k] - cand[0])))))
+    return cand[order]
+
+
+def cut_at_goal(scene: Scene, path: np.ndarray) -> np.ndarray:
+    """``path`` up to its first waypoint inside the goal region (``GOAL_INSET`` in): the object is
+    delivered as soon as its centre is in the region."""
+    for i in range(1, len(path)):
+        if in_goal(scene, path[i], GOAL_INSET):
+            return path[:i + 1]
+    return path
+
+
+def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
+                   target=None) -> Optional[np.ndarray]:
+    """The goal object's path to ``target`` (default: the goal region's centre) with RRT range
+    ``step``; ``blocker`` (a box) is an extra obstacle. None when the target is not connected to
+    the object or the Bi-RRT finds no path. The path ends at its first point inside the region."""
     opts = ctx.options
     oid = scene.goal_object
     extra = [] if blocker is None else [blocker]
     start = object_position(scene)
-    goal = (scene.goal.x, scene.goal.y)
+    goal = (scene.goal.x, scene.goal.y) if target is None else (float(target[0]), float(target[1]))
     for inflate in (True, False):
-        checker = rrt.scene_checker(scene, oid, [], opts.rrt_clearance, inflate_to_agent=inflate,
+        checker = rrt.scene_checker(scene, oid, [], opts.path_margin, inflate_to_agent=inflate,
                                     extra_boxes=extra, caches=ctx.caches)
         if checker(*start) and checker(*goal):
             break
@@ -44,12 +103,12 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None) -> 
                                  ctx.deadline, ctx.check)
     if path is None:
         return None
-    centred = rrt.center_path(path, checker.all, opts.rrt_clearance, opts.phase1.centre_cap,
+    centred = rrt.center_path(path, checker.all, opts.path_margin, opts.phase1.centre_cap,
                               opts.path_resolution)
-    dense = geometry.densify(centred, 0.5 * opts.rrt_clearance)
-    if checker.all.clearance_batch(dense).min() >= 0.5 * opts.rrt_clearance:
-        return centred
-    return path
+    dense = geometry.densify(centred, opts.motion_step)
+    if checker.all.clearance_batch(dense).min() >= opts.path_margin - 0.5 * opts.motion_step:
+        return cut_at_goal(scene, centred)
+    return cut_at_goal(scene, path)
 
 
 def blocker_box(ctx: RunContext, scene: Scene, stuck_point) -> tuple:
@@ -59,7 +118,7 @@ def blocker_box(ctx: RunContext, scene: Scene, stuck_point) -> tuple:
     o = object_position(scene)
     body = scene.object(scene.goal_object)
     side = scene.agent.radius
-    need = (body.bounding_radius + side * math.sqrt(0.5) + 2 * ctx.options.rrt_clearance
+    need = (body.bounding_radius + side * math.sqrt(0.5) + 2 * max(0.0, ctx.options.path_margin)
             + ctx.options.phase1.blocker_extra)
     for p in path[index:]:
         if np.hypot(*(p - o)) >= need:

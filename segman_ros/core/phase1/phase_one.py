@@ -38,7 +38,7 @@ from ..scene import Pose2D, Scene
 from .approach import approach_path, plan_pick
 from .carries import carry_possible, regrasp_start, rigid_carry, segment_optimizer
 from .contacts import ContactChooser
-from .object_path import auxiliary_path, blocker_box, object_position
+from .object_path import auxiliary_path, blocker_box, goal_targets, in_goal, object_position
 from .paths import densify_marked, waypoints_between
 from .subgoals import adaptive_subgoals
 
@@ -50,6 +50,9 @@ class PhaseOneResult:
     kind: Outcome                # how the run ended
     scene: Scene                 # the configuration reached
     reason: str = ""
+    stuck_at: Optional[tuple[float, float]] = None   # where the object got stuck last
+    object_path: Optional[np.ndarray] = None         # the last auxiliary path tried
+    cause: str = ""                                  # why it got stuck (see PhaseOne.cause)
 
 
 class PhaseOne:
@@ -67,6 +70,15 @@ class PhaseOne:
         self.contacts: Optional[ContactChooser] = None  # the run's contacts and reach maps
         self.pending: Optional[tuple[np.ndarray, np.ndarray]] = None  # (path to contact, delta)
         self.delta: Optional[np.ndarray] = None   # grasp offset while holding
+        # The goal region: final targets inside it, best first (goal_targets), the one aimed at.
+        self.targets: Optional[np.ndarray] = None
+        self.target_index = 0
+        # What the last failure knew: the last object path, where the object got stuck and why
+        # ("no reachable contact", "no object path", "subgoal infeasible").
+        self.last_path: Optional[np.ndarray] = None
+        self.stuck_at: Optional[tuple[float, float]] = None
+        self.cause = ""
+        self._no_contact = False
 
     # -------------------------------------------------------------- top level
     def run(self, scene: Scene) -> PhaseOneResult:
@@ -75,6 +87,8 @@ class PhaseOne:
         self.scene = scene
         self.pending = None
         self.contacts = ContactChooser(ctx, scene)
+        self.targets = goal_targets(ctx, scene, self.contacts.ring, quick=True)
+        self.target_index = 0
         while ctx.stats.outer_iterations < opts.max_outer_iterations:
             ctx.check()
             ctx.stats.outer_iterations += 1
@@ -85,9 +99,9 @@ class PhaseOne:
             path = self._object_path(opts.rrt_step_sizes[0], blocker=None)
             ctx.enter("pick")
             if not self._holding() and not self._plan_pick(path):
-                return PhaseOneResult(Outcome.AGENT_BLOCKED, self._release_all(), f"no path of the agent to '{oid}'")
+                return self._result(Outcome.AGENT_BLOCKED, f"no path of the agent to '{oid}'", "no reachable contact")
             if path is None:
-                return PhaseOneResult(Outcome.OBJECT_BLOCKED, self._release_all(), f"no path of '{oid}' to the goal")
+                return self._result(Outcome.OBJECT_BLOCKED, f"no path of '{oid}' to the goal", "no object path")
             ctx.enter("manipulation")
             stuck = None
             for level, step in enumerate(opts.rrt_step_sizes):
@@ -99,8 +113,8 @@ class PhaseOne:
                     if path is None:
                         continue
                     if not self._holding() and self.pending is None and not self._plan_pick(path):
-                        return PhaseOneResult(Outcome.AGENT_BLOCKED, self._release_all(),
-                                              f"no path of the agent to '{oid}'")
+                        return self._result(Outcome.AGENT_BLOCKED, f"no path of the agent to '{oid}'",
+                                            "no reachable contact")
                 done, stuck = self._follow(path)
                 if done:
                     break
@@ -112,24 +126,51 @@ class PhaseOne:
                     break
             if self._at_goal():
                 break
+            self._note_stuck(stuck)
+            # Another target in the goal region for the next iteration.
+            if len(self.targets) == 1:
+                self.targets = goal_targets(ctx, self.scene, self.contacts.ring)
+                self.target_index = 0 if len(self.targets) == 1 else 1
+            else:
+                self.target_index = (self.target_index + 1) % len(self.targets)
             # Stuck: move the object a little elsewhere so the next iteration starts afresh
             # (the configuration may be a dead end for every route from here).
             ctx.enter("manipulation")
             self._escape(stuck)
         if not self._at_goal():
             self._release_all()
-            return PhaseOneResult(Outcome.EXHAUSTED, self.scene,
-                                  f"goal not reached in {opts.max_outer_iterations} outer iterations")
+            where = self.stuck_at if self.stuck_at is not None else tuple(self._object_pos())
+            why = self.cause or "subgoal infeasible"
+            res = PhaseOneResult(Outcome.EXHAUSTED, self.scene,
+                                 f"goal not reached in {opts.max_outer_iterations} outer iterations: "
+                                 f"'{oid}' got stuck at ({where[0]:.2f}, {where[1]:.2f}) ({why})")
+            res.stuck_at, res.object_path, res.cause = where, self.last_path, why
+            return res
         return PhaseOneResult(Outcome.SOLVED, self._release_all())
+
+    def _result(self, kind: Outcome, reason: str, cause: str) -> PhaseOneResult:
+        scene = self._release_all()
+        o = self._object_pos()
+        return PhaseOneResult(kind, scene, reason, (float(o[0]), float(o[1])), self.last_path, cause)
+
+    def _note_stuck(self, stuck) -> None:
+        """Remember where the object got stuck and why (for the error if phase I gives up)."""
+        o = self._object_pos()
+        self.stuck_at = (float(o[0]), float(o[1]))
+        if stuck is None:
+            self.cause = "no object path"
+        elif self._no_contact:
+            self.cause = "no reachable contact"
+        else:
+            self.cause = "subgoal infeasible"
 
     # -------------------------------------------------------------- state
     def _object_pos(self) -> np.ndarray:
         return object_position(self.scene)
 
     def _at_goal(self) -> bool:
-        x, y = self._object_pos()
-        g = self.scene.goal
-        return bool(np.hypot(x - g.x, y - g.y) <= 1e-4)
+        """The object's centre is anywhere in the goal region."""
+        return in_goal(self.scene, self._object_pos())
 
     def _holding(self) -> bool:
         return bool(self.builder.holding)
@@ -157,7 +198,7 @@ class PhaseOne:
         dead end). Tries ``phase1.escape_tries`` targets; returns whether one was reached."""
         ctx, opts, scene, t = self.ctx, self.opts, self.scene, self.tuning
         o = self._object_pos()
-        checker = rrt.scene_checker(scene, scene.goal_object, [], opts.rrt_clearance, inflate_to_agent=False,
+        checker = rrt.scene_checker(scene, scene.goal_object, [], opts.path_margin, inflate_to_agent=False,
                                     caches=ctx.caches)
         tried = 0
         for _ in range(4 * t.escape_tries):
@@ -167,7 +208,7 @@ class PhaseOne:
             angle = float(ctx.rng.uniform(0.0, 2 * math.pi))
             dist = float(ctx.rng.uniform(t.escape_min, t.escape_max))
             target = o + dist * np.array([math.cos(angle), math.sin(angle)])
-            if not checker(*target) or not checker.motion_free(o[0], o[1], target[0], target[1], opts.rrt_clearance):
+            if not checker(*target) or not checker.motion_free(o[0], o[1], target[0], target[1], opts.motion_step):
                 continue
             tried += 1
             seg = geometry.densify(np.array([o, target]), opts.path_resolution)
@@ -179,7 +220,11 @@ class PhaseOne:
     # -------------------------------------------------------------- path and pick
     def _object_path(self, step: float, blocker) -> Optional[np.ndarray]:
         box = None if blocker is None else blocker_box(self.ctx, self.scene, blocker)
-        return auxiliary_path(self.ctx, self.scene, step, box)
+        target = None if self.targets is None else self.targets[self.target_index]
+        path = auxiliary_path(self.ctx, self.scene, step, box, target)
+        if path is not None:
+            self.last_path = path
+        return path
 
     def _approach_path(self, delta: np.ndarray, o, start) -> Optional[np.ndarray]:
         return approach_path(self.ctx, self.contacts, self.scene, delta, np.asarray(o, dtype=float),
@@ -206,6 +251,7 @@ class PhaseOne:
         def feasible(p_prev: int, p_i: int) -> bool:
             return self._try_subgoal(path, p_prev, p_i, optimizers)
 
+        self._no_contact = False
         out = adaptive_subgoals(len(path), self.opts.subgoal_threshold, feasible)
         if out.success:
             return True, None
@@ -260,6 +306,8 @@ class PhaseOne:
                     ctx, self.contacts, self.scene, opt, fine, marks, path[p_i + 1:], held, a0,
                     self.builder.position)
             if kind == "regrasp":
+                if len(cands) == 0:
+                    self._no_contact = True
                 if len(cands) == 0 or score[0] < -opts.prescreen_depth:
                     log.debug("segment %d->%d: regrasp skipped (no usable contact) at %s -> %s",
                               p_prev, p_i, np.round(o1, 3), np.round(seg[-1], 3))

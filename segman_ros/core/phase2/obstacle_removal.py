@@ -152,7 +152,7 @@ class RemovalProblem:
         self.goal = scene.goal_object
         r = scene.agent.radius
         self.agent_fp = Footprint.disc(r)
-        self.clearance = self.opts.rrt_clearance
+        self.clearance = self.opts.path_margin
         self.margin = optimizer.clear_margin(self.opts)
         # Backing off a contact this far puts the nearest grid node clear of the object too.
         self.backoff = self.clearance + 2.0 * GRID_CELL

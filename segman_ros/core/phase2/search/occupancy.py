@@ -275,7 +275,7 @@ def placement_candidates(scene: Scene, object_id: str, blue: Optional[BlueRegion
     window = GridWindow.around((body.pose.x, body.pose.y), options.log_window, options.log_cell)
     grid = build_log(scene, window, blue, exclude=object_id)
     green = window.points[grid.labels.ravel() == FREE]
-    margin = options.collision_margin if clearance is None else clearance
+    margin = options.opt_margin if clearance is None else clearance
     return green[placement_mask(scene, body, green, margin)]
 
 
