@@ -37,10 +37,15 @@ def main(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / "plan" / scene.name
     print(f"scene {scene.name} ({scene.title or scene.name}): {len(scene.walls)} walls, "
           f"{len(scene.objects)} objects, goal object '{scene.goal_object}'")
+    import time
+    t0 = time.monotonic()
     try:
         plan = planner.plan(scene, options, seed=args.seed, time_limit=args.time_limit)
     except PlanningError as exc:
+        seconds = getattr(exc, "planning_time", None) or (time.monotonic() - t0)
         print(f"no plan: {type(exc).__name__} [{exc.code.name}] in phase '{exc.phase}': {exc.message}")
+        print(f"planning time {seconds:.2f} s")
+        _write_failure(scene, exc, seconds, options.resolve_seed(args.seed), out, not args.no_picture)
         return 1
     report = checker.check_plan(scene, plan, options)
     out.mkdir(parents=True, exist_ok=True)
@@ -57,6 +62,23 @@ def main(args: argparse.Namespace) -> int:
         anim = animate_plan(scene, plan, animation_path(args.animate, out))
         print(f"wrote {anim.path} ({anim.frames} frames, {anim.path.stat().st_size / 1e6:.2f} MB)")
     return 0 if report.ok else 1
+
+
+def _write_failure(scene, exc, seconds: float, seed: int, out: Path, picture: bool) -> None:
+    """plan.json (success false, code, phase, message, planning time, what the planner knew when
+    it stopped) and a picture of the scene with it."""
+    out.mkdir(parents=True, exist_ok=True)
+    data = {"scene": scene.name, "seed": seed, "success": False, "code": exc.code.name,
+            "phase": exc.phase, "message": exc.message, "planning_time": round(seconds, 4),
+            "cause": getattr(exc, "cause", "") or "",
+            "stuck_at": getattr(exc, "stuck_at", None), "object_path": getattr(exc, "object_path", None),
+            "narrowest": getattr(exc, "narrowest", None)}
+    (out / "plan.json").write_text(json.dumps(data, indent=1))
+    written = [out / "plan.json"]
+    if picture:
+        from ..core.render import render_failure
+        written.append(render_failure(scene, data, out / "plan.png"))
+    print("wrote " + " and ".join(str(p) for p in written))
 
 
 def _summary(plan, report) -> str:

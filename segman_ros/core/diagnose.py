@@ -133,7 +133,10 @@ def walls_narrowest(scene: Scene, footprint: Footprint, start, targets, asked: f
     score = np.hypot(*(pts - s).T) + d_t
     k = int(np.argmin(score))
     c = float(values[bi[k], bj[k]])
-    return Narrowest(float(pts[k, 0]), float(pts[k, 1]), c, fp_w + 2 * c, fp_w + 2 * asked, asked, body)
+    # The spot's middle: the bottleneck nodes within a body's width of the chosen one.
+    near = np.hypot(*(pts - pts[k]).T) <= max(fp_w, 2 * cell)
+    x, y = pts[near].mean(axis=0)
+    return Narrowest(float(x), float(y), c, fp_w + 2 * c, fp_w + 2 * asked, asked, body)
 
 
 def _width(footprint: Footprint) -> float:

@@ -222,6 +222,13 @@ class PlannerOptions(_OptionsMixin):
     rrt_clearance: float = _opt(
         0.002, "Margin of Bi-RRT states beyond `clearance`, m; negative: that much overlap is tolerated "
         "(motions are checked to motion_step, which may add half of it; the checker tolerates check_tolerance).", -0.0009, 0.1)
+    reach_slack: float = _opt(0.0, "Reach maps count grid nodes this much below the clearance as free (a node lies within "
+                              "cell/sqrt(2) of a free point of a passage exactly as wide as the body), m.", 0.0, 0.05)
+    tight_retry: bool = _opt(
+        False, "When the walls leave only contact-tight passages (none with rrt_clearance and collision_margin beyond "
+        "`clearance`, one with contact), plan again with the margins of contact (contact_margin, contact_motion_step).")
+    contact_margin: float = _opt(-0.0003, "rrt_clearance of the contact-tight retry (collision_margin: twice it, the optimizer's smooth distances under-estimate), m; negative: overlap tolerated.", -0.00045, 0.0)
+    contact_motion_step: float = _opt(0.0004, "motion_step of the contact-tight retry, m.", 0.0001, 0.01)
     motion_step: float = _opt(0.002, "Least advance of the exact motion checks (a motion may graze half of it beyond the margin), m.", 0.0001, 0.01)
     path_resolution: float = _opt(0.05, "Spacing of waypoints after interpolating an RRT path, m.", 0.005, 1.0)
     prescreen_depth: float = _opt(

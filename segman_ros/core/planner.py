@@ -9,7 +9,9 @@ configuration it leaves behind.
 """
 from __future__ import annotations
 
+import logging
 import math
+import time
 from typing import Callable, Optional
 
 from .caches import PlannerCaches
@@ -21,6 +23,8 @@ from .phase2.obstacle_removal import remove_obstacles
 from .phases import ObstacleRemoval, Outcome, RelocationSegment
 from .plan import Plan, TrajectoryBuilder
 from .scene import Pose2D, Scene
+
+log = logging.getLogger(__name__)
 
 
 class Planner:
@@ -49,6 +53,27 @@ class Planner:
             time_limit = None
         if time_limit is not None and not math.isfinite(time_limit):
             raise InvalidRequestError(f"time_limit must be finite (got {time_limit})")
+        t0 = time.monotonic()
+        try:
+            return self._plan(scene, options, seed, time_limit, progress, cancel, obstacle_removal)
+        except NoSolutionError as first:
+            tight = _contact_options(scene, options) if options.tight_retry else None
+            if tight is None:
+                raise
+            left = None if time_limit is None else time_limit - (time.monotonic() - t0)
+            if left is not None and left <= 0.05:
+                raise
+            log.info("no plan with the margins (%s); planning again with contact margins", first.message)
+            try:
+                plan = self._plan(scene, tight, seed, left, progress, cancel, obstacle_removal)
+            except NoSolutionError as second:
+                second.planning_time = time.monotonic() - t0
+                raise second from first
+            plan.planning_time = time.monotonic() - t0
+            return plan
+
+    def _plan(self, scene: Scene, options: PlannerOptions, seed: int, time_limit: Optional[float],
+              progress, cancel, obstacle_removal) -> Plan:
         ctx = RunContext(options, seed, time_limit, progress, cancel, caches=self.caches)
         builder = TrajectoryBuilder((scene.agent.pose.x, scene.agent.pose.y))
         phase1 = PhaseOne(ctx, builder)
@@ -58,15 +83,25 @@ class Planner:
                 result = phase1.run(current)
                 if result.kind == Outcome.SOLVED:
                     break
+                info = _failure_info(result)
                 if result.kind == Outcome.EXHAUSTED:
-                    raise NoSolutionError(f"phase I: {result.reason}", phase="manipulation")
+                    raise NoSolutionError(f"phase I: {result.reason}", phase="manipulation",
+                                          cause=result.cause.replace(" ", "_"), **info)
+                _walls_block(ctx, result, info)
                 if obstacle_removal is None or not current.relocatable:
                     why = ("no obstacle removal (phase II) is configured" if obstacle_removal is None
                            else "no object is relocatable")
                     raise NoSolutionError(f"phase I blocked: {result.kind} ({result.reason}); {why}",
-                                          phase="manipulation")
+                                          phase="manipulation", cause="obstacles", **info)
                 ctx.enter("obstacle_removal")
-                segments, new_scene = obstacle_removal(ctx, result.scene, result.kind)
+                try:
+                    segments, new_scene = obstacle_removal(ctx, result.scene, result.kind)
+                except NoSolutionError as exc:
+                    for k, v in info.items():
+                        if getattr(exc, k, None) is None:
+                            setattr(exc, k, v)
+                    exc.cause = exc.cause or "obstacles"
+                    raise
                 _check_removal_result(result.scene, new_scene, segments)
                 for seg in segments:
                     _append_relocation(builder, seg)
@@ -75,6 +110,9 @@ class Planner:
                     ctx.pick_and_places = len(builder.steps)
                 current = new_scene.with_agent_pose(Pose2D(*builder.position))
             ctx.enter("done")
+        except NoSolutionError as exc:
+            exc.planning_time = ctx.elapsed()
+            raise
         finally:
             ctx.close()
         times, agent, carried, offsets = builder.arrays()
@@ -119,3 +157,91 @@ def _check_removal_result(before: Scene, after: Scene, segments) -> None:
                             phase="obstacle_removal")
     if not segments:
         raise NoSolutionError("obstacle removal found no relocation", phase="obstacle_removal")
+
+
+def _failure_info(result) -> dict:
+    """What phase I knew when it stopped, as plain data for ``NoSolutionError``."""
+    path = None if result.object_path is None else [[round(float(x), 4), round(float(y), 4)]
+                                                     for x, y in result.object_path]
+    stuck = None if result.stuck_at is None else [round(float(v), 4) for v in result.stuck_at]
+    return {"stuck_at": stuck, "object_path": path}
+
+
+def _walls_block(ctx: RunContext, result, info: dict) -> None:
+    """Raise ``NoSolutionError`` naming the walls (and the narrowest spot) when the walls alone,
+    with the clearance asked, cut the agent off from the goal object or the object off from its
+    goal region: no relocation can help then."""
+    from . import diagnose
+    from .motion import rrt
+    from .phase1.contacts import contact_ring
+    from .phase1.object_path import object_position
+
+    scene, opts = result.scene, ctx.options
+    asked = opts.clearance
+    oid = scene.goal_object
+    o = object_position(scene)
+    if result.kind == Outcome.AGENT_BLOCKED:
+        fp = rrt.agent_footprint(scene)
+        start = (scene.agent.pose.x, scene.agent.pose.y)
+        targets = o - contact_ring(scene, oid, 0.02)
+        body, goal_text = "the agent", f"the goal object '{oid}'"
+    else:
+        fp = rrt.object_footprint(scene, oid, inflate_to_agent=True)
+        start = tuple(o)
+        g = scene.goal
+        u = [-0.5, -0.25, 0.0, 0.25, 0.5]
+        targets = [(g.x + a * g.size_x, g.y + b * g.size_y) for a in u for b in u]
+        body, goal_text = f"'{oid}'", "its goal region"
+    spot = diagnose.walls_narrowest(scene, fp, start, targets, asked, body)
+    if spot is None:
+        keep = max(opts.rrt_clearance, opts.collision_margin)
+        if keep <= 0.0:
+            return
+        tight = diagnose.walls_narrowest(scene, fp, start, targets,
+                                         asked + keep + diagnose.CELL / math.sqrt(2.0), body)
+        if tight is None:
+            return
+        tight.needed, tight.asked = tight.width - 2 * tight.clearance + 2 * asked, asked
+        raise NoSolutionError(
+            f"{body} fits the way to {goal_text} only in contact with the walls: "
+            f"{tight.describe()}; the planner keeps margins of {1000 * keep:.1f} mm (rrt_clearance, "
+            f"collision_margin) beyond the clearance: set tight_retry: true to plan again with contact margins",
+            phase="manipulation", cause="margin", narrowest=tight.as_dict(), **info)
+    if not spot.closed and asked > 0.0 and spot.clearance >= -opts.check_tolerance:
+        message = (f"the scene cannot be solved with clearance {asked:.3f} m: the walls leave {body} "
+                   f"no way to {goal_text} with that clearance; {spot.describe()}")
+        cause = "clearance"
+    else:
+        message = (f"the walls alone block the way of {body} to {goal_text} (no movable object is in "
+                   f"the way); {spot.describe()}")
+        cause = "walls"
+    raise NoSolutionError(message, phase="manipulation", cause=cause, narrowest=spot.as_dict(), **info)
+
+
+def _contact_options(scene: Scene, options: PlannerOptions) -> Optional[PlannerOptions]:
+    """The options of a contact-tight retry, or None when it cannot help: the planner's margins
+    are already those of contact, or the walls leave the agent a way to the goal object and the
+    object a way to its goal region that are wider than those margins need."""
+    from . import diagnose
+    from .motion import rrt
+    from .phase1.contacts import contact_ring
+    from .phase1.object_path import object_position
+
+    m = options.contact_margin
+    if options.rrt_clearance <= m and options.collision_margin <= 2 * m:
+        return None
+    oid = scene.goal_object
+    o = object_position(scene)
+    g = scene.goal
+    slack = diagnose.CELL / math.sqrt(2.0)
+    asked = options.clearance + max(options.rrt_clearance, options.collision_margin) + slack
+    agent = diagnose.walls_narrowest(scene, rrt.agent_footprint(scene), (scene.agent.pose.x, scene.agent.pose.y),
+                                     o - contact_ring(scene, oid, 0.02), asked, "the agent")
+    obj = diagnose.walls_narrowest(scene, rrt.object_footprint(scene, oid, inflate_to_agent=True), tuple(o),
+                                   [(g.x, g.y)], asked, oid)
+    if agent is None and obj is None:
+        return None
+    return options.replace(rrt_clearance=m, collision_margin=2 * m, motion_step=options.contact_motion_step,
+                           reach_slack=max(options.reach_slack, slack),
+                           optimizer=options.optimizer.replace(
+                               straight_check_step=min(options.optimizer.straight_check_step, options.contact_motion_step)))

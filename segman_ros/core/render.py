@@ -112,3 +112,52 @@ def render_plan(scene: Scene, plan: Optional[Plan], path, title: Optional[str] =
     fig.savefig(out, bbox_inches="tight")
     plt.close(fig)
     return out
+
+
+def render_failure(scene: Scene, failure: dict, path) -> Path:
+    """Draw the scene of a failed plan with what the planner knew when it stopped: the last object
+    path it tried, where the goal object got stuck, the narrowest passage; the message as title.
+    ``failure``: the plain data of ``segman plan``'s plan.json on failure (``object_path``,
+    ``stuck_at``, ``narrowest``, ``code``, ``message``, ``planning_time``)."""
+    import textwrap
+
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+
+    fig, ax = plt.subplots(figsize=(7, 7.6), dpi=110)
+    draw_fixed(ax, scene)
+    for o in scene.objects:
+        color = GOAL_OBJECT if o.id == scene.goal_object else OBJECT
+        _boxes(ax, o, facecolor=color, edgecolor="black", linewidth=0.5, alpha=0.35)
+    ax.add_patch(Circle((scene.agent.pose.x, scene.agent.pose.y), scene.agent.radius,
+                        facecolor=AGENT, edgecolor="black", linewidth=0.5, alpha=0.8))
+    path_pts = failure.get("object_path")
+    if path_pts:
+        import numpy as np
+        pts = np.asarray(path_pts, dtype=float)
+        ax.plot(pts[:, 0], pts[:, 1], "--", color=OBJECT_PATH, linewidth=1.4, label="last object path tried")
+    stuck = failure.get("stuck_at")
+    if stuck:
+        goal = scene.object(scene.goal_object)
+        _boxes(ax, goal, pose_xy=(stuck[0], stuck[1]), facecolor="none", edgecolor="red", linewidth=1.5)
+        ax.plot(stuck[0], stuck[1], "x", color="red", markersize=9, label="stuck here")
+    spot = failure.get("narrowest")
+    if spot:
+        ax.add_patch(Circle((spot["x"], spot["y"]), max(0.05, spot.get("width", 0.0) / 2), facecolor="none",
+                            edgecolor="magenta", linewidth=1.8))
+        ax.plot(spot["x"], spot["y"], "+", color="magenta", markersize=10,
+                label=f"narrowest: {spot.get('width', 0):.3f} m (needs {spot.get('needed', 0):.3f} m)")
+    if path_pts or stuck or spot:
+        ax.legend(loc="upper right", fontsize=7, framealpha=0.7)
+    set_view(ax, scene)
+    title = (f"{scene.title or scene.name}: {failure.get('code', 'failed')} after "
+             f"{failure.get('planning_time', 0.0):.2f} s\n" + "\n".join(textwrap.wrap(str(failure.get("message", "")), 95)))
+    ax.set_title(title, fontsize=8)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, bbox_inches="tight")
+    plt.close(fig)
+    return out

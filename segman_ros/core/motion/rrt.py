@@ -90,6 +90,7 @@ class StateChecker:
         self.dynamic = ClearanceField.build(footprint, list(obstacles))
         self.all = self.static.with_obstacles(footprint, list(obstacles))
         self.checks = 0
+        self.reach_slack = 0.0  # ReachMap counts nodes this much below the clearance as free
 
     def __call__(self, x: float, y: float) -> bool:
         self.checks += 1
@@ -172,7 +173,7 @@ class ReachMap:
             d = geometry.points_boxes_signed_distance(np.column_stack([gx.ravel(), gy.ravel()]),
                                                       [(cx, cy, yaw, sx, sy)]).reshape(gx.shape) - r
             values[i0:i1, j0:j1] = np.minimum(values[i0:i1, j0:j1], d)
-        free = values >= checker.clearance
+        free = values >= checker.clearance - checker.reach_slack
         self.labels, _ = ndimage.label(free)
         self.start_label = self.label_at(start)
 

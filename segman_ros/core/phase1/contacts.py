@@ -66,7 +66,9 @@ def back_off_point(scene: Scene, checker, start: np.ndarray, options: PlannerOpt
 
 
 def agent_checker(scene: Scene, ctx: RunContext) -> rrt.StateChecker:
-    return rrt.scene_checker(scene, None, [], ctx.options.path_margin, caches=ctx.caches)
+    checker = rrt.scene_checker(scene, None, [], ctx.options.path_margin, caches=ctx.caches)
+    checker.reach_slack = ctx.options.reach_slack
+    return checker
 
 
 def scene_with_object_at(scene: Scene, o) -> Scene:

@@ -93,6 +93,7 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
     for inflate in (True, False):
         checker = rrt.scene_checker(scene, oid, [], opts.path_margin, inflate_to_agent=inflate,
                                     extra_boxes=extra, caches=ctx.caches)
+        checker.reach_slack = opts.reach_slack
         if checker(*start) and checker(*goal):
             break
     if not rrt.ReachMap(checker, scene, start).reachable([goal])[0]:
