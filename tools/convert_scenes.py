@@ -2,7 +2,9 @@
 
 Run once by a developer (python tools/convert_scenes.py SRC_DIR); the results are committed.
 Composite objects (entries with ``part_of``) become ``parts`` of their parent, with offsets in
-the parent's frame; names in the original ``planner_obs_list`` that the scene lacks are dropped.
+the parent's frame; names in the original ``planner_obs_list`` that the scene lacks are dropped,
+and a facts file without ``planner_obs_list`` makes every object but the goal object relocatable
+(the scene schema's default).
 """
 import math
 import sys
@@ -12,6 +14,15 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from segman_ros.core.scene import dump_scene, scene_from_dict  # noqa: E402
+
+
+def relocatable_ids(src: dict, ids: list, goal_object: str) -> list:
+    """The relocatable ids of a facts file: its ``planner_obs_list`` (names the scene lacks
+    dropped, the goal object never), or, without one, every object but the goal object."""
+    listed = src.get("planner_obs_list")
+    if listed is None:
+        return [o for o in ids if o != goal_object]
+    return [o for o in listed if o in ids and o != goal_object]
 
 
 def convert(src: dict, name: str) -> dict:
@@ -44,7 +55,7 @@ def convert(src: dict, name: str) -> dict:
         "agent": {"x": src["agent"]["x"], "y": src["agent"]["y"], "radius": src["agent"]["radius"]},
         "goal_object": src["goal_object"]["name"],
         "goal": {"x": src["goal"]["x"], "y": src["goal"]["y"], "size": list(src["goal"]["size"])},
-        "relocatable": [o for o in src.get("planner_obs_list") or [] if o in ids],
+        "relocatable": relocatable_ids(src, [o["id"] for o in objects], src["goal_object"]["name"]),
         "walls": [{"id": w["name"], "x": w["x"], "y": w["y"], "yaw_deg": w.get("yaw", 0.0),
                    "size": list(w["size"])} for w in src["walls"]],
         "objects": objects,
