@@ -22,7 +22,13 @@ segman_planner:
     rrt_step_sizes: [0.2, 0.05, 0.03]  # RRT range per object-path level (m); the authors use 0.03, 0.02 and a third 0.0 that never plans. Motions are checked exactly (conservative advancement), so longer steps are as safe and faster.
     rrt_step_divisors: [1.0, 2.0, 6.0]  # A failed Bi-RRT call is retried with its step divided by each of these.
     rrt_time_limit: 1.0  # Time for one Bi-RRT call, s.
-    rrt_clearance: 0.002  # Extra clearance kept by RRT paths (discrete checks graze by 0.24 mm), m.
+    clearance: 0.0  # Least distance plans keep between the agent or a carried object and walls, the bounds and other objects, m. 0: touching is allowed (a passage exactly as wide as the agent is passable, a start touching a wall is valid); plans never penetrate beyond check_tolerance.
+    rrt_clearance: 0.002  # Margin of Bi-RRT states beyond `clearance`, m; negative: that much overlap is tolerated (motions are checked to motion_step, which may add half of it; the checker tolerates check_tolerance).
+    reach_slack: 0.0  # Reach maps count grid nodes this much below the clearance as free (a node lies within cell/sqrt(2) of a free point of a passage exactly as wide as the body), m.
+    tight_retry: false  # When the walls leave only contact-tight passages (none with rrt_clearance and collision_margin beyond `clearance`, one with contact), plan again with the margins of contact (contact_margin, contact_motion_step).
+    contact_margin: -0.0003  # rrt_clearance of the contact-tight retry (collision_margin: twice it, the optimizer's smooth distances under-estimate), m; negative: overlap tolerated.
+    contact_motion_step: 0.0004  # motion_step of the contact-tight retry, m.
+    motion_step: 0.002  # Least advance of the exact motion checks (a motion may graze half of it beyond the margin), m.
     path_resolution: 0.05  # Spacing of waypoints after interpolating an RRT path, m.
     prescreen_depth: 0.05  # A subgoal whose best rigid carry along the path penetrates deeper than this gets no optimizer call, m.
     resample_factor: 2  # A path whose subgoals keep failing is resampled this many times finer.
@@ -30,7 +36,7 @@ segman_planner:
     optimizer_max_steps: 60  # Most time steps in one optimizer problem.
     optimizer_max_iterations: 200  # IPOPT iteration limit per solve.
     optimizer_tolerance: 1.0e-06  # IPOPT constraint violation tolerance.
-    collision_margin: 0.002  # Clearance the optimizer keeps from walls and other objects, m.
+    collision_margin: 0.002  # Margin the optimizer keeps from walls and other objects beyond `clearance`, m; negative: that much overlap is tolerated (its solutions are verified to half of check_tolerance).
     position_weight: 10.0  # Weight of the soft positionDiff cost (obstacle relocation).
     subsets_per_batch: 2  # y: subsets that must pass preliminary elimination before the search starts.
     depth_threshold: 3  # Tree depth after which y more subsets are added (the authors' code never adds).

@@ -99,8 +99,10 @@ def test_object_blocked_with_nothing_relocatable():
     scene = _scene(gap=0.16)  # the object (0.2 wide) cannot pass; it and the agent stay left
     with pytest.raises(NoSolutionError) as info:
         planner.plan(scene, seed=0)
-    assert Outcome.OBJECT_BLOCKED in info.value.message and info.value.phase == "manipulation"
-    assert "no object is relocatable" in info.value.message
+    # Walls alone block it: the error says so and where (test_failure_classes.py has more).
+    assert "the walls alone block the way of 'obj'" in info.value.message
+    assert info.value.phase == "manipulation" and info.value.cause == "walls"
+    assert abs(info.value.narrowest["x"]) < 0.1 and abs(info.value.narrowest["y"]) < 0.1
 
 
 def test_object_blocked_without_obstacle_removal():
@@ -117,7 +119,8 @@ def test_agent_blocked_with_nothing_relocatable():
     scene = _scene(enclose_agent=True, agent=(-0.8, 0.9))
     with pytest.raises(NoSolutionError) as info:
         planner.plan(scene, seed=0)
-    assert Outcome.AGENT_BLOCKED in info.value.message
+    assert "the walls close the way of the agent entirely" in info.value.message
+    assert info.value.cause == "walls" and info.value.narrowest["closed"]
 
 
 class Hook:

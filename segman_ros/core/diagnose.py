@@ -118,24 +118,33 @@ def walls_narrowest(scene: Scene, footprint: Footprint, start, targets, asked: f
             lo, labels_lo = mid, labels
         else:
             hi = mid
-    # The bottleneck: nodes of the start's component at ``lo`` that drop out at ``hi``.
-    comp = labels_lo == labels_lo[si[0], sj[0]]
-    band = comp & (values < hi)
-    if not band.any():
-        band = comp
-    # Of those, the one that joins the start's and the targets' sides: the nearest to both.
-    bi, bj = np.nonzero(band)
-    pts = np.column_stack([xs[bi], ys[bj]])
-    s = np.asarray(start, dtype=float)
-    t = np.column_stack([xs[ti], ys[tj]])
-    d_t = np.min(np.hypot(pts[:, None, 0] - t[None, :, 0], pts[:, None, 1] - t[None, :, 1]), axis=1) \
-        if len(t) * len(pts) <= 4_000_000 else np.hypot(*(pts - t.mean(axis=0)).T)
-    score = np.hypot(*(pts - s).T) + d_t
-    k = int(np.argmin(score))
-    c = float(values[bi[k], bj[k]])
-    # The spot's middle: the bottleneck nodes within a body's width of the chosen one.
-    near = np.hypot(*(pts - pts[k]).T) <= max(fp_w, 2 * cell)
-    x, y = pts[near].mean(axis=0)
+    # The bottleneck: where the start's and the targets' sides come closest at ``hi`` (where
+    # they part), each side the component of the free node nearest to its place.
+    free_hi = values >= hi
+    labels_hi, _ = ndimage.label(free_hi)
+    fi, fj = np.nonzero(free_hi)
+    if len(fi) == 0:
+        p = np.array(start, dtype=float)
+        return Narrowest(float(p[0]), float(p[1]), lo, fp_w + 2 * lo, fp_w + 2 * asked, asked, body)
+
+    def side(i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        k = np.argmin((fi[None, :] - i[:, None]) ** 2 + (fj[None, :] - j[:, None]) ** 2, axis=1) \
+            if len(i) * len(fi) <= 20_000_000 else np.zeros(len(i), dtype=int)
+        return labels_hi == labels_hi[fi[k[0]], fj[k[0]]] if len(i) == 1 else \
+            np.isin(labels_hi, np.unique(labels_hi[fi[k], fj[k]]))
+
+    a = side(si, sj)
+    b = side(ti[:50], tj[:50]) & ~a
+    if not b.any():
+        b = ~a & free_hi
+    dist, (ni, nj) = ndimage.distance_transform_edt(~a, return_indices=True)
+    bi, bj = np.nonzero(b)
+    k = int(np.argmin(dist[bi, bj]))
+    p_b = np.array([xs[bi[k]], ys[bj[k]]])
+    p_a = np.array([xs[ni[bi[k], bj[k]]], ys[nj[bi[k], bj[k]]]])
+    x, y = 0.5 * (p_a + p_b)
+    c = min(lo, float(values[min(len(xs) - 1, int(round((x - xs[0]) / cell))),
+                             min(len(ys) - 1, int(round((y - ys[0]) / cell)))]))
     return Narrowest(float(x), float(y), c, fp_w + 2 * c, fp_w + 2 * asked, asked, body)
 
 
