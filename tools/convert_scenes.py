@@ -47,7 +47,6 @@ def convert(src: dict, name: str) -> dict:
         else:
             entry["size"] = list(p["size"])
         objects.append(entry)
-    ids = {o["id"] for o in objects}
     data = {
         "name": name,
         "title": src["name"],

@@ -105,7 +105,7 @@ def walls_narrowest(scene: Scene, footprint: Footprint, start, targets, asked: f
     if ok:
         return None
     lo, hi = -SHRINK, asked - slack
-    ok_lo, labels_lo = connected(lo)
+    ok_lo, _ = connected(lo)
     fp_w = _width(footprint)
     if not ok_lo:
         p = np.array(start, dtype=float)
@@ -113,9 +113,9 @@ def walls_narrowest(scene: Scene, footprint: Footprint, start, targets, asked: f
                          closed=True)
     for _ in range(14):
         mid = 0.5 * (lo + hi)
-        ok_mid, labels = connected(mid)
+        ok_mid, _ = connected(mid)
         if ok_mid:
-            lo, labels_lo = mid, labels
+            lo = mid
         else:
             hi = mid
     # The bottleneck: where the start's and the targets' sides come closest at ``hi`` (where

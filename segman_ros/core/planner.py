@@ -243,5 +243,5 @@ def _contact_options(scene: Scene, options: PlannerOptions) -> Optional[PlannerO
         return None
     return options.replace(rrt_clearance=m, collision_margin=2 * m, motion_step=options.contact_motion_step,
                            reach_slack=max(options.reach_slack, slack),
-                           optimizer=options.optimizer.replace(
-                               straight_check_step=min(options.optimizer.straight_check_step, options.contact_motion_step)))
+                           optimizer=options.optimizer.replace(straight_check_step=min(
+                               options.optimizer.straight_check_step, options.contact_motion_step)))

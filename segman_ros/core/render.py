@@ -154,7 +154,8 @@ def render_failure(scene: Scene, failure: dict, path) -> Path:
         ax.legend(loc="upper right", fontsize=7, framealpha=0.7)
     set_view(ax, scene)
     title = (f"{scene.title or scene.name}: {failure.get('code', 'failed')} after "
-             f"{failure.get('planning_time', 0.0):.2f} s\n" + "\n".join(textwrap.wrap(str(failure.get("message", "")), 95)))
+             f"{failure.get('planning_time', 0.0):.2f} s\n"
+             + "\n".join(textwrap.wrap(str(failure.get("message", "")), 95)))
     ax.set_title(title, fontsize=8)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
