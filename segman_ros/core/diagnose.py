@@ -47,8 +47,8 @@ class Narrowest:
 
     def describe(self) -> str:
         if self.closed:
-            return (f"the walls close the way of {self.body} entirely (nearest gap near "
-                    f"({self.x:.2f}, {self.y:.2f}))")
+            return (f"the walls close the way of {self.body} entirely (no gap; the thinnest wall "
+                    f"is near ({self.x:.2f}, {self.y:.2f}))")
         return (f"the narrowest spot is at ({self.x:.2f}, {self.y:.2f}): {self.width:.3f} m wide, "
                 f"{self.body} needs {self.needed:.3f} m (clearance asked {self.asked:.3f} m)")
 
@@ -137,15 +137,25 @@ def walls_narrowest(scene: Scene, footprint: Footprint, start, targets, asked: f
     b = side(ti[:50], tj[:50]) & ~a
     if not b.any():
         b = ~a & free_hi
-    dist, (ni, nj) = ndimage.distance_transform_edt(~a, return_indices=True)
-    bi, bj = np.nonzero(b)
-    k = int(np.argmin(dist[bi, bj]))
-    p_b = np.array([xs[bi[k]], ys[bj[k]]])
-    p_a = np.array([xs[ni[bi[k], bj[k]]], ys[nj[bi[k], bj[k]]]])
-    x, y = 0.5 * (p_a + p_b)
-    c = min(lo, float(values[min(len(xs) - 1, int(round((x - xs[0]) / cell))),
-                             min(len(ys) - 1, int(round((y - ys[0]) / cell)))]))
-    return Narrowest(float(x), float(y), c, fp_w + 2 * c, fp_w + 2 * asked, asked, body)
+    # Nodes of the band [lo, hi) join the two sides at ``lo``; the bottleneck is the band node
+    # nearest to both sides (a band node along a wall is next to one side only).
+    d_a = ndimage.distance_transform_edt(~a)
+    d_b = ndimage.distance_transform_edt(~b)
+    band = (values >= lo - 1e-9) & (values < hi)
+    if not band.any():
+        band = ~a & ~b
+    bi, bj = np.nonzero(band)
+    score = d_a[bi, bj] + d_b[bi, bj]
+    best = score.min()
+    pick = score <= best + 1.0
+    k = int(np.flatnonzero(pick)[0])
+    near = pick & (np.hypot(xs[bi] - xs[bi[k]], ys[bj] - ys[bj[k]]) <= max(fp_w, 2 * cell))
+    x, y = float(xs[bi[near]].mean()), float(ys[bj[near]].mean())
+    c = float(values[bi[near], bj[near]].min())
+    width = fp_w + 2 * c
+    # No passage at all (only a body shrunk past nothing would get through a wall).
+    return Narrowest(float(x), float(y), c, max(0.0, width), fp_w + 2 * asked, asked, body,
+                     closed=width <= 0.005)
 
 
 def _width(footprint: Footprint) -> float:
