@@ -87,8 +87,8 @@ class Planner:
                 if result.kind == Outcome.EXHAUSTED:
                     raise NoSolutionError(f"phase I: {result.reason}", phase="manipulation",
                                           cause=result.cause.replace(" ", "_"), **info)
-                _walls_block(ctx, result, info)
                 if obstacle_removal is None or not current.relocatable:
+                    _walls_block(ctx, result, info)
                     why = ("no obstacle removal (phase II) is configured" if obstacle_removal is None
                            else "no object is relocatable")
                     raise NoSolutionError(f"phase I blocked: {result.kind} ({result.reason}); {why}",
@@ -97,6 +97,7 @@ class Planner:
                 try:
                     segments, new_scene = obstacle_removal(ctx, result.scene, result.kind)
                 except NoSolutionError as exc:
+                    _walls_block(ctx, result, info)  # the walls alone: say so, not the obstacles
                     for k, v in info.items():
                         if getattr(exc, k, None) is None:
                             setattr(exc, k, v)

@@ -43,8 +43,8 @@ def goal_targets(ctx: RunContext, scene: Scene, ring: np.ndarray, quick: bool = 
     many sides the agent can reach it (up to a quarter of the ring counts the same), then by its
     distance to the region's centre. Candidates no contact can hold are dropped; when none is
     left the region's centre is returned alone (the path planner then says why). ``quick``: the
-    centre alone when a quarter of the ring holds it there (the other candidates are asked for
-    when it fails)."""
+    centre alone (the first outer iteration aims there; the other candidates are asked for when
+    it fails)."""
     opts = ctx.options
     g = scene.goal
     hx, hy = max(0.0, g.size_x / 2 - GOAL_INSET), max(0.0, g.size_y / 2 - GOAL_INSET)
@@ -52,10 +52,10 @@ def goal_targets(ctx: RunContext, scene: Scene, ring: np.ndarray, quick: bool = 
     cand = np.array([(g.x, g.y)] + [(g.x + a * hx, g.y + b * hy) for a in u for b in u])
     oid = scene.goal_object
     start = object_position(scene)
+    if quick:
+        return cand[:1]  # the region's centre first (as a point goal would); the rest on failure
     cap = max(1.0, 0.25 * len(ring))
     agent = rrt.scene_checker(scene, None, [oid], opts.path_margin, caches=ctx.caches)
-    if quick and np.count_nonzero(agent.all.clearance_batch(cand[0] - ring) >= opts.path_margin) >= cap:
-        return cand[:1]  # the centre is reachable from many sides: aim there first
     obj = rrt.scene_checker(scene, oid, [], opts.path_margin, inflate_to_agent=False, caches=ctx.caches)
     ok = np.array([obj(*c) for c in cand])
     if ok.any():
@@ -84,7 +84,8 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
                    target=None) -> Optional[np.ndarray]:
     """The goal object's path to ``target`` (default: the goal region's centre) with RRT range
     ``step``; ``blocker`` (a box) is an extra obstacle. None when the target is not connected to
-    the object or the Bi-RRT finds no path. The path ends at its first point inside the region."""
+    the object or the Bi-RRT finds no path. A path to another target than the centre ends at its
+    first point inside the region."""
     opts = ctx.options
     oid = scene.goal_object
     extra = [] if blocker is None else [blocker]
@@ -107,9 +108,8 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
     centred = rrt.center_path(path, checker.all, opts.path_margin, opts.phase1.centre_cap,
                               opts.path_resolution)
     dense = geometry.densify(centred, opts.motion_step)
-    if checker.all.clearance_batch(dense).min() >= opts.path_margin - 0.5 * opts.motion_step:
-        return cut_at_goal(scene, centred)
-    return cut_at_goal(scene, path)
+    out = centred if checker.all.clearance_batch(dense).min() >= opts.path_margin - 0.5 * opts.motion_step else path
+    return out if target is None or goal == (scene.goal.x, scene.goal.y) else cut_at_goal(scene, out)
 
 
 def blocker_box(ctx: RunContext, scene: Scene, stuck_point) -> tuple:
