@@ -269,7 +269,7 @@ def placement_candidates(scene: Scene, object_id: str, blue: Optional[BlueRegion
                          options: PlannerOptions, clearance: Optional[float] = None) -> np.ndarray:
     """Every green cell of the LOG around the object's CURRENT position where it fits whole.
 
-    Row-major cell order (deterministic); ``clearance`` defaults to ``options.collision_margin``.
+    Row-major cell order (deterministic); ``clearance`` defaults to ``options.opt_margin``.
     """
     body = scene.object(object_id)
     window = GridWindow.around((body.pose.x, body.pose.y), options.log_window, options.log_cell)

@@ -1,0 +1,80 @@
+"""Interleaved A/B of two source trees: each (scene, seed) planned by tree A then tree B, one
+process per run (``PYTHONPATH=<tree>``), every plan through the checker; prints one JSON line per
+run and a per-scene summary (solved, median planning time, mean pick-and-place count).
+
+    .venv/bin/python benchmarks/ab_two_trees.py /work/main /tmp/snapshot --tasks all --seeds 0 1 2
+    .venv/bin/python benchmarks/ab_two_trees.py /work/main /tmp/snapshot --scenes 'out/gen/grid/*.yaml' --time-limit 30
+
+Run it from outside both trees' package paths (a snapshot of a commit: ``git archive HEAD | tar -x -C DIR``).
+"""
+import argparse
+import collections
+import glob
+import json
+import os
+import statistics
+import subprocess
+import sys
+
+ONE = r'''
+import json, sys
+import segman_ros
+from segman_ros.core import checker, planner
+from segman_ros.core.errors import PlanningError
+from segman_ros.core.options import PlannerOptions
+from segman_ros.core.scene import resolve_scene
+name, seed, limit = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
+opts = PlannerOptions()
+scene = resolve_scene(name)
+out = {"tree": segman_ros.__file__.rsplit("/segman_ros/", 1)[0], "scene": name, "seed": seed}
+try:
+    plan = planner.plan(scene, opts, seed=seed, time_limit=limit)
+    report = checker.check_plan(scene, plan, opts)
+    out.update(ok=bool(report.ok), time=plan.planning_time, pnp=plan.pick_and_place_count)
+except PlanningError as exc:
+    out.update(ok=False, time=getattr(exc, "planning_time", None), error=exc.message)
+print(json.dumps(out), flush=True)
+'''
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("tree_a")
+    ap.add_argument("tree_b")
+    ap.add_argument("--tasks", nargs="*", default=None, help="built-in names, or 'all'")
+    ap.add_argument("--scenes", default=None, help="glob of scene files")
+    ap.add_argument("--seeds", type=int, nargs="*", default=[0])
+    ap.add_argument("--time-limit", type=float, default=120.0)
+    args = ap.parse_args()
+    names = []
+    if args.tasks:
+        from segman_ros.core.scene import builtin_scene_names
+        names += builtin_scene_names() if args.tasks == ["all"] else args.tasks
+    if args.scenes:
+        names += sorted(glob.glob(args.scenes))
+    rows = []
+    for name in names:
+        for seed in args.seeds:
+            for tree in (args.tree_a, args.tree_b):
+                env = dict(os.environ, PYTHONPATH=tree)
+                r = subprocess.run([sys.executable, "-c", ONE, name, str(seed), str(args.time_limit)], env=env,
+                                   capture_output=True, text=True, timeout=args.time_limit + 120)
+                line = r.stdout.strip().splitlines()[-1] if r.stdout.strip() else json.dumps(
+                    {"tree": tree, "scene": name, "seed": seed, "ok": False, "error": r.stderr[-300:]})
+                print(line, flush=True)
+                rows.append(json.loads(line))
+    by = collections.defaultdict(lambda: collections.defaultdict(list))
+    for row in rows:
+        by[row["scene"]][row["tree"]].append(row)
+    for name, trees in by.items():
+        parts = [os.path.basename(name)]
+        for tree, rs in trees.items():
+            ok = [r for r in rs if r["ok"]]
+            med = statistics.median(r["time"] for r in ok) if ok else float("nan")
+            pnp = statistics.mean(r["pnp"] for r in ok) if ok else float("nan")
+            parts.append(f"{tree}: {len(ok)}/{len(rs)} median {med:.2f} s PnP {pnp:.1f}")
+        print(" | ".join(parts))
+
+
+if __name__ == "__main__":
+    main()
