@@ -187,7 +187,9 @@ def _walls_block(ctx: RunContext, result, info: dict) -> None:
         targets = o - contact_ring(scene, oid, 0.02)
         body, goal_text = "the agent", f"the goal object '{oid}'"
     else:
-        fp = rrt.object_footprint(scene, oid, inflate_to_agent=True)
+        # The object's own boxes (not inflated to the agent's size as its path is): a claim
+        # about the walls must hold for the object itself.
+        fp = rrt.object_footprint(scene, oid, inflate_to_agent=False)
         start = tuple(o)
         g = scene.goal
         u = [-0.5, -0.25, 0.0, 0.25, 0.5]
@@ -238,7 +240,7 @@ def _contact_options(scene: Scene, options: PlannerOptions) -> Optional[PlannerO
     asked = options.clearance + max(options.rrt_clearance, options.collision_margin) + slack
     agent = diagnose.walls_narrowest(scene, rrt.agent_footprint(scene), (scene.agent.pose.x, scene.agent.pose.y),
                                      o - contact_ring(scene, oid, 0.02), asked, "the agent")
-    obj = diagnose.walls_narrowest(scene, rrt.object_footprint(scene, oid, inflate_to_agent=True), tuple(o),
+    obj = diagnose.walls_narrowest(scene, rrt.object_footprint(scene, oid, inflate_to_agent=False), tuple(o),
                                    [(g.x, g.y)], asked, oid)
     if agent is None and obj is None:
         return None
