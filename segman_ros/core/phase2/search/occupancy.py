@@ -269,13 +269,13 @@ def placement_candidates(scene: Scene, object_id: str, blue: Optional[BlueRegion
                          options: PlannerOptions, clearance: Optional[float] = None) -> np.ndarray:
     """Every green cell of the LOG around the object's CURRENT position where it fits whole.
 
-    Row-major cell order (deterministic); ``clearance`` defaults to ``options.collision_margin``.
+    Row-major cell order (deterministic); ``clearance`` defaults to ``options.opt_margin``.
     """
     body = scene.object(object_id)
     window = GridWindow.around((body.pose.x, body.pose.y), options.log_window, options.log_cell)
     grid = build_log(scene, window, blue, exclude=object_id)
     green = window.points[grid.labels.ravel() == FREE]
-    margin = options.collision_margin if clearance is None else clearance
+    margin = options.opt_margin if clearance is None else clearance
     return green[placement_mask(scene, body, green, margin)]
 
 
