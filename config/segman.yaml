@@ -12,6 +12,7 @@ segman_planner:
     bag_dir: "bags"  # Directory of the recorded bags (relative: to the working directory).
     queue_size: 0  # Requests that may wait while a plan runs; beyond that BUSY.
     worker_start_timeout: 20.0  # Time allowed for a planning worker process to start, s.
+    worker_memory_mb: 3072  # Memory budget of the planning worker (address space, MB); a plan beyond it is INTERNAL and the worker is replaced.
     # --- planner
     seed: 0  # Seed of a request that gives none (seed < 0); same seed, same plan.
     time_limit: 60.0  # Planning time of a request that gives none (time_limit <= 0), s.

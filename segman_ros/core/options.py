@@ -342,6 +342,7 @@ class NodeOptions(_OptionsMixin):
     bag_dir: str = _opt("bags", "Directory of the recorded bags (relative: to the working directory).")
     queue_size: int = _opt(0, "Requests that may wait while a plan runs; beyond that BUSY.", 0, 64)
     worker_start_timeout: float = _opt(20.0, "Time allowed for a planning worker process to start, s.", 1.0, 600.0)
+    worker_memory_mb: int = _opt(3072, "Memory budget of the planning worker (address space, MB); a plan beyond it is INTERNAL and the worker is replaced.", 512, 65536)
 
 
 NODE_FIELDS = leaf_fields(NodeOptions)

@@ -25,6 +25,7 @@ gets ``BUSY``, or waits when ``queue_size`` allows.
 from __future__ import annotations
 
 import itertools
+import signal
 import sys
 import threading
 import time
@@ -42,15 +43,20 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from .. import version
+from ..core import errors
 from ..core.errors import BusyError, ErrorCode, PlanningError
 from ..core.options import NODE_FIELDS, NodeOptions, PlannerOptions
+from ..core.request import make_job
 from . import bag, conversions, parameters, requests
-from .qos import LATCHED
+from .qos import LATCHED, REQUESTS
 from .session import forward_python_logging, ros_session
 from .worker import PlanWorker, child_main
 
 # Node parameters that shape the node at start: read-only.
-START_ONLY = ("queue_size", "worker_start_timeout")
+START_ONLY = ("queue_size", "worker_start_timeout", "worker_memory_mb")
+# Executor threads besides those a plan or a waiting request may hold: parameter services,
+# cancels, goal responses, BUSY answers, the scene subscription.
+SPARE_THREADS = 4
 
 
 class PlannerNode(Node):
@@ -66,8 +72,10 @@ class PlannerNode(Node):
         node_opts = self.node_options()
         self.planner_options()  # a bad value from a parameter file stops the node here, by name
         self._provenance = {"segman_version": version.package_version(), "git_commit": version.git_commit()}
-        self._slots = threading.BoundedSemaphore(1 + node_opts.queue_size)
+        self.capacity = 1 + node_opts.queue_size  # requests that may hold a slot: one plans, the others wait
+        self._slots = threading.BoundedSemaphore(self.capacity)
         self._run_lock = threading.Lock()
+        self._closing = threading.Event()
         self._request_ids = itertools.count(1)
         self._current_request = 0
         self._announced_pid = None
@@ -79,13 +87,15 @@ class PlannerNode(Node):
         self._marker_pub = self.create_publisher(MarkerArray, "markers", LATCHED)
         self._worker_pub = self.create_publisher(DiagnosticStatus, "~/worker", LATCHED)
         self._worker = PlanWorker(start_timeout=node_opts.worker_start_timeout, on_state=self._on_worker_state,
-                                  target=worker_target)
+                                  target=worker_target, memory_mb=node_opts.worker_memory_mb)
         self._on_worker_state("stopped", None)
-        self.create_service(PlanManipulation, "~/plan", self._on_service, callback_group=self._group)
+        self.create_service(PlanManipulation, "~/plan", self._on_service, qos_profile=REQUESTS,
+                            callback_group=self._group)
         self._action = ActionServer(self, PlanAction, "~/plan", execute_callback=self._on_action,
-                                    goal_callback=lambda _goal: GoalResponse.ACCEPT,
+                                    goal_callback=self._on_goal,
                                     cancel_callback=lambda _handle: CancelResponse.ACCEPT,
-                                    callback_group=self._group)
+                                    goal_service_qos_profile=REQUESTS, result_service_qos_profile=REQUESTS,
+                                    cancel_service_qos_profile=REQUESTS, callback_group=self._group)
         # Start the worker now so the first request does not pay for its imports.
         threading.Thread(target=self._warm_worker, daemon=True).start()
         self.get_logger().info(f"segman_planner {self._provenance['segman_version']} ready: service and action "
@@ -133,7 +143,8 @@ class PlannerNode(Node):
         try:
             self._worker.start()
         except PlanningError as exc:
-            self.get_logger().warning(f"planning worker did not warm up: {exc.message}")
+            if not self._closing.is_set():  # ended by the shutdown: nothing to tell
+                self.get_logger().warning(f"planning worker did not warm up: {exc.message}")
 
     # ------------------------------------------------------------------ inputs
     def _on_scene(self, msg: SceneMsg) -> None:
@@ -146,10 +157,50 @@ class PlannerNode(Node):
             return self._latest_scene
 
     # ------------------------------------------------------------------ service and action
+    def executor_threads(self) -> int:
+        """Threads the node's executor needs so that parameters and cancels never wait: one for
+        each request that may hold a slot (planning or waiting) plus ``SPARE_THREADS``."""
+        return self.capacity + SPARE_THREADS
+
     def _on_service(self, request, response):
-        return self._handle(request, response, feedback=None, canceled=None)
+        arrival = time.monotonic()
+        if not self._slots.acquire(blocking=False):
+            return self._busy(request, response, arrival)
+        return self._handle(request, response, feedback=None, canceled=None, arrival=arrival)
+
+    def _busy(self, request, response, arrival):
+        request_id = next(self._request_ids)
+        error = BusyError("another plan is running and the queue is full (parameter queue_size)",
+                          phase="queue", origin="queue")
+        response.seed = int(request.seed)
+        conversions.fill_error(response, error)
+        response.planning_time = time.monotonic() - arrival
+        self._log_failure(request_id, error)
+        return response
+
+    def _on_goal(self, goal) -> GoalResponse:
+        """Goal response: reject a goal that would get BUSY or that fails before planning (scene
+        choice, scene, goal and relocatable ids, overrides, time limit: ``make_job``). An accepted
+        goal holds a slot until its execution ends."""
+        if self._closing.is_set() or not self._slots.acquire(blocking=False):
+            self._busy(goal, PlanAction.Result(), time.monotonic())
+            return GoalResponse.REJECT
+        try:
+            now = lambda: self.get_clock().now().to_msg()  # noqa: E731
+            make_job(conversions.request_from_msg(goal), self.planner_options(),
+                     requests.MessageScenes(goal, self._latest, now))
+        except Exception as exc:
+            self._slots.release()
+            error = exc if isinstance(exc, PlanningError) else None
+            if error is None:
+                self.get_logger().warning(f"goal rejected: {type(exc).__name__}: {exc}")
+            else:
+                self._log_failure(next(self._request_ids), error, prefix="goal rejected, ")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
 
     def _on_action(self, goal_handle):
+        arrival = time.monotonic()
         start = time.monotonic()
         result = PlanAction.Result()
 
@@ -157,7 +208,7 @@ class PlannerNode(Node):
             goal_handle.publish_feedback(conversions.feedback_msg(info, time.monotonic() - start))
 
         self._handle(goal_handle.request, result, feedback=feedback,
-                     canceled=lambda: goal_handle.is_cancel_requested)
+                     canceled=lambda: goal_handle.is_cancel_requested, arrival=arrival)  # slot: _on_goal
         if result.error_code == ErrorCode.CANCELED and goal_handle.is_cancel_requested:
             goal_handle.canceled()
         elif result.success:
@@ -166,20 +217,30 @@ class PlannerNode(Node):
             goal_handle.abort()
         return result
 
-    def _handle(self, request, response, feedback, canceled):
+    def _wait_turn(self, canceled) -> PlanningError | None:
+        """Wait (holding a slot) until no other plan runs; an error when the request was
+        canceled or the node shuts down meanwhile."""
+        while not self._run_lock.acquire(timeout=0.05):
+            if canceled is not None and canceled():
+                return errors.PlanningCanceled("canceled while waiting in the queue", phase="queue", origin="cancel")
+            if self._closing.is_set():
+                return errors.InternalError("the node is shutting down", phase="queue", origin="node")
+        return None
+
+    def _handle(self, request, response, feedback, canceled, arrival):
+        """Answer a request that holds a slot (released here)."""
         request_id = next(self._request_ids)
-        started = time.monotonic()
+        started = arrival
         node_opts = self.node_options()
         response.seed = int(request.seed)
-        if not self._slots.acquire(blocking=False):
-            error = BusyError("another plan is running and the queue is full (parameter queue_size)",
-                              phase="queue", origin="queue")
-            conversions.fill_error(response, error)
-            response.planning_time = time.monotonic() - started
-            self._log_failure(request_id, error)
-            return response
         try:
-            with self._run_lock:
+            error = self._wait_turn(canceled)
+            if error is not None:
+                conversions.fill_error(response, error)
+                response.planning_time = time.monotonic() - started
+                self._log_failure(request_id, error)
+                return response
+            try:
                 now = lambda: self.get_clock().now().to_msg()  # noqa: E731
                 scenes = requests.MessageScenes(request, self._latest, now)
                 params = self.planner_options()
@@ -204,6 +265,8 @@ class PlannerNode(Node):
                 if node_opts.record and scenes.message is not None:
                     options = outcome.job.options if outcome.job is not None else params
                     self._record(request_id, node_opts, scenes.message, request, response, markers, options)
+            finally:
+                self._run_lock.release()
         finally:
             self._slots.release()
         if response.success:
@@ -211,11 +274,11 @@ class PlannerNode(Node):
                                    f"{len(response.steps)} pick-and-places")
         return response
 
-    def _log_failure(self, request_id: int, error: PlanningError) -> None:
+    def _log_failure(self, request_id: int, error: PlanningError, prefix: str = "") -> None:
         """Every failure: one warning with the request id, the code, the phase and the origin."""
         where = f" in phase {error.phase}" if error.phase else ""
         source = f" (from {error.origin})" if error.origin else ""
-        self.get_logger().warning(f"request {request_id}: {error.code.name}{where}{source}: {error.message}")
+        self.get_logger().warning(f"{prefix}request {request_id}: {error.code.name}{where}{source}: {error.message}")
 
     # ------------------------------------------------------------------ recording
     def _record(self, request_id, node_opts, scene_msg, request, response, markers, options) -> None:
@@ -236,8 +299,14 @@ class PlannerNode(Node):
             response.recording_error = f"{type(exc).__name__}: {exc}"
             self.get_logger().warning(f"request {request_id}: recording failed: {response.recording_error}")
 
+    def begin_shutdown(self) -> None:
+        """Refuse new goals, end waiting requests, end the worker (a plan running is answered
+        INTERNAL or not at all)."""
+        self._closing.set()
+        self._worker.close()
+
     def destroy_node(self):
-        self._worker.stop()
+        self.begin_shutdown()
         return super().destroy_node()
 
 
@@ -254,13 +323,57 @@ def response_as_service(response) -> PlanManipulation.Response:
     return conversions.copy_fields(response, PlanManipulation.Response())
 
 
+class StopSignals:
+    """SIGINT and SIGTERM, once or any number of times, ask the node to stop; never an exception.
+
+    The node installs these itself instead of rclpy's handlers and Python's KeyboardInterrupt: a
+    node started in the background of a plain shell script inherits SIGINT *ignored* (POSIX:
+    without job control, asynchronous commands ignore SIGINT and SIGQUIT; Python then installs no
+    KeyboardInterrupt handler), so the only thing left to react was rclpy's own signal handler,
+    which shuts the context down from its signal thread; when that raced with the executor waiting
+    in ``rcl_wait`` (infinite timeout) in the main thread, nothing woke it for 10-30 s. Here the
+    handlers are ours whatever was inherited, and the main thread spins in short slices
+    (``SPIN_SLICE``) so a handler runs within one slice; a KeyboardInterrupt can no longer land in
+    ``destroy_node -> worker.stop`` or in an atexit hook.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.event = threading.Event()
+        self.received: list[int] = []
+        self._previous = {}
+
+    def _handler(self, signum, _frame) -> None:
+        self.received.append(signum)
+        self.event.set()
+
+    def install(self) -> "StopSignals":
+        for sig in self.SIGNALS:
+            self._previous[sig] = signal.signal(sig, self._handler)
+        return self
+
+
+SPIN_SLICE = 0.1  # s the main thread waits in rcl_wait before it looks at the stop signals
+
+
 def main(argv: list[str] | None = None, worker_target=child_main) -> int:
+    stop = StopSignals().install()  # before anything slow: a signal during start-up stops it too
     forward_python_logging()
+    from rclpy.executors import ExternalShutdownException
     with ros_session(lambda context: PlannerNode(context=context, worker_target=worker_target),
-                     args=sys.argv if argv is None else argv, quiet_interrupt=True) as node:
-        executor = MultiThreadedExecutor(num_threads=4, context=node.context)
+                     args=sys.argv if argv is None else argv, quiet_interrupt=True,
+                     signal_handlers=False) as node:
+        executor = MultiThreadedExecutor(num_threads=node.executor_threads(), context=node.context)
         executor.add_node(node)
-        executor.spin()
+        try:
+            while not stop.event.is_set() and node.context.ok():
+                executor.spin_once(timeout_sec=SPIN_SLICE)
+        except ExternalShutdownException:
+            pass
+        node.get_logger().info("stopping" + (f" (signal {stop.received[0]})" if stop.received else ""))
+        node.begin_shutdown()
+        executor.shutdown(timeout_sec=0)
     return 0
 
 

@@ -10,20 +10,23 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 
 @contextlib.contextmanager
 def ros_session(node: Union[str, Callable[[Context], Node]], args: Optional[list[str]] = None,
                 context: Optional[Context] = None, domain_id: Optional[int] = None,
-                quiet_interrupt: bool = False) -> Iterator[Node]:
+                quiet_interrupt: bool = False, signal_handlers: bool = True) -> Iterator[Node]:
     """``with ros_session("segman_call") as node: ...``: rclpy initialised (``args``: the
     command line, for ``--ros-args``), a node (a name, or a factory called with the context), and
     at the end the node destroyed and rclpy shut down, also on an exception.
 
     ``context``: a context of its own (several sessions in one process); default rclpy's global.
     ``quiet_interrupt``: Ctrl-C or an external shutdown ends the body quietly.
+    ``signal_handlers``: False: rclpy installs none (the caller handles SIGINT and SIGTERM).
     """
-    rclpy.init(args=args, context=context, domain_id=domain_id)
+    options = None if signal_handlers else SignalHandlerOptions.NO
+    rclpy.init(args=args, context=context, domain_id=domain_id, signal_handler_options=options)
     made = None
     try:
         if isinstance(node, str):
