@@ -66,6 +66,66 @@ def _stop(proc) -> None:
             proc.wait()
 
 
+def burst(domain_id: int, clients: int, timeout: float = 60.0, settle: float = 3.0, **fields) -> dict:
+    """``clients`` service clients (one node, a process of their own: run ``burst_main``) call the
+    node at the same instant; how many were answered, by code."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from segman_msgs.srv import PlanManipulation
+
+    from ..core.errors import ErrorCode
+    from ..ros.qos import REQUESTS
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        node = rclpy.create_node(f"segman_burst_{os.getpid()}", context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        callers = [node.create_client(PlanManipulation, "/segman_planner/plan", qos_profile=REQUESTS)
+                   for _ in range(clients)]
+        for c in callers:
+            if not c.wait_for_service(timeout_sec=30):
+                raise RuntimeError("the service did not appear")
+        end = time.monotonic() + settle  # the node discovers each client's response reader too
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.1)
+        fields = fields or {"scene_name": "corner"}
+        started = time.monotonic()
+        futures = [c.call_async(PlanManipulation.Request(**fields)) for c in callers]
+        end = started + timeout
+        while not all(f.done() for f in futures) and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.1)
+        answered = [f.result() for f in futures if f.done()]
+        return {"clients": clients, "answered": len(answered),
+                "by_code": dict(collections.Counter(ErrorCode(r.error_code).name for r in answered)),
+                "seconds": round(time.monotonic() - started, 2)}
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def burst_main(argv: list[str]) -> None:
+    """``python -m segman_ros.cli.stress --burst DOMAIN CLIENTS [JSON fields]``: print ``burst``'s
+    figures as one JSON line."""
+    domain, clients = int(argv[0]), int(argv[1])
+    fields = json.loads(argv[2]) if len(argv) > 2 else {}
+    print(json.dumps(burst(domain, clients, **fields)), flush=True)
+
+
+def run_burst(domain_id: int, clients: int, fields: dict | None = None, timeout: float = 120.0) -> dict:
+    """``burst`` in a process of its own (its clients meet the node as separate participants)."""
+    import subprocess
+    import sys
+
+    from .. import ros_env
+    out = subprocess.run([sys.executable, "-m", "segman_ros.cli.stress", "--burst", str(domain_id), str(clients),
+                          json.dumps(fields or {})], env=ros_env.local_env(domain_id), capture_output=True,
+                         text=True, timeout=timeout)
+    if out.returncode != 0:
+        raise RuntimeError(f"burst client failed ({out.returncode}): {out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def main(args: argparse.Namespace) -> int:
     from .. import ros_env
     ros_env.apply_local_env()  # this command is a launcher: its graph stays on this machine
@@ -227,3 +287,9 @@ def _print(f: dict) -> None:
     b = f["bags"]
     print(f"bags: {b['written']} written, {b['verified']} verified, {len(b['unreadable'])} unreadable, "
           f"{b['temporary_left']} temporary left by the killed node")
+
+
+if __name__ == "__main__":
+    import sys
+    if sys.argv[1:2] == ["--burst"]:
+        burst_main(sys.argv[2:])

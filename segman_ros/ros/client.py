@@ -23,8 +23,13 @@ class PlannerClient:
         self.node = rclpy.create_node(f"segman_client_{os.getpid()}_{domain_id}", context=self.context)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.plan_client = self.node.create_client(PlanManipulation, f"{node_name}/plan")
-        self.action_client = ActionClient(self.node, PlanAction, f"{node_name}/plan")
+        from .qos import REQUESTS
+        # Deep response queues (qos.REQUESTS): every client of a service receives every response of
+        # it and keeps its own; a shallow reader that is not being spun held up a burst's answers.
+        self.plan_client = self.node.create_client(PlanManipulation, f"{node_name}/plan", qos_profile=REQUESTS)
+        self.action_client = ActionClient(self.node, PlanAction, f"{node_name}/plan",
+                                          goal_service_qos_profile=REQUESTS, result_service_qos_profile=REQUESTS,
+                                          cancel_service_qos_profile=REQUESTS)
         self.get_params = self.node.create_client(GetParameters, f"{node_name}/get_parameters")
         self.set_params = self.node.create_client(SetParameters, f"{node_name}/set_parameters")
         self.Request = PlanManipulation.Request
