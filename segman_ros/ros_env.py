@@ -15,9 +15,6 @@ import os
 import sys
 
 DISCOVERY_RANGE = "LOCALHOST"
-# Fast DDS's built-in transports: UDP only (on loopback, with the discovery range above), so our
-# processes leave no shared-memory segments (/dev/shm/fastrtps_*) behind when they end.
-BUILTIN_TRANSPORTS = "UDPv4"
 # Domain ids 1..101 are safe on Linux with Fast DDS's default port mapping; 0 is everybody's default.
 _DOMAIN_LO, _DOMAIN_HI = 1, 101
 _counter = itertools.count()
@@ -33,7 +30,6 @@ def local_env(domain_id: int | None = None, base: dict | None = None) -> dict:
     """A copy of ``base`` (default: this process's environment) confined to localhost DDS."""
     env = dict(os.environ if base is None else base)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = DISCOVERY_RANGE
-    env["FASTDDS_BUILTIN_TRANSPORTS"] = BUILTIN_TRANSPORTS
     env.pop("ROS_LOCALHOST_ONLY", None)  # deprecated; with RANGE set it only adds a warning
     env.pop("ROS_STATIC_PEERS", None)
     if domain_id is not None:
@@ -51,7 +47,6 @@ def apply_local_env(domain_id: int | None = None) -> None:
     env = local_env(domain_id)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
-    os.environ["FASTDDS_BUILTIN_TRANSPORTS"] = env["FASTDDS_BUILTIN_TRANSPORTS"]
     os.environ.pop("ROS_LOCALHOST_ONLY", None)
     os.environ.pop("ROS_STATIC_PEERS", None)
 
@@ -59,7 +54,6 @@ def apply_local_env(domain_id: int | None = None) -> None:
 def is_local(env: dict) -> bool:
     dom = env.get("ROS_DOMAIN_ID", "")
     return (env.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == DISCOVERY_RANGE
-            and env.get("FASTDDS_BUILTIN_TRANSPORTS") == BUILTIN_TRANSPORTS
             and dom.isdigit() and dom != "0")
 
 
@@ -68,7 +62,6 @@ if __name__ == "__main__":
         env = local_env()
         print(f"export ROS_AUTOMATIC_DISCOVERY_RANGE={env['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
         print(f"export ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}")
-        print(f"export FASTDDS_BUILTIN_TRANSPORTS={env['FASTDDS_BUILTIN_TRANSPORTS']}")
         print("unset ROS_LOCALHOST_ONLY ROS_STATIC_PEERS")
     else:
         print("usage: ros_env.py --shell", file=sys.stderr)

@@ -9,8 +9,8 @@ pytest.importorskip("segman_msgs.srv")
 
 from rosgraph import running_node, wait_until_planning  # noqa: E402
 
-from segman_ros.core.errors import ErrorCode  # noqa: E402
 from segman_ros.cli import stress  # noqa: E402
+from segman_ros.core.errors import ErrorCode  # noqa: E402
 from segman_ros.ros import qos  # noqa: E402
 
 STALL = 3.0  # s each plan stalls in the worker, deaf to cancel

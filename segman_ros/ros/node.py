@@ -348,6 +348,13 @@ class StopSignals:
         self.received.append(signum)
         self.event.set()
 
+    def ignore_from_now_on(self) -> None:
+        """Everything is stopped: ignore further signals. Python resets handlers of its own to the
+        default while the interpreter finalizes (a signal then would end the process with 130 or
+        143), but leaves ignored signals ignored."""
+        for sig in self.SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
+
     def install(self) -> "StopSignals":
         for sig in self.SIGNALS:
             self._previous[sig] = signal.signal(sig, self._handler)
@@ -374,6 +381,7 @@ def main(argv: list[str] | None = None, worker_target=child_main) -> int:
         node.get_logger().info("stopping" + (f" (signal {stop.received[0]})" if stop.received else ""))
         node.begin_shutdown()
         executor.shutdown(timeout_sec=0)
+    stop.ignore_from_now_on()
     return 0
 
 
