@@ -20,3 +20,11 @@ def test_quick_stress_is_healthy(tmp_path, processes):
     assert f["concurrent"]["answered"] == f["concurrent"]["clients"]
     assert f["worker_kill"]["answer"] == "INTERNAL"
     assert f["bags"]["written"] == f["bags"]["verified"] > 0
+    assert f["burst"]["answered"] == f["burst"]["clients"] == 16
+    assert f["queued"]["max_parameter_latency_ms"] < 100 and f["queued"]["cancel_latency_ms"] < 100
+    assert f["queued"]["goal_accepted"] and f["queued"]["beyond_queue"] == "BUSY"
+    widest = f["memory"]["bounds"]["+-100 m"]
+    assert widest["code"] == "INTERNAL" and "memory budget" in widest["message"]
+    assert f["memory"]["next_request"] == "NONE"
+    for part in ("burst:", "max parameter latency", "peak worker RSS"):
+        assert part in text

@@ -30,6 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scene", default="corner", help="scene of the load parts (default corner)")
     parser.add_argument("--deadline-scene", default="four_blocks",
                         help="scene planned under each time limit (default four_blocks)")
+    parser.add_argument("--burst", type=int, default=64, help="clients calling at the same instant (default 64)")
+    parser.add_argument("--queue-size", type=int, default=8,
+                        help="queue_size of the node whose responsiveness is measured while full (default 8)")
     parser.add_argument("--quick", action="store_true", help="small counts, for CI")
     parser.add_argument("--json", default="", help="also write the figures to this file")
 
@@ -43,6 +46,37 @@ def _rss_kib(pid: int | None) -> int:
         return 0
     m = re.search(r"VmRSS:\s+(\d+)", text)
     return int(m.group(1)) if m else 0
+
+
+def _hwm_kib(pid: int | None) -> int:
+    """Peak resident memory of a process so far (VmHWM), KiB; 0 when it is gone."""
+    if not pid:
+        return 0
+    try:
+        m = re.search(r"VmHWM:\s+(\d+)", Path(f"/proc/{pid}/status").read_text())
+    except OSError:
+        return 0
+    return int(m.group(1)) if m else 0
+
+
+def _with_peak_rss(client, call):
+    """``call()`` while sampling the planning worker's peak resident memory; (answer, peak MB)."""
+    import threading
+    pid = client.worker_pid()
+    peak, done = [0], threading.Event()
+
+    def sample() -> None:
+        while not done.is_set():
+            peak[0] = max(peak[0], _hwm_kib(pid))
+            done.wait(0.05)
+    t = threading.Thread(target=sample, daemon=True)
+    t.start()
+    try:
+        answer = call()
+    finally:
+        done.set()
+        t.join()
+    return answer, round(max(peak[0], _hwm_kib(pid)) / 1024, 1)
 
 
 def _wait_log(log: Path, text: str, proc, timeout: float = 60.0) -> None:
@@ -129,11 +163,17 @@ def run_burst(domain_id: int, clients: int, fields: dict | None = None, timeout:
 def main(args: argparse.Namespace) -> int:
     from .. import ros_env
     ros_env.apply_local_env()  # this command is a launcher: its graph stays on this machine
-    from ..core.errors import ErrorCode
-    from ..ros import bag, launch
-    from ..ros.client import PlannerClient
+    import dataclasses
 
+    from ..core.errors import ErrorCode
+    from ..core.scene import Bounds, load_builtin_scene
+    from ..ros import bag, conversions, launch
+    from ..ros.client import PlannerClient
     n_seq = 20 if args.quick else args.requests
+    n_burst = 16 if args.quick else args.burst
+    scene_dir = Path(__file__).resolve().parents[2] / "config" / "scenes"
+    tasks = ["corner", "lock"] if args.quick else sorted(p.stem for p in scene_dir.glob("*.yaml"))
+    bounds = [10.0, 100.0] if args.quick else [10.0, 30.0, 100.0]
     n_clients = 4 if args.quick else args.clients
     limits = [float(v) for v in args.deadlines.split(",")][: 2 if args.quick else None]
     work = Path(tempfile.mkdtemp(prefix="segman_stress_"))
@@ -154,6 +194,51 @@ def main(args: argparse.Namespace) -> int:
         return {"scene": scene, "limits_s": limits, "by_code": codes(answers),
                 "worst_overshoot_s": round(max(overshoots), 3),
                 "overshoots_s": [round(o, 3) for o in overshoots]}
+
+    def memory(c, names, halves) -> dict:
+        peaks, by_code = {}, {}
+        for name in names:
+            r, mb = _with_peak_rss(c, lambda: c.plan(scene_name=name, seed=1, time_limit=10.0))
+            peaks[name], by_code[name] = mb, ErrorCode(r.error_code).name
+        wide = {}
+        corner = load_builtin_scene("corner")
+        for half in halves:
+            scene = dataclasses.replace(corner, bounds=Bounds(-half, half, -half, half))
+            msg = conversions.scene_to_msg(scene)
+            t0 = time.monotonic()
+            r, mb = _with_peak_rss(c, lambda: c.plan(scene=msg, use_inline_scene=True, seed=1, time_limit=10.0))
+            wide[f"+-{half:g} m"] = {"peak_worker_rss_mb": mb, "code": ErrorCode(r.error_code).name,
+                                     "message": r.error_msg, "seconds": round(time.monotonic() - t0, 1)}
+        after = c.plan(scene_name=args.scene, seed=1)
+        return {"tasks_peak_worker_rss_mb": max(peaks.values()), "tasks": peaks, "tasks_by_code": by_code,
+                "bounds": wide, "next_request": ErrorCode(after.error_code).name,
+                "budget_mb": int(c.get_param("worker_memory_mb").integer_value)}
+
+    def queued(c, queue_size: int) -> dict:
+        """A plan running (stalled), ``queue_size`` requests waiting (the last an action goal): how
+        long do parameter reads and a cancel take?"""
+        c.worker_pid()
+        mark = len(c.worker_states)
+        running = c.plan_async(scene_name=args.scene, time_limit=2.0)
+        c.wait_worker(lambda s: s["state"] == "planning", since=mark, timeout=30)
+        waiting = [c.plan_async(scene_name=args.scene, seed=k, time_limit=2.0) for k in range(queue_size - 1)]
+        goal = c.wait(c.action_client.send_goal_async(c.Goal(scene_name=args.scene, time_limit=2.0)), 30)
+        over = c.plan(scene_name=args.scene, timeout=30)
+        latencies = []
+        for _ in range(20):
+            t0 = time.monotonic()
+            c.get_param("queue_size")
+            latencies.append(time.monotonic() - t0)
+        t0 = time.monotonic()
+        c.wait(goal.cancel_goal_async(), 10)
+        cancel = time.monotonic() - t0
+        result = c.wait(goal.get_result_async(), 10).result
+        answers = [c.wait(f, 60) for f in [running, *waiting]]
+        return {"queue_size": queue_size, "goal_accepted": bool(goal.accepted),
+                "beyond_queue": ErrorCode(over.error_code).name,
+                "max_parameter_latency_ms": round(1000 * max(latencies), 1),
+                "cancel_latency_ms": round(1000 * cancel, 1), "canceled_goal": ErrorCode(result.error_code).name,
+                "waiting_answers": codes(answers)}
 
     proc = launch.start_node(bag_dir, log, domain)
     client = None
@@ -200,6 +285,12 @@ def main(args: argparse.Namespace) -> int:
         r = client.plan(scene_name=args.scene, seed=1)
         client.set_param("bag_dir", str(bag_dir))
         figures["unwritable_bag_dir"] = {"plan_returned": bool(r.success), "recording_error": r.recording_error}
+
+        # 5. a burst of clients at the same instant (separate participants, one process)
+        figures["burst"] = run_burst(domain, n_burst, {"scene_name": args.scene})
+
+        # 6. peak worker memory: the tasks, then Corner's contents inside ever larger bounds
+        figures["memory"] = memory(client, tasks, bounds)
     finally:
         if client is not None:
             client.close()
@@ -209,7 +300,8 @@ def main(args: argparse.Namespace) -> int:
     # the node's own enforcement of deadlines, and kills in the middle of a plan.
     stall_log = work / "stalled_node.log"
     stall_domain = ros_env.fresh_domain_id()
-    proc = launch.start_node(bag_dir, stall_log, stall_domain, stall=30.0)
+    proc = launch.start_node(bag_dir, stall_log, stall_domain, stall=30.0,
+                             extra_args=("-p", f"queue_size:={args.queue_size}"))
     client = None
     try:
         _wait_log(stall_log, "ready", proc)
@@ -217,6 +309,7 @@ def main(args: argparse.Namespace) -> int:
         client.ready()
         client.worker_pid()
         figures["deadlines_stalled_worker"] = deadlines(client, args.scene)
+        figures["queued"] = queued(client, args.queue_size)
 
         # 5. the worker killed mid-plan (once the node has handed it the request)
         pid = client.worker_pid()
@@ -265,7 +358,13 @@ def main(args: argparse.Namespace) -> int:
                and figures["unwritable_bag_dir"]["plan_returned"] and not unreadable
                and figures["deadlines"]["worst_overshoot_s"] < DEADLINE_MARGIN
                and figures["deadlines_stalled_worker"]["worst_overshoot_s"] < DEADLINE_MARGIN
-               and set(figures["deadlines_stalled_worker"]["by_code"]) == {"TIMEOUT"})
+               and set(figures["deadlines_stalled_worker"]["by_code"]) == {"TIMEOUT"}
+               and figures["burst"]["answered"] == figures["burst"]["clients"]
+               and figures["queued"]["max_parameter_latency_ms"] < 100
+               and figures["queued"]["cancel_latency_ms"] < 100
+               and figures["memory"]["bounds"][f"+-{bounds[-1]:g} m"]["code"] in ("INTERNAL", "TIMEOUT")
+               and "Traceback" not in figures["memory"]["bounds"][f"+-{bounds[-1]:g} m"]["message"]
+               and figures["memory"]["next_request"] == "NONE")
     return 0 if healthy else 1
 
 
@@ -276,6 +375,20 @@ def _print(f: dict) -> None:
           f"(growth {s['rss_growth_kib']}, second half {s['rss_growth_second_half_kib']})")
     print(f"concurrent: {c['clients']} clients, {c['answered']} answered, by code {c['by_code']}, "
           f"same plan under load: {c['same_plan_under_load']}")
+    b = f["burst"]
+    print(f"burst: {b['clients']} clients at once, {b['answered']}/{b['clients']} answered in {b['seconds']} s, "
+          f"by code {b['by_code']}")
+    q = f["queued"]
+    print(f"queued (queue_size {q['queue_size']}, a plan running, {q['queue_size']} waiting): max parameter latency "
+          f"{q['max_parameter_latency_ms']} ms, cancel answered in {q['cancel_latency_ms']} ms "
+          f"({q['canceled_goal']}); beyond the queue {q['beyond_queue']}; waiting answers {q['waiting_answers']}")
+    m = f["memory"]
+    print(f"memory: peak worker RSS over {len(m['tasks'])} tasks {m['tasks_peak_worker_rss_mb']} MB "
+          f"(budget {m['budget_mb']} MB; by code {dict(collections.Counter(m['tasks_by_code'].values()))})")
+    for key, v in m["bounds"].items():
+        print(f"  corner's contents in bounds {key}: {v['code']} in {v['seconds']} s, peak worker RSS "
+              f"{v['peak_worker_rss_mb']} MB{': ' + v['message'] if v['message'] else ''}")
+    print(f"  next request {m['next_request']}")
     for key, what in (("deadlines", "real planner"), ("deadlines_stalled_worker", "stalled worker")):
         d = f[key]
         print(f"deadlines ({what}, {d['scene']}): limits {d['limits_s']} s -> {d['by_code']}, "

@@ -246,6 +246,9 @@ class PlannerNode(Node):
                 params = self.planner_options()
 
                 def run(job) -> dict:
+                    if time.monotonic() >= started + job.time_limit:  # it spent its time waiting
+                        raise errors.PlanningTimeout("time limit reached while waiting in the queue",
+                                                     phase="queue", origin="deadline")
                     self._current_request = request_id
                     return self._worker.plan(job.to_dict(), started + job.time_limit,
                                              on_progress=feedback, is_canceled=canceled)
