@@ -25,6 +25,7 @@ gets ``BUSY``, or waits when ``queue_size`` allows.
 from __future__ import annotations
 
 import itertools
+import os
 import signal
 import sys
 import threading
@@ -329,27 +330,61 @@ def response_as_service(response) -> PlanManipulation.Response:
 class StopSignals:
     """SIGINT and SIGTERM, once or any number of times, ask the node to stop; never an exception.
 
-    The node installs these itself instead of rclpy's handlers and Python's KeyboardInterrupt: a
-    node started in the background of a plain shell script inherits SIGINT *ignored* (POSIX:
-    without job control, asynchronous commands ignore SIGINT and SIGQUIT; Python then installs no
-    KeyboardInterrupt handler), so the only thing left to react was rclpy's own signal handler,
-    which shuts the context down from its signal thread; when that raced with the executor waiting
-    in ``rcl_wait`` (infinite timeout) in the main thread, nothing woke it for 10-30 s. Here the
-    handlers are ours whatever was inherited, and the main thread spins in short slices
-    (``SPIN_SLICE``) so a handler runs within one slice; a KeyboardInterrupt can no longer land in
-    ``destroy_node -> worker.stop`` or in an atexit hook.
+    Why a node started from a plain shell script sometimes ignored SIGINT: a background job of a
+    non-interactive shell starts with SIGINT *ignored* (POSIX: without job control, asynchronous
+    commands ignore SIGINT and SIGQUIT), so Python installs no KeyboardInterrupt handler and only
+    rclpy's own C handler reacted, shutting the context down from its signal thread; when that
+    raced with the executor waiting in ``rcl_wait`` (no timeout) in the main thread, nothing woke
+    the main thread for 10-30 s. And where a Python handler did run, it depended on the main
+    thread reaching the interpreter loop, and its KeyboardInterrupt could land anywhere
+    (``destroy_node -> worker.stop -> proc.join``, an atexit hook).
+
+    Here the node installs its own handlers for both, whatever disposition was inherited, with a
+    wakeup fd: Python's C-level handler writes the signal's number to a pipe from whichever thread
+    the signal reached, and a thread of ours blocked on that pipe sees it at once, whatever the
+    main thread is doing. The first signal sets ``event`` (the main thread spins in
+    ``SPIN_SLICE`` slices and then stops the node in order); if that has not ended the process
+    within ``grace`` seconds, the watcher ends the worker (our child, by its pid) and the process
+    with exit 0 (bags are renamed to their final name only when complete). Later signals change
+    nothing; no KeyboardInterrupt is ever raised.
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
-    def __init__(self):
+    def __init__(self, grace: float = 1.5):
         self.event = threading.Event()
         self.received: list[int] = []
-        self._previous = {}
+        self.grace = grace
+        self.child_pid = lambda: None  # the worker's pid, for the last resort
+        self._read_fd = self._write_fd = -1
 
-    def _handler(self, signum, _frame) -> None:
+    def install(self) -> "StopSignals":
+        self._read_fd, self._write_fd = os.pipe()
+        os.set_blocking(self._write_fd, False)
+        for sig in self.SIGNALS:
+            signal.signal(sig, self._handler)
+        signal.set_wakeup_fd(self._write_fd, warn_on_full_buffer=False)
+        threading.Thread(target=self._watch, name="segman-signals", daemon=True).start()
+        return self
+
+    def _handler(self, signum, _frame) -> None:  # the main thread, when it gets to it
+        self._stop(signum)
+
+    def _watch(self) -> None:
+        while True:
+            try:
+                data = os.read(self._read_fd, 16)
+            except OSError:
+                return
+            for signum in data:
+                if signum in self.SIGNALS:
+                    self._stop(signum)
+
+    def _stop(self, signum: int) -> None:
         self.received.append(signum)
-        self.event.set()
+        if not self.event.is_set():
+            self.event.set()
+            threading.Thread(target=self._last_resort, name="segman-stop-grace", daemon=True).start()
 
     def ignore_from_now_on(self) -> None:
         """Everything is stopped: ignore further signals. Python resets handlers of its own to the
@@ -358,10 +393,15 @@ class StopSignals:
         for sig in self.SIGNALS:
             signal.signal(sig, signal.SIG_IGN)
 
-    def install(self) -> "StopSignals":
-        for sig in self.SIGNALS:
-            self._previous[sig] = signal.signal(sig, self._handler)
-        return self
+    def _last_resort(self) -> None:
+        time.sleep(self.grace)
+        pid = self.child_pid()
+        if pid:
+            try:
+                os.kill(pid, signal.SIGKILL)  # our own worker process
+            except OSError:
+                pass
+        os._exit(0)
 
 
 SPIN_SLICE = 0.1  # s the main thread waits in rcl_wait before it looks at the stop signals
@@ -374,6 +414,7 @@ def main(argv: list[str] | None = None, worker_target=child_main) -> int:
     with ros_session(lambda context: PlannerNode(context=context, worker_target=worker_target),
                      args=sys.argv if argv is None else argv, quiet_interrupt=True,
                      signal_handlers=False) as node:
+        stop.child_pid = lambda: node.worker_pid
         executor = MultiThreadedExecutor(num_threads=node.executor_threads(), context=node.context)
         executor.add_node(node)
         try:

@@ -46,7 +46,9 @@ def child_main(conn, cancel_event) -> None:
     with a short INTERNAL error and this process, so that its memory goes back to the system.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, _SHIELDED)
+    # SIGINT was blocked for the start (and the node blocks SIGTERM in all its threads): unblock
+    # both, SIGTERM with its default action.
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _SHIELDED | {signal.SIGTERM})
     from ..core import planner as core_planner  # imported before "ready": the first plan finds it warm
     from ..core.caches import PlannerCaches
     from ..core.request import PlanningJob
