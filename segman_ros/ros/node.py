@@ -25,7 +25,9 @@ gets ``BUSY``, or waits when ``queue_size`` allows.
 from __future__ import annotations
 
 import itertools
+import os
 import shutil
+import signal
 import sys
 import threading
 import time
@@ -44,18 +46,23 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from .. import version
+from ..core import errors
 from ..core.errors import BusyError, ErrorCode, PlanningError
 from ..core.options import NODE_FIELDS, NodeOptions, PlannerOptions
+from ..core.request import make_job
 from ..core.scene import shown
 from . import bag, conversions, parameters, requests
-from .qos import LATCHED
+from .qos import LATCHED, REQUESTS
 from .session import forward_python_logging, ros_session
 from .worker import PlanWorker, child_main
 
 # Node parameters that shape the node at start: read-only. ``bag_dir`` too: no peer on the
 # domain may point the node's writes somewhere else while it runs.
-START_ONLY = ("queue_size", "worker_start_timeout", "bag_dir")
+START_ONLY = ("queue_size", "worker_start_timeout", "worker_memory_mb", "bag_dir")
 STALE_BAG_AGE = 60.0  # s: a temporary bag folder untouched this long was left by an interrupted write
+# Executor threads besides those a plan or a waiting request may hold: parameter services,
+# cancels, goal responses, BUSY answers, the scene subscription.
+SPARE_THREADS = 4
 
 
 class PlannerNode(Node):
@@ -73,8 +80,10 @@ class PlannerNode(Node):
         for name in clean_stale_bags(node_opts.bag_dir):
             self.get_logger().info(f"removed the interrupted bag {name} from {node_opts.bag_dir}")
         self._provenance = {"segman_version": version.package_version(), "git_commit": version.git_commit()}
-        self._slots = threading.BoundedSemaphore(1 + node_opts.queue_size)
+        self.capacity = 1 + node_opts.queue_size  # requests that may hold a slot: one plans, the others wait
+        self._slots = threading.BoundedSemaphore(self.capacity)
         self._run_lock = threading.Lock()
+        self._closing = threading.Event()
         self._request_ids = itertools.count(1)
         self._current_request = 0
         self._announced_pid = None
@@ -86,13 +95,15 @@ class PlannerNode(Node):
         self._marker_pub = self.create_publisher(MarkerArray, "markers", LATCHED)
         self._worker_pub = self.create_publisher(DiagnosticStatus, "~/worker", LATCHED)
         self._worker = PlanWorker(start_timeout=node_opts.worker_start_timeout, on_state=self._on_worker_state,
-                                  target=worker_target)
+                                  target=worker_target, memory_mb=node_opts.worker_memory_mb)
         self._on_worker_state("stopped", None)
-        self.create_service(PlanManipulation, "~/plan", self._on_service, callback_group=self._group)
+        self.create_service(PlanManipulation, "~/plan", self._on_service, qos_profile=REQUESTS,
+                            callback_group=self._group)
         self._action = ActionServer(self, PlanAction, "~/plan", execute_callback=self._on_action,
-                                    goal_callback=lambda _goal: GoalResponse.ACCEPT,
+                                    goal_callback=self._on_goal,
                                     cancel_callback=lambda _handle: CancelResponse.ACCEPT,
-                                    callback_group=self._group)
+                                    goal_service_qos_profile=REQUESTS, result_service_qos_profile=REQUESTS,
+                                    cancel_service_qos_profile=REQUESTS, callback_group=self._group)
         # Start the worker now so the first request does not pay for its imports.
         threading.Thread(target=self._warm_worker, daemon=True).start()
         self.get_logger().info(f"segman_planner {self._provenance['segman_version']} ready: service and action "
@@ -140,7 +151,8 @@ class PlannerNode(Node):
         try:
             self._worker.start()
         except PlanningError as exc:
-            self.get_logger().warning(f"planning worker did not warm up: {exc.message}")
+            if not self._closing.is_set():  # ended by the shutdown: nothing to tell
+                self.get_logger().warning(f"planning worker did not warm up: {exc.message}")
 
     # ------------------------------------------------------------------ inputs
     def _on_scene(self, msg: SceneMsg) -> None:
@@ -153,10 +165,50 @@ class PlannerNode(Node):
             return self._latest_scene
 
     # ------------------------------------------------------------------ service and action
+    def executor_threads(self) -> int:
+        """Threads the node's executor needs so that parameters and cancels never wait: one for
+        each request that may hold a slot (planning or waiting) plus ``SPARE_THREADS``."""
+        return self.capacity + SPARE_THREADS
+
     def _on_service(self, request, response):
-        return self._handle(request, response, feedback=None, canceled=None)
+        arrival = time.monotonic()
+        if not self._slots.acquire(blocking=False):
+            return self._busy(request, response, arrival)
+        return self._handle(request, response, feedback=None, canceled=None, arrival=arrival)
+
+    def _busy(self, request, response, arrival):
+        request_id = next(self._request_ids)
+        error = BusyError("another plan is running and the queue is full (parameter queue_size)",
+                          phase="queue", origin="queue")
+        response.seed = requests.early_seed(request, self.planner_options())
+        conversions.fill_error(response, error)
+        response.planning_time = time.monotonic() - arrival
+        self._log_failure(request_id, error)
+        return response
+
+    def _on_goal(self, goal) -> GoalResponse:
+        """Goal response: reject a goal that would get BUSY or that fails before planning (scene
+        choice, scene, goal and relocatable ids, overrides, time limit: ``make_job``). An accepted
+        goal holds a slot until its execution ends."""
+        if self._closing.is_set() or not self._slots.acquire(blocking=False):
+            self._busy(goal, PlanAction.Result(), time.monotonic())
+            return GoalResponse.REJECT
+        try:
+            now = lambda: self.get_clock().now().to_msg()  # noqa: E731
+            make_job(conversions.request_from_msg(goal), self.planner_options(),
+                     requests.MessageScenes(goal, self._latest, now))
+        except Exception as exc:
+            self._slots.release()
+            error = exc if isinstance(exc, PlanningError) else None
+            if error is None:
+                self.get_logger().warning(f"goal rejected: {type(exc).__name__}: {exc}")
+            else:
+                self._log_failure(next(self._request_ids), error, prefix="goal rejected, ")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
 
     def _on_action(self, goal_handle):
+        arrival = time.monotonic()
         start = time.monotonic()
         result = PlanAction.Result()
 
@@ -164,7 +216,7 @@ class PlannerNode(Node):
             goal_handle.publish_feedback(conversions.feedback_msg(info, time.monotonic() - start))
 
         self._handle(goal_handle.request, result, feedback=feedback,
-                     canceled=lambda: goal_handle.is_cancel_requested)
+                     canceled=lambda: goal_handle.is_cancel_requested, arrival=arrival)  # slot: _on_goal
         if result.error_code == ErrorCode.CANCELED and goal_handle.is_cancel_requested:
             goal_handle.canceled()
         elif result.success:
@@ -173,25 +225,40 @@ class PlannerNode(Node):
             goal_handle.abort()
         return result
 
-    def _handle(self, request, response, feedback, canceled):
+    def _wait_turn(self, canceled) -> PlanningError | None:
+        """Wait (holding a slot) until no other plan runs; an error when the request was
+        canceled or the node shuts down meanwhile."""
+        while not self._run_lock.acquire(timeout=0.05):
+            if canceled is not None and canceled():
+                return errors.PlanningCanceled("canceled while waiting in the queue", phase="queue", origin="cancel")
+            if self._closing.is_set():
+                return errors.InternalError("the node is shutting down", phase="queue", origin="node")
+        return None
+
+    def _handle(self, request, response, feedback, canceled, arrival):
+        """Answer a request that holds a slot (released here)."""
         request_id = next(self._request_ids)
-        started, received_ns = time.monotonic(), self.get_clock().now().nanoseconds
+        started = arrival
+        # the wall-clock time of the arrival (bags stamp the request with it)
+        received_ns = self.get_clock().now().nanoseconds - int((time.monotonic() - arrival) * 1e9)
         node_opts = self.node_options()
         response.seed = requests.early_seed(request, self.planner_options())
-        if not self._slots.acquire(blocking=False):
-            error = BusyError("another plan is running and the queue is full (parameter queue_size)",
-                              phase="queue", origin="queue")
-            conversions.fill_error(response, error)
-            response.planning_time = time.monotonic() - started
-            self._log_failure(request_id, error)
-            return response
         try:
-            with self._run_lock:
+            error = self._wait_turn(canceled)
+            if error is not None:
+                conversions.fill_error(response, error)
+                response.planning_time = time.monotonic() - started
+                self._log_failure(request_id, error)
+                return response
+            try:
                 now = lambda: self.get_clock().now().to_msg()  # noqa: E731
                 scenes = requests.MessageScenes(request, self._latest, now)
                 params = self.planner_options()
 
                 def run(job) -> dict:
+                    if time.monotonic() >= started + job.time_limit:  # it spent its time waiting
+                        raise errors.PlanningTimeout("time limit reached while waiting in the queue",
+                                                     phase="queue", origin="deadline")
                     self._current_request = request_id
                     return self._worker.plan(job.to_dict(), job.planning_deadline,
                                              on_progress=feedback, is_canceled=canceled)
@@ -216,6 +283,8 @@ class PlannerNode(Node):
                                 if latest is not None and latest[0] is scenes.message else received_ns)
                     self._record(request_id, node_opts, scenes.message, request, response, markers, options,
                                  (scene_ns, received_ns, published_ns))
+            finally:
+                self._run_lock.release()
         finally:
             self._slots.release()
         if response.success:
@@ -223,11 +292,11 @@ class PlannerNode(Node):
                                    f"{len(response.steps)} pick-and-places")
         return response
 
-    def _log_failure(self, request_id: int, error: PlanningError) -> None:
+    def _log_failure(self, request_id: int, error: PlanningError, prefix: str = "") -> None:
         """Every failure: one warning with the request id, the code, the phase and the origin."""
         where = f" in phase {error.phase}" if error.phase else ""
         source = f" (from {error.origin})" if error.origin else ""
-        self.get_logger().warning(f"request {request_id}: {error.code.name}{where}{source}: {error.message}")
+        self.get_logger().warning(f"{prefix}request {request_id}: {error.code.name}{where}{source}: {error.message}")
 
     # ------------------------------------------------------------------ recording
     def _record(self, request_id, node_opts, scene_msg, request, response, markers, options, stamps) -> None:
@@ -256,8 +325,14 @@ class PlannerNode(Node):
             response.recording_error = f"{type(exc).__name__}: {exc}"
             self.get_logger().warning(f"request {request_id}: recording failed: {response.recording_error}")
 
+    def begin_shutdown(self) -> None:
+        """Refuse new goals, end waiting requests, end the worker (a plan running is answered
+        INTERNAL or not at all)."""
+        self._closing.set()
+        self._worker.close()
+
     def destroy_node(self):
-        self._worker.stop()
+        self.begin_shutdown()
         return super().destroy_node()
 
 
@@ -294,13 +369,105 @@ def response_as_service(response) -> PlanManipulation.Response:
     return conversions.copy_fields(response, PlanManipulation.Response())
 
 
+class StopSignals:
+    """SIGINT and SIGTERM, once or any number of times, ask the node to stop; never an exception.
+
+    Why a node started from a plain shell script sometimes ignored SIGINT: a background job of a
+    non-interactive shell starts with SIGINT *ignored* (POSIX: without job control, asynchronous
+    commands ignore SIGINT and SIGQUIT), so Python installs no KeyboardInterrupt handler and only
+    rclpy's own C handler reacted, shutting the context down from its signal thread; when that
+    raced with the executor waiting in ``rcl_wait`` (no timeout) in the main thread, nothing woke
+    the main thread for 10-30 s. And where a Python handler did run, it depended on the main
+    thread reaching the interpreter loop, and its KeyboardInterrupt could land anywhere
+    (``destroy_node -> worker.stop -> proc.join``, an atexit hook).
+
+    Here the node installs its own handlers for both, whatever disposition was inherited, with a
+    wakeup fd: Python's C-level handler writes the signal's number to a pipe from whichever thread
+    the signal reached, and a thread of ours blocked on that pipe sees it at once, whatever the
+    main thread is doing. The first signal sets ``event`` (the main thread spins in
+    ``SPIN_SLICE`` slices and then stops the node in order); if that has not ended the process
+    within ``grace`` seconds, the watcher ends the worker (our child, by its pid) and the process
+    with exit 0 (bags are renamed to their final name only when complete). Later signals change
+    nothing; no KeyboardInterrupt is ever raised.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self, grace: float = 1.5):
+        self.event = threading.Event()
+        self.received: list[int] = []
+        self.grace = grace
+        self.child_pid = lambda: None  # the worker's pid, for the last resort
+        self._read_fd = self._write_fd = -1
+
+    def install(self) -> "StopSignals":
+        self._read_fd, self._write_fd = os.pipe()
+        os.set_blocking(self._write_fd, False)
+        for sig in self.SIGNALS:
+            signal.signal(sig, self._handler)
+        signal.set_wakeup_fd(self._write_fd, warn_on_full_buffer=False)
+        threading.Thread(target=self._watch, name="segman-signals", daemon=True).start()
+        return self
+
+    def _handler(self, signum, _frame) -> None:  # the main thread, when it gets to it
+        self._stop(signum)
+
+    def _watch(self) -> None:
+        while True:
+            try:
+                data = os.read(self._read_fd, 16)
+            except OSError:
+                return
+            for signum in data:
+                if signum in self.SIGNALS:
+                    self._stop(signum)
+
+    def _stop(self, signum: int) -> None:
+        self.received.append(signum)
+        if not self.event.is_set():
+            self.event.set()
+            threading.Thread(target=self._last_resort, name="segman-stop-grace", daemon=True).start()
+
+    def ignore_from_now_on(self) -> None:
+        """Everything is stopped: ignore further signals. Python resets handlers of its own to the
+        default while the interpreter finalizes (a signal then would end the process with 130 or
+        143), but leaves ignored signals ignored."""
+        for sig in self.SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
+
+    def _last_resort(self) -> None:
+        time.sleep(self.grace)
+        pid = self.child_pid()
+        if pid:
+            try:
+                os.kill(pid, signal.SIGKILL)  # our own worker process
+            except OSError:
+                pass
+        os._exit(0)
+
+
+SPIN_SLICE = 0.1  # s the main thread waits in rcl_wait before it looks at the stop signals
+
+
 def main(argv: list[str] | None = None, worker_target=child_main) -> int:
+    stop = StopSignals().install()  # before anything slow: a signal during start-up stops it too
     forward_python_logging()
+    from rclpy.executors import ExternalShutdownException
     with ros_session(lambda context: PlannerNode(context=context, worker_target=worker_target),
-                     args=sys.argv if argv is None else argv, quiet_interrupt=True) as node:
-        executor = MultiThreadedExecutor(num_threads=4, context=node.context)
+                     args=sys.argv if argv is None else argv, quiet_interrupt=True,
+                     signal_handlers=False) as node:
+        stop.child_pid = lambda: node.worker_pid
+        executor = MultiThreadedExecutor(num_threads=node.executor_threads(), context=node.context)
         executor.add_node(node)
-        executor.spin()
+        try:
+            while not stop.event.is_set() and node.context.ok():
+                executor.spin_once(timeout_sec=SPIN_SLICE)
+        except ExternalShutdownException:
+            pass
+        node.get_logger().info("stopping" + (f" (signal {stop.received[0]})" if stop.received else ""))
+        node.begin_shutdown()
+        executor.shutdown(timeout_sec=0)
+    stop.ignore_from_now_on()
     return 0
 
 
