@@ -13,10 +13,12 @@ mkdir -p "$OUT"
 LOG="$OUT/node.log"
 
 .venv/bin/segman_planner --ros-args --params-file config/segman.yaml -p record:=true \
-  -p bag_dir:="$ROOT/bags" > "$LOG" 2>&1 &
+  -p bag_dir:="$OUT/bags" > "$LOG" 2>&1 &
 NODE_PID=$!
-# Stop the node we started (by its PID) however this script ends.
-trap 'kill -INT "$NODE_PID" 2>/dev/null; wait "$NODE_PID" 2>/dev/null || true' EXIT
+# Stop the node we started (by its PID) however this script ends, then remove the Fast DDS
+# shared-memory segments that ended processes leave in /dev/shm (rmw_fastrtps always adds its
+# shared-memory transport under the localhost discovery range).
+trap 'kill -INT "$NODE_PID" 2>/dev/null; wait "$NODE_PID" 2>/dev/null || true; .venv/bin/fastdds shm clean >/dev/null 2>&1 || true' EXIT
 
 .venv/bin/segman call "$SCENE" --wait 60 --out "$OUT"
 echo "[demo] node log: $LOG"

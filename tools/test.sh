@@ -14,6 +14,8 @@ set +e
 lint=$?
 "$ROOT/.venv/bin/python" -m pytest -q -p no:cacheprovider "$@" test
 rc=$?
+# The shared-memory segments Fast DDS leaves behind for ended processes (the tests' nodes).
+"$ROOT/.venv/bin/fastdds" shm clean >/dev/null 2>&1 || true
 set -e
 if [ "$rc" -eq 5 ]; then
   echo "[test] pytest collected no tests: that is a failure" >&2
