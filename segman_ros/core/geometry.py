@@ -343,12 +343,22 @@ class ClearanceField:
 GRID_CAP = 0.5  # m: clearance grids store min(clearance, GRID_CAP)
 
 
+TILE = 64  # nodes per side of one tile of a GridClearance
+
+
 class GridClearance:
-    """A precomputed clearance grid with an exact fallback, for fast validity checks.
+    """A clearance grid with an exact fallback, for fast validity checks.
 
     The grid value at the nearest node is within ``cell / sqrt(2)`` of the true clearance
     (1-Lipschitz), so a query decides from the grid alone unless it falls in that band; only then
     is the exact field consulted. Decisions therefore equal the exact ones.
+
+    The nodes span the rectangle given, but the values are made on demand, in tiles of
+    ``TILE x TILE`` nodes the first time a query falls in them (``block`` makes any window of
+    nodes directly), so the memory and time grow with the area the queries visit, not with the
+    rectangle (a +-100 m hall at 1 cm would be 1.6 GB of nodes). Every node's value is
+    ``min(GRID_CAP, clearance)`` computed node by node, so a tile, a block and the whole grid
+    agree exactly where they overlap.
     """
 
     def __init__(self, field: ClearanceField, x_min: float, x_max: float, y_min: float,
@@ -358,11 +368,9 @@ class GridClearance:
         self.x0, self.y0 = float(x_min), float(y_min)
         self.nx = int(math.ceil((x_max - x_min) / cell)) + 1
         self.ny = int(math.ceil((y_max - y_min) / cell)) + 1
-        xs = self.x0 + np.arange(self.nx) * cell
-        ys = self.y0 + np.arange(self.ny) * cell
-        # Values are min(clearance, GRID_CAP): every user asks "at least c?" for c far below the
-        # cap, and each box then only touches the nodes within the cap of it.
-        values = np.full((self.nx, self.ny), GRID_CAP)
+        # Per C-rectangle: the node window it can affect (a box touches only the nodes within
+        # GRID_CAP of it), as arrays for picking the rectangles of a block quickly.
+        rows = []
         for (cx, cy, yaw, sx, sy), r in zip(field.rects.tolist(), field.radii.tolist()):
             c, s = math.cos(yaw), math.sin(yaw)
             axis = abs(s) < 1e-12 or abs(c) < 1e-12
@@ -370,11 +378,41 @@ class GridClearance:
                 hx, hy = (sx / 2, sy / 2) if abs(s) < 1e-12 else (sy / 2, sx / 2)
             else:
                 hx = hy = math.hypot(sx, sy) / 2
-            i0, i1 = np.searchsorted(xs, [cx - hx - r - GRID_CAP, cx + hx + r + GRID_CAP])
-            j0, j1 = np.searchsorted(ys, [cy - hy - r - GRID_CAP, cy + hy + r + GRID_CAP])
-            if i1 <= i0 or j1 <= j0:
+            rows.append((cx, cy, yaw, sx, sy, r, hx, hy, axis))
+        self._rects = rows
+        if rows:
+            arr = np.array([(cx - hx - r - GRID_CAP, cx + hx + r + GRID_CAP,
+                             cy - hy - r - GRID_CAP, cy + hy + r + GRID_CAP)
+                            for cx, cy, _, _, _, r, hx, hy, _ in rows])
+        else:
+            arr = np.zeros((0, 4))
+        self._reach = arr
+        self._tiles: dict[int, memoryview] = {}
+        self._tiles_y = (self.ny + TILE - 1) // TILE
+        self.band = self.cell * math.sqrt(0.5) + 1e-12
+        self.grid_hits = 0
+        self.exact_calls = 0
+
+    # ------------------------------------------------------------------ values
+    def block(self, i0: int, i1: int, j0: int, j1: int) -> np.ndarray:
+        """The values of nodes ``[i0, i1) x [j0, j1)`` (any window, also beyond the grid's
+        nodes), shape ``(i1 - i0, j1 - j0)``: ``min(clearance, GRID_CAP)``."""
+        xs = self.x0 + np.arange(i0, i1) * self.cell
+        ys = self.y0 + np.arange(j0, j1) * self.cell
+        values = np.full((len(xs), len(ys)), GRID_CAP)
+        if len(xs) == 0 or len(ys) == 0:
+            return values
+        lo_x, hi_x, lo_y, hi_y = float(xs[0]), float(xs[-1]), float(ys[0]), float(ys[-1])
+        reach = self._reach
+        near = np.flatnonzero((reach[:, 1] >= lo_x) & (reach[:, 0] <= hi_x)
+                              & (reach[:, 3] >= lo_y) & (reach[:, 2] <= hi_y)) if len(reach) else ()
+        for k in near:
+            cx, cy, yaw, sx, sy, r, hx, hy, axis = self._rects[k]
+            a0, a1 = np.searchsorted(xs, [cx - hx - r - GRID_CAP, cx + hx + r + GRID_CAP])
+            b0, b1 = np.searchsorted(ys, [cy - hy - r - GRID_CAP, cy + hy + r + GRID_CAP])
+            if a1 <= a0 or b1 <= b0:
                 continue
-            bx, by = xs[i0:i1], ys[j0:j1]
+            bx, by = xs[a0:a1], ys[b0:b1]
             if axis:
                 # Axis-aligned: the per-axis terms are 1-D, only their combination is 2-D.
                 qx = (np.abs(bx - cx) - hx)[:, None]
@@ -384,33 +422,52 @@ class GridClearance:
                 gx, gy = np.meshgrid(bx, by, indexing="ij")
                 d = points_boxes_signed_distance(np.column_stack([gx.ravel(), gy.ravel()]),
                                                  [(cx, cy, yaw, sx, sy)]).reshape(len(bx), len(by))
-            block = values[i0:i1, j0:j1]
-            np.minimum(block, d - r, out=block)
-        if field.region is not None:
-            x0, x1, y0, y1 = field.region
+            sub = values[a0:a1, b0:b1]
+            np.minimum(sub, d - r, out=sub)
+        if self.field.region is not None:
+            x0, x1, y0, y1 = self.field.region
             np.minimum(values, np.minimum(xs - x0, x1 - xs)[:, None], out=values)
             np.minimum(values, np.minimum(ys - y0, y1 - ys)[None, :], out=values)
-        self.array = values                     # (nx, ny), for vectorised users
-        # Scalar lookups (lower_bound, is_free) through a memoryview: Python floats at list speed
-        # without converting the whole grid to a list first.
-        self.values = memoryview(np.ascontiguousarray(values).reshape(-1))
-        self.band = self.cell * math.sqrt(0.5) + 1e-12
-        self.grid_hits = 0
-        self.exact_calls = 0
+        return values
+
+    @property
+    def array(self) -> np.ndarray:
+        """All ``(nx, ny)`` values at once (tests and small grids; large users take ``block``)."""
+        return self.block(0, self.nx, 0, self.ny)
+
+    @property
+    def tiles_made(self) -> int:
+        return len(self._tiles)
+
+    def _tile(self, key: int) -> memoryview:
+        ti, tj = divmod(key, self._tiles_y)
+        values = self.block(ti * TILE, (ti + 1) * TILE, tj * TILE, (tj + 1) * TILE)
+        # Scalar lookups through a memoryview: Python floats at list speed.
+        view = memoryview(np.ascontiguousarray(values).reshape(-1))
+        self._tiles[key] = view
+        return view
 
     def lower_bound(self, x: float, y: float) -> float:
         """A lower bound of the clearance at (x, y) (exact outside the grid)."""
         i = math.floor((x - self.x0) / self.cell + 0.5)
         j = math.floor((y - self.y0) / self.cell + 0.5)
         if 0 <= i < self.nx and 0 <= j < self.ny:
-            return self.values[i * self.ny + j] - self.band
+            key = (i // TILE) * self._tiles_y + j // TILE
+            tile = self._tiles.get(key)
+            if tile is None:
+                tile = self._tile(key)
+            return tile[(i % TILE) * TILE + j % TILE] - self.band
         return self.field.clearance(x, y)
 
     def is_free(self, x: float, y: float, min_clearance: float) -> bool:
         i = math.floor((x - self.x0) / self.cell + 0.5)
         j = math.floor((y - self.y0) / self.cell + 0.5)
         if 0 <= i < self.nx and 0 <= j < self.ny:
-            v = self.values[i * self.ny + j]
+            key = (i // TILE) * self._tiles_y + j // TILE
+            tile = self._tiles.get(key)
+            if tile is None:
+                tile = self._tile(key)
+            v = tile[(i % TILE) * TILE + j % TILE]
             if v - self.band >= min_clearance:
                 return True
             if v + self.band < min_clearance and v < GRID_CAP:  # (a capped value says nothing)

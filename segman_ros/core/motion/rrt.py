@@ -32,6 +32,7 @@ except ImportError:  # pragma: no cover - depends on the install
 Validity = Callable[[float, float], bool]
 
 GRID_CELL = 0.01  # m; the trade-off is measured by benchmarks/bench_geometry.py
+REACH_WINDOW = 2.0  # m: first half-side of a reach map's window around its start (it doubles)
 
 
 @dataclasses.dataclass
@@ -139,27 +140,50 @@ class ReachMap:
     whose exact clearance is at least the checker's (walls from the cached grid, movable boxes
     computed here). A cheap filter before asking the Bi-RRT for a path. ``cell`` picks another
     grid than the checker's; ``window`` (x0, x1, y0, y1) keeps only the nodes inside it (paths
-    that leave it are missed: a finer look at a neighbourhood)."""
+    that leave it are missed: a finer look at a neighbourhood).
+
+    Without a window the map covers the start's component, not the bounds: it is labelled on a
+    window around the start (``REACH_WINDOW`` m each way at first) that doubles until the
+    component touches no side of the window that is not a side of the grid. Nodes outside the
+    window are then outside the component, so every answer equals the whole grid's.
+    """
 
     def __init__(self, checker: StateChecker, scene: Scene, start, cell: Optional[float] = None,
                  window: Optional[tuple[float, float, float, float]] = None):
-        from scipy import ndimage
-
         if cell is not None:
             grid = _walls_grid(scene, checker.footprint, cell, checker.caches)
         else:
             grid = checker.grid or _walls_grid(scene, checker.footprint, GRID_CELL, checker.caches)
         self.cell = grid.cell
+        self.grid_nx, self.grid_ny = grid.nx, grid.ny
         xs = grid.x0 + np.arange(grid.nx) * grid.cell
         ys = grid.y0 + np.arange(grid.ny) * grid.cell
-        ia, ib, ja, jb = 0, grid.nx, 0, grid.ny
         if window is not None:
             ia, ib = np.searchsorted(xs, [window[0], window[1]])
             ja, jb = np.searchsorted(ys, [window[2], window[3]])
             ib, jb = max(ib, ia + 1), max(jb, ja + 1)
+            self._label(checker, grid, xs, ys, int(ia), int(ib), int(ja), int(jb), start)
+            return
+        p = np.asarray(start, dtype=float).reshape(2)
+        half = REACH_WINDOW
+        while True:
+            ia, ib = np.searchsorted(xs, [p[0] - half, p[0] + half])
+            ja, jb = np.searchsorted(ys, [p[1] - half, p[1] + half])
+            ib, jb = max(ib, ia + 1), max(jb, ja + 1)
+            self._label(checker, grid, xs, ys, int(ia), int(ib), int(ja), int(jb), start)
+            whole = ia == 0 and ja == 0 and ib == grid.nx and jb == grid.ny
+            if whole or self.start_label == 0 or not self._touches_inner_side():
+                return
+            half *= 2.0
+
+    def _label(self, checker: StateChecker, grid: GridClearance, xs, ys, ia: int, ib: int,
+               ja: int, jb: int, start) -> None:
+        from scipy import ndimage
+
+        self.ia, self.ja = ia, ja
         xs, ys = xs[ia:ib], ys[ja:jb]
         self.x0, self.y0, self.nx, self.ny = float(xs[0]), float(ys[0]), len(xs), len(ys)
-        values = grid.array[ia:ib, ja:jb].copy()
+        values = grid.block(ia, ib, ja, jb)
         dyn = checker.dynamic
         for (cx, cy, yaw, sx, sy), r in zip(dyn.rects.tolist(), dyn.radii.tolist()):
             # Only the window the box can affect matters; elsewhere its distance is large.
@@ -175,6 +199,14 @@ class ReachMap:
         free = values >= checker.clearance
         self.labels, _ = ndimage.label(free)
         self.start_label = self.label_at(start)
+
+    def _touches_inner_side(self) -> bool:
+        """Whether the start's component reaches a side of the window inside the grid."""
+        lab, s = self.labels, self.start_label
+        return bool((self.ia > 0 and (lab[0] == s).any())
+                    or (self.ia + self.nx < self.grid_nx and (lab[-1] == s).any())
+                    or (self.ja > 0 and (lab[:, 0] == s).any())
+                    or (self.ja + self.ny < self.grid_ny and (lab[:, -1] == s).any()))
 
     def _cell(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         i = np.round((pts[:, 0] - self.x0) / self.cell).astype(int)
