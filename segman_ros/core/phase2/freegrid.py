@@ -28,6 +28,8 @@ from ..geometry import Footprint
 from ..scene import Scene
 
 CELL = 0.01              # m; as phase I's wall grids (rrt.GRID_CELL)
+SEED_MARGIN = 1.0        # m: a grid's first window reaches this far beyond the scene's seeds
+SEED_REACH = 0.3         # m: components with a node this near a seed must be closed in the window
 _EIGHT = np.ones((3, 3), dtype=bool)
 
 
@@ -35,8 +37,16 @@ _EIGHT = np.ones((3, 3), dtype=bool)
 class FreeGrid:
     """Free nodes of one footprint in one configuration.
 
-    x0, y0: position of node (0, 0); cell: node spacing; free: ``(nx, ny)`` bool, indexed [i, j]
-    with x = x0 + i * cell; labels: 8-connected components of ``free`` (0 = not free).
+    x0, y0: position of the bounds' node (0, 0); cell: node spacing; ia, ja: the bounds' node of
+    this grid's node (0, 0) (the grid is a window of the bounds' nodes); free: ``(nx, ny)`` bool,
+    indexed [i, j] with x = x0 + (ia + i) * cell; labels: 8-connected components of ``free``
+    (0 = not free).
+
+    ``build`` labels a window around the scene's agent, movable objects and goal (``SEED_MARGIN``
+    m beyond them at first) that doubles until no component near one of them touches a side of
+    the window inside the bounds: the components every question starts from are then closed in
+    the window, so each answer equals the whole bounds' grid's (the nodes have the same
+    positions, the closed components the same nodes).
     """
 
     x0: float
@@ -44,6 +54,8 @@ class FreeGrid:
     cell: float
     free: np.ndarray
     labels: np.ndarray
+    ia: int = 0
+    ja: int = 0
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -56,11 +68,25 @@ class FreeGrid:
         cache = None
         if cache_static:
             cache = (caches if caches is not None else default_caches()).static_free_grids
-        static = _static_free(scene, footprint, threshold, cell, cache)
-        free = static.copy()
-        _carve(free, b.x_min, b.y_min, cell, footprint, obstacles, threshold)
-        labels, _ = ndimage.label(free, structure=_EIGHT)
-        return cls(b.x_min, b.y_min, cell, free, labels)
+        nx = int(math.ceil((b.x_max - b.x_min) / cell)) + 1
+        ny = int(math.ceil((b.y_max - b.y_min) / cell)) + 1
+        seeds = _seeds(scene)
+        lo, hi = seeds.min(axis=0), seeds.max(axis=0)
+        margin = SEED_MARGIN
+        reach = int(math.ceil(SEED_REACH / cell)) + 2
+        while True:
+            ia = max(0, int(math.floor((lo[0] - margin - b.x_min) / cell)))
+            ja = max(0, int(math.floor((lo[1] - margin - b.y_min) / cell)))
+            ib = min(nx, int(math.ceil((hi[0] + margin - b.x_min) / cell)) + 1)
+            jb = min(ny, int(math.ceil((hi[1] + margin - b.y_min) / cell)) + 1)
+            window = (ia, ib, ja, jb)
+            static = _static_free(scene, footprint, threshold, cell, cache, window)
+            free = static.copy()
+            _carve(free, b.x_min, b.y_min, cell, footprint, obstacles, threshold, (ia, ja))
+            labels, _ = ndimage.label(free, structure=_EIGHT)
+            if window == (0, nx, 0, ny) or not _open_near(labels, window, nx, ny, seeds, b, cell, reach):
+                return cls(b.x_min, b.y_min, cell, free, labels, ia, ja)
+            margin *= 2.0
 
     @classmethod
     def for_clearance(cls, scene: Scene, footprint: Footprint, obstacles: Sequence,
@@ -77,11 +103,12 @@ class FreeGrid:
     def index(self, points) -> tuple[np.ndarray, np.ndarray]:
         """Nearest node of each point (may lie outside the grid)."""
         p = np.asarray(points, dtype=float).reshape(-1, 2)
-        return (np.floor((p[:, 0] - self.x0) / self.cell + 0.5).astype(int),
-                np.floor((p[:, 1] - self.y0) / self.cell + 0.5).astype(int))
+        return (np.floor((p[:, 0] - self.x0) / self.cell + 0.5).astype(int) - self.ia,
+                np.floor((p[:, 1] - self.y0) / self.cell + 0.5).astype(int) - self.ja)
 
     def point(self, i, j) -> np.ndarray:
-        return np.column_stack([self.x0 + np.asarray(i) * self.cell, self.y0 + np.asarray(j) * self.cell])
+        return np.column_stack([self.x0 + (self.ia + np.asarray(i)) * self.cell,
+                                self.y0 + (self.ja + np.asarray(j)) * self.cell])
 
     def labels_at(self, points) -> np.ndarray:
         """Component of the nearest node of each point (0: not free or outside)."""
@@ -100,7 +127,8 @@ class FreeGrid:
         for a in range(max(0, i - max_cells), min(nx, i + max_cells + 1)):
             for c in range(max(0, j - max_cells), min(ny, j + max_cells + 1)):
                 if self.free[a, c]:
-                    d = (self.x0 + a * self.cell - p[0]) ** 2 + (self.y0 + c * self.cell - p[1]) ** 2
+                    d = ((self.x0 + (self.ia + a) * self.cell - p[0]) ** 2
+                         + (self.y0 + (self.ja + c) * self.cell - p[1]) ** 2)
                     if d < best_d:
                         best, best_d = (a, c), d
         return best
@@ -179,32 +207,67 @@ class FreeGrid:
         return np.array(out)
 
 
+def _seeds(scene: Scene) -> np.ndarray:
+    """Where the questions asked of a scene's grids start: the agent, the movable objects, the goal."""
+    pts = [(scene.agent.pose.x, scene.agent.pose.y), (scene.goal.x, scene.goal.y)]
+    pts += [(o.pose.x, o.pose.y) for o in scene.objects]
+    return np.array(pts, dtype=float)
+
+
+def _open_near(labels: np.ndarray, window, nx: int, ny: int, seeds: np.ndarray, b, cell: float,
+               reach: int) -> bool:
+    """Whether a component with a node within ``reach`` nodes of a seed touches a side of the
+    window that is not a side of the bounds' grid (the window must grow)."""
+    ia, ib, ja, jb = window
+    near = set()
+    for x, y in seeds.tolist():
+        i = int(math.floor((x - b.x_min) / cell + 0.5)) - ia
+        j = int(math.floor((y - b.y_min) / cell + 0.5)) - ja
+        block = labels[max(0, i - reach):max(0, i + reach + 1), max(0, j - reach):max(0, j + reach + 1)]
+        near.update(np.unique(block).tolist())
+    near.discard(0)
+    if not near:
+        return False
+    sides = []
+    if ia > 0:
+        sides.append(labels[0])
+    if ib < nx:
+        sides.append(labels[-1])
+    if ja > 0:
+        sides.append(labels[:, 0])
+    if jb < ny:
+        sides.append(labels[:, -1])
+    if not sides:
+        return False
+    return bool(np.isin(np.concatenate(sides), list(near)).any())
+
+
 def _static_free(scene: Scene, footprint: Footprint, threshold: float, cell: float,
-                 cache) -> np.ndarray:
-    """Free nodes against walls and bounds only (walls never move: kept in ``cache`` when given;
-    callers copy before changing them)."""
+                 cache, window) -> np.ndarray:
+    """Free nodes against walls and bounds only, on the bounds' nodes ``window`` (ia, ib, ja, jb)
+    (walls never move: kept in ``cache`` when given; callers copy before changing them)."""
     b = scene.bounds
     walls = tuple(tuple(float(v) for v in box) for w in scene.walls for box in w.world_boxes())
-    key = (walls, footprint, (b.x_min, b.x_max, b.y_min, b.y_max), round(threshold, 9), cell)
+    key = (walls, footprint, (b.x_min, b.x_max, b.y_min, b.y_max), round(threshold, 9), cell, window)
     if cache is not None and key in cache:
         return cache.get(key)
-    nx = int(math.ceil((b.x_max - b.x_min) / cell)) + 1
-    ny = int(math.ceil((b.y_max - b.y_min) / cell)) + 1
-    xs = b.x_min + np.arange(nx) * cell
-    ys = b.y_min + np.arange(ny) * cell
+    ia, ib, ja, jb = window
+    xs = b.x_min + np.arange(ia, ib) * cell
+    ys = b.y_min + np.arange(ja, jb) * cell
     fx0, fx1, fy0, fy1 = footprint.extents()
     # The reference point's region: the footprint stays inside the bounds by the threshold.
     free = (((xs + fx0 >= b.x_min + threshold) & (xs + fx1 <= b.x_max - threshold))[:, None]
             & ((ys + fy0 >= b.y_min + threshold) & (ys + fy1 <= b.y_max - threshold))[None, :])
-    _carve(free, b.x_min, b.y_min, cell, footprint, walls, threshold)
+    _carve(free, b.x_min, b.y_min, cell, footprint, walls, threshold, (ia, ja))
     if cache is not None:
         cache.put(key, free)
     return free
 
 
 def _carve(free: np.ndarray, x0: float, y0: float, cell: float, footprint: Footprint,
-           obstacles: Sequence, threshold: float) -> None:
+           obstacles: Sequence, threshold: float, offset: tuple[int, int] = (0, 0)) -> None:
     """Clear the nodes where the footprint comes closer than ``threshold`` to a box (in place).
+    ``free`` holds the nodes from ``offset`` on of the grid whose node (0, 0) is at (x0, y0).
 
     Only a window around each C-space rectangle can fall below the threshold, so each box costs
     its own neighbourhood, not the whole grid.
@@ -213,16 +276,19 @@ def _carve(free: np.ndarray, x0: float, y0: float, cell: float, footprint: Footp
         return
     rects, radii = geometry.c_space_rects(footprint, obstacles)
     nx, ny = free.shape
+    oi, oj = offset
     for (cx, cy, yaw, sx, sy), r in zip(rects.tolist(), radii.tolist()):
         c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
         hx = 0.5 * (c * sx + s * sy) + r + threshold + cell
         hy = 0.5 * (s * sx + c * sy) + r + threshold + cell
-        i0, i1 = max(0, int(math.floor((cx - hx - x0) / cell))), min(nx, int(math.ceil((cx + hx - x0) / cell)) + 1)
-        j0, j1 = max(0, int(math.floor((cy - hy - y0) / cell))), min(ny, int(math.ceil((cy + hy - y0) / cell)) + 1)
+        i0 = max(0, int(math.floor((cx - hx - x0) / cell)) - oi)
+        i1 = min(nx, int(math.ceil((cx + hx - x0) / cell)) + 1 - oi)
+        j0 = max(0, int(math.floor((cy - hy - y0) / cell)) - oj)
+        j1 = min(ny, int(math.ceil((cy + hy - y0) / cell)) + 1 - oj)
         if i1 <= i0 or j1 <= j0:
             continue
-        xs = x0 + np.arange(i0, i1) * cell
-        ys = y0 + np.arange(j0, j1) * cell
+        xs = x0 + np.arange(oi + i0, oi + i1) * cell
+        ys = y0 + np.arange(oj + j0, oj + j1) * cell
         if s < 1e-12 or c < 1e-12:
             # Axis-aligned: per-axis distances are 1-D; only their combination is 2-D.
             ax, ay = (sx / 2, sy / 2) if s < 1e-12 else (sy / 2, sx / 2)
