@@ -81,6 +81,9 @@ segman_planner:
       approach_rrt_limit: 0.5  # Time of one Bi-RRT call of a relocation's approach (keeps cancellation prompt), s.
       dtw_points: 50  # Points each clipped path is resampled to before its DTW distance is taken.
       approach_step_factor: 4.0  # RRT range of an approach as a multiple of the first object-path range.
+      candidate_limit: 8  # With more relocatable obstacles than this, the search considers only this many, those nearest the blocked path (phase2/candidates.py).
+      coarse_cell: 0.1  # Cell of the coarse grid that orders the candidate obstacles, m.
+      grid_max_margin: 6.0  # A free-space grid's window grows at most this far beyond the agent, the goal, the goal object and the candidates, m.
     optimizer:  # Trajectory optimizer internals. Read-only.
       horizons: [12, 24, 48]  # Problem structure sizes (time steps) tried before optimizer_max_steps.
       agent_slots: 4  # Obstacles per time step in the agent's collision constraints (the nearest to the warm start).

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -256,6 +257,12 @@ def c_space_rects(footprint: Footprint, obstacles) -> tuple[np.ndarray, np.ndarr
     return np.asarray(rects, dtype=float).reshape(-1, 5), np.asarray(radii, dtype=float)
 
 
+INDEX_MIN = 64       # boxes beyond which a field's scalar query uses its bucket index
+INDEX_BUCKET = 1.0   # m: bucket side of that index
+INDEX_FAR = 1.0      # m: queries are then exact below this clearance (a lower bound beyond)
+_EMPTY_BUCKET: tuple = ((), ())
+
+
 class ClearanceField:
     """Signed clearance of a translating footprint at reference points, against fixed boxes.
 
@@ -276,6 +283,35 @@ class ClearanceField:
                 self._aligned.append((cx, cy, hx, hy, r))
             else:
                 self._rotated.append((cx, cy, math.cos(yaw), math.sin(yaw), sx / 2, sy / 2, r))
+        # Many boxes (a warehouse): each query looks only at the boxes within INDEX_FAR of it,
+        # found in buckets of INDEX_BUCKET m; the value is then exact below INDEX_FAR and a lower
+        # bound of at least INDEX_FAR beyond (every user compares with thresholds far below it).
+        self._buckets: Optional[dict] = None
+        self._bucket_rows: dict = {}
+        if len(self.rects) > INDEX_MIN:
+            self._buckets = {}
+            rows: dict = {}
+            for k, ((cx, cy, yaw, sx, sy), r) in enumerate(zip(self.rects.tolist(), self.radii.tolist())):
+                c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
+                hx, hy = (c * sx + s * sy) / 2, (s * sx + c * sy) / 2
+                g = INDEX_FAR + r
+                bi0, bi1 = math.floor((cx - hx - g) / INDEX_BUCKET), math.floor((cx + hx + g) / INDEX_BUCKET)
+                bj0, bj1 = math.floor((cy - hy - g) / INDEX_BUCKET), math.floor((cy + hy + g) / INDEX_BUCKET)
+                for bi in range(bi0, bi1 + 1):
+                    for bj in range(bj0, bj1 + 1):
+                        rows.setdefault((bi, bj), []).append(k)
+            for key, ks in rows.items():
+                aligned, rotated = [], []
+                for k in ks:
+                    cx, cy, yaw, sx, sy = self.rects[k].tolist()
+                    r = float(self.radii[k])
+                    if abs(math.sin(yaw)) < 1e-12 or abs(math.cos(yaw)) < 1e-12:
+                        hx, hy = (sx / 2, sy / 2) if abs(math.sin(yaw)) < 1e-12 else (sy / 2, sx / 2)
+                        aligned.append((cx, cy, hx, hy, r))
+                    else:
+                        rotated.append((cx, cy, math.cos(yaw), math.sin(yaw), sx / 2, sy / 2, r))
+                self._buckets[key] = (aligned, rotated)
+                self._bucket_rows[key] = np.array(ks, dtype=np.int64)
 
     @classmethod
     def build(cls, footprint: Footprint, obstacles, bounds=None) -> "ClearanceField":
@@ -298,7 +334,12 @@ class ClearanceField:
         if self.region is not None:
             x0, x1, y0, y1 = self.region
             best = min(x - x0, x1 - x, y - y0, y1 - y)
-        for cx, cy, hx, hy, r in self._aligned:
+        aligned, rotated = self._aligned, self._rotated
+        if self._buckets is not None:
+            best = min(best, INDEX_FAR)
+            aligned, rotated = self._buckets.get(
+                (math.floor(x / INDEX_BUCKET), math.floor(y / INDEX_BUCKET)), _EMPTY_BUCKET)
+        for cx, cy, hx, hy, r in aligned:
             qx = abs(x - cx) - hx
             qy = abs(y - cy) - hy
             if qx > 0.0:
@@ -308,7 +349,7 @@ class ClearanceField:
             d -= r
             if d < best:
                 best = d
-        for cx, cy, c, s, hx, hy, r in self._rotated:
+        for cx, cy, c, s, hx, hy, r in rotated:
             dx, dy = x - cx, y - cy
             qx = abs(c * dx + s * dy) - hx
             qy = abs(-s * dx + c * dy) - hy
@@ -325,7 +366,22 @@ class ClearanceField:
         """Clearances at ``(N, 2)`` points, shape ``(N,)`` (one numpy pass)."""
         p = np.asarray(points, dtype=float).reshape(-1, 2)
         best = np.full(len(p), math.inf)
-        if len(self.rects):
+        if self._buckets is not None and len(p):
+            # By bucket: each point against the boxes within INDEX_FAR of it (see __init__).
+            best[:] = INDEX_FAR
+            keys = np.floor(p / INDEX_BUCKET).astype(np.int64)
+            uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+            inverse = inverse.reshape(-1)
+            order = np.argsort(inverse, kind="stable")
+            cuts = np.searchsorted(inverse[order], np.arange(len(uniq) + 1))
+            for u, (bi, bj) in enumerate(uniq.tolist()):
+                ks = self._bucket_rows.get((bi, bj))
+                if ks is None:
+                    continue
+                idx = order[cuts[u]:cuts[u + 1]]
+                d = (points_boxes_signed_distance(p[idx], self.rects[ks]) - self.radii[ks]).min(axis=1)
+                best[idx] = np.minimum(best[idx], d)
+        elif len(self.rects):
             best = (points_boxes_signed_distance(p, self.rects) - self.radii).min(axis=1)
         if self.region is not None:
             x0, x1, y0, y1 = self.region

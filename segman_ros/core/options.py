@@ -163,6 +163,9 @@ class PhaseTwoTuning(_OptionsMixin):
     approach_rrt_limit: float = _tune(0.5, "Time of one Bi-RRT call of a relocation's approach (keeps cancellation prompt), s.", 0.01, 60.0)
     dtw_points: int = _tune(50, "Points each clipped path is resampled to before its DTW distance is taken.", 2, 10000)
     approach_step_factor: float = _tune(4.0, "RRT range of an approach as a multiple of the first object-path range.", 0.1, 100.0)
+    candidate_limit: int = _tune(8, "With more relocatable obstacles than this, the search considers only this many, those nearest the blocked path (phase2/candidates.py).", 1, 10000)
+    coarse_cell: float = _tune(0.1, "Cell of the coarse grid that orders the candidate obstacles, m.", 0.01, 2.0)
+    grid_max_margin: float = _tune(6.0, "A free-space grid's window grows at most this far beyond the agent, the goal, the goal object and the candidates, m.", 0.5, 1000.0)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -32,7 +32,8 @@ except ImportError:  # pragma: no cover - depends on the install
 Validity = Callable[[float, float], bool]
 
 GRID_CELL = 0.01  # m; the trade-off is measured by benchmarks/bench_geometry.py
-REACH_WINDOW = 2.0  # m: first half-side of a reach map's window around its start (it doubles)
+REACH_WINDOW = 2.0  # m: a reach map's window first reaches this far beyond its start and ``near``
+REACH_MAX = 4.0     # m: ... and doubles up to this (then paths leaving the window are missed)
 
 
 @dataclasses.dataclass
@@ -143,13 +144,16 @@ class ReachMap:
     that leave it are missed: a finer look at a neighbourhood).
 
     Without a window the map covers the start's component, not the bounds: it is labelled on a
-    window around the start (``REACH_WINDOW`` m each way at first) that doubles until the
-    component touches no side of the window that is not a side of the grid. Nodes outside the
-    window are then outside the component, so every answer equals the whole grid's.
+    window around the start and the points ``near`` (those that will be asked about), reaching
+    ``REACH_WINDOW`` m beyond them at first and doubling until the component touches no side of
+    the window that is not a side of the grid. Nodes outside the window are then outside the
+    component, so every answer equals the whole grid's. The growth stops at ``REACH_MAX``
+    (a component that spreads over a whole hall): paths that leave that window are missed (in a
+    room of the 15 tasks' size the window is the whole bounds long before).
     """
 
     def __init__(self, checker: StateChecker, scene: Scene, start, cell: Optional[float] = None,
-                 window: Optional[tuple[float, float, float, float]] = None):
+                 window: Optional[tuple[float, float, float, float]] = None, near=None):
         if cell is not None:
             grid = _walls_grid(scene, checker.footprint, cell, checker.caches)
         else:
@@ -164,15 +168,18 @@ class ReachMap:
             ib, jb = max(ib, ia + 1), max(jb, ja + 1)
             self._label(checker, grid, xs, ys, int(ia), int(ib), int(ja), int(jb), start)
             return
-        p = np.asarray(start, dtype=float).reshape(2)
+        pts = np.asarray(start, dtype=float).reshape(1, 2)
+        if near is not None:
+            pts = np.vstack([pts, np.asarray(near, dtype=float).reshape(-1, 2)])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
         half = REACH_WINDOW
         while True:
-            ia, ib = np.searchsorted(xs, [p[0] - half, p[0] + half])
-            ja, jb = np.searchsorted(ys, [p[1] - half, p[1] + half])
+            ia, ib = np.searchsorted(xs, [lo[0] - half, hi[0] + half])
+            ja, jb = np.searchsorted(ys, [lo[1] - half, hi[1] + half])
             ib, jb = max(ib, ia + 1), max(jb, ja + 1)
             self._label(checker, grid, xs, ys, int(ia), int(ib), int(ja), int(jb), start)
             whole = ia == 0 and ja == 0 and ib == grid.nx and jb == grid.ny
-            if whole or self.start_label == 0 or not self._touches_inner_side():
+            if whole or self.start_label == 0 or half >= REACH_MAX or not self._touches_inner_side():
                 return
             half *= 2.0
 

@@ -83,7 +83,8 @@ class ReachMapPair:
     one around the object, built the first time it is asked for."""
 
     def __init__(self, checker, scene: Scene, start: np.ndarray, fine_cell: float, window: tuple):
-        self.coarse = rrt.ReachMap(checker, scene, start)
+        body = scene.object(scene.goal_object)
+        self.coarse = rrt.ReachMap(checker, scene, start, near=[(body.pose.x, body.pose.y)])
         self._fine: Optional[rrt.ReachMap] = None
         self._fine_args = (checker, scene, start, fine_cell, window)
 

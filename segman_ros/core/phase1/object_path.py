@@ -36,7 +36,7 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None) -> 
                                     extra_boxes=extra, caches=ctx.caches)
         if checker(*start) and checker(*goal):
             break
-    if not rrt.ReachMap(checker, scene, start).reachable([goal])[0]:
+    if not rrt.ReachMap(checker, scene, start, near=[goal]).reachable([goal])[0]:
         log.debug("object path: the goal is not connected to the object (grid)")
         return None
     region = rrt.region_of(scene, checker.footprint)

@@ -29,6 +29,9 @@ from ..scene import Scene
 
 CELL = 0.01              # m; as phase I's wall grids (rrt.GRID_CELL)
 SEED_MARGIN = 1.0        # m: a grid's first window reaches this far beyond the scene's seeds
+BAND_MIN = 1_000_000     # nodes: larger components are searched in a band first (FreeGrid.path)
+BAND_FACTOR = 8          # fine nodes per side of a coarse node of that band
+BAND_WIDTH = 3           # coarse nodes each side of the coarse path
 SEED_REACH = 0.3         # m: components with a node this near a seed must be closed in the window
 _EIGHT = np.ones((3, 3), dtype=bool)
 
@@ -61,16 +64,20 @@ class FreeGrid:
     @classmethod
     def build(cls, scene: Scene, footprint: Footprint, obstacles: Sequence, threshold: float,
               cell: float = CELL, cache_static: bool = True,
-              caches: Optional[PlannerCaches] = None) -> "FreeGrid":
+              caches: Optional[PlannerCaches] = None, seed_ids: Optional[Sequence[str]] = None,
+              max_margin: Optional[float] = None) -> "FreeGrid":
         """Walls and bounds of ``scene`` plus the world boxes ``obstacles`` (movable bodies).
-        The walls' part is kept in ``caches.static_free_grids`` unless ``cache_static`` is False."""
+        The walls' part is kept in ``caches.static_free_grids`` unless ``cache_static`` is False.
+        ``seed_ids``: the movable objects questions start from besides the goal object (default
+        all); ``max_margin``: the window grows no further beyond the seeds (m; then a path that
+        leaves it is missed, as a grid "no" may miss a narrow passage)."""
         b = scene.bounds
         cache = None
         if cache_static:
             cache = (caches if caches is not None else default_caches()).static_free_grids
         nx = int(math.ceil((b.x_max - b.x_min) / cell)) + 1
         ny = int(math.ceil((b.y_max - b.y_min) / cell)) + 1
-        seeds = _seeds(scene)
+        seeds = _seeds(scene, seed_ids)
         lo, hi = seeds.min(axis=0), seeds.max(axis=0)
         margin = SEED_MARGIN
         reach = int(math.ceil(SEED_REACH / cell)) + 2
@@ -84,16 +91,20 @@ class FreeGrid:
             free = static.copy()
             _carve(free, b.x_min, b.y_min, cell, footprint, obstacles, threshold, (ia, ja))
             labels, _ = ndimage.label(free, structure=_EIGHT)
-            if window == (0, nx, 0, ny) or not _open_near(labels, window, nx, ny, seeds, b, cell, reach):
+            if (window == (0, nx, 0, ny) or (max_margin is not None and margin >= max_margin)
+                    or not _open_near(labels, window, nx, ny, seeds, b, cell, reach)):
                 return cls(b.x_min, b.y_min, cell, free, labels, ia, ja)
-            margin *= 2.0
+            # With a limit: straight to it (an open component in a hall stays open).
+            margin = max_margin if max_margin is not None else 2.0 * margin
 
     @classmethod
     def for_clearance(cls, scene: Scene, footprint: Footprint, obstacles: Sequence,
                       clearance: float, cell: float = CELL, cache_static: bool = True,
-                      caches: Optional[PlannerCaches] = None) -> "FreeGrid":
+                      caches: Optional[PlannerCaches] = None, seed_ids: Optional[Sequence[str]] = None,
+                      max_margin: Optional[float] = None) -> "FreeGrid":
         """A grid whose paths keep ``clearance`` (see the module docstring)."""
-        return cls.build(scene, footprint, obstacles, clearance + cell, cell, cache_static, caches)
+        return cls.build(scene, footprint, obstacles, clearance + cell, cell, cache_static, caches,
+                         seed_ids, max_margin)
 
     # ------------------------------------------------------------------ lookups
     @property
@@ -147,37 +158,29 @@ class FreeGrid:
     # ------------------------------------------------------------------ paths
     def path(self, start: tuple[int, int], goals: Sequence[tuple[int, int]]) -> Optional[tuple[np.ndarray, int]]:
         """Shortest 8-connected path from node ``start`` to the nearest of ``goals`` (by path
-        length). Returns (node positions ``(N, 2)``, index of the goal reached) or None."""
+        length). Returns (node positions ``(N, 2)``, index of the goal reached) or None.
+
+        A component of more than ``BAND_MIN`` nodes (a hall, not a room of the 15 tasks) is
+        searched in a band around the shortest path on nodes ``BAND_FACTOR`` times coarser
+        (``BAND_WIDTH`` coarse nodes each side), and whole only when the band holds no path:
+        the path is then a real grid path, not always the shortest."""
         lab = self.labels[start]
         keep = [k for k, g in enumerate(goals) if lab != 0 and self.labels[g] == lab]
         if not keep:
             return None
         comp = self.labels == lab
-        nx, ny = comp.shape
-        ids = np.full(comp.shape, -1, dtype=np.int64)
-        n = int(comp.sum())
-        ids[comp] = np.arange(n)
-        rows, cols, w = [], [], []
-        for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
-            a = (slice(0, nx - di), slice(max(0, -dj), ny - max(0, dj)))
-            b = (slice(di, nx), slice(max(0, dj), ny - max(0, -dj)))
-            m = comp[a] & comp[b]
-            rows.append(ids[a][m])
-            cols.append(ids[b][m])
-            w.append(np.full(len(rows[-1]), math.hypot(di, dj)))
-        graph = coo_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))),
-                           shape=(n, n)).tocsr()
-        s = int(ids[start])
-        dist, pred = csgraph.dijkstra(graph, directed=False, indices=s, return_predecessors=True)
-        gid = np.array([ids[goals[k]] for k in keep])
-        best = int(np.argmin(dist[gid]))
-        if not math.isfinite(dist[gid[best]]):
+        found = None
+        if int(comp.sum()) > BAND_MIN:
+            band = _band(comp, start, [goals[k] for k in keep])
+            inside = [k for k in keep if band is not None and band[goals[k]]]
+            if inside:
+                found = _shortest(band, start, [goals[k] for k in inside])
+                if found is not None:
+                    return self.point(*found[0]), inside[found[1]]
+        found = _shortest(comp, start, [goals[k] for k in keep])
+        if found is None:
             return None
-        chain = [int(gid[best])]
-        while chain[-1] != s:
-            chain.append(int(pred[chain[-1]]))
-        flat = np.flatnonzero(comp.ravel())[np.array(chain[::-1])]
-        ii, jj = np.unravel_index(flat, comp.shape)
+        (ii, jj), best = found
         return self.point(ii, jj), keep[best]
 
     def shortcut(self, path: np.ndarray) -> np.ndarray:
@@ -207,10 +210,64 @@ class FreeGrid:
         return np.array(out)
 
 
-def _seeds(scene: Scene) -> np.ndarray:
-    """Where the questions asked of a scene's grids start: the agent, the movable objects, the goal."""
+def _shortest(mask: np.ndarray, start, goals) -> Optional[tuple[tuple[np.ndarray, np.ndarray], int]]:
+    """Dijkstra on the 8-connected nodes of ``mask`` from ``start`` to the nearest of ``goals``
+    (all in ``mask``): ((i, j) of the path's nodes, index of the goal) or None."""
+    nx, ny = mask.shape
+    ids = np.full(mask.shape, -1, dtype=np.int64)
+    n = int(mask.sum())
+    ids[mask] = np.arange(n)
+    rows, cols, w = [], [], []
+    for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        a = (slice(0, nx - di), slice(max(0, -dj), ny - max(0, dj)))
+        b = (slice(di, nx), slice(max(0, dj), ny - max(0, -dj)))
+        m = mask[a] & mask[b]
+        rows.append(ids[a][m])
+        cols.append(ids[b][m])
+        w.append(np.full(len(rows[-1]), math.hypot(di, dj)))
+    graph = coo_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))),
+                       shape=(n, n)).tocsr()
+    s = int(ids[start])
+    gid = np.array([ids[g] for g in goals])
+    if s < 0 or (gid < 0).any():
+        return None
+    dist, pred = csgraph.dijkstra(graph, directed=False, indices=s, return_predecessors=True)
+    best = int(np.argmin(dist[gid]))
+    if not math.isfinite(dist[gid[best]]):
+        return None
+    chain = [int(gid[best])]
+    while chain[-1] != s:
+        chain.append(int(pred[chain[-1]]))
+    flat = np.flatnonzero(mask.ravel())[np.array(chain[::-1])]
+    return np.unravel_index(flat, mask.shape), best
+
+
+def _band(comp: np.ndarray, start, goals) -> Optional[np.ndarray]:
+    """The nodes of ``comp`` within ``BAND_WIDTH`` coarse nodes of the shortest path on the
+    coarse nodes (``BAND_FACTOR`` fine ones a side; a coarse node is in when any of its fine
+    nodes is), or None when the coarse nodes hold no path."""
+    f = BAND_FACTOR
+    nx, ny = comp.shape
+    cx, cy = -(-nx // f), -(-ny // f)
+    padded = np.zeros((cx * f, cy * f), dtype=bool)
+    padded[:nx, :ny] = comp
+    coarse = padded.reshape(cx, f, cy, f).any(axis=(1, 3))
+    found = _shortest(coarse, (start[0] // f, start[1] // f), [(g[0] // f, g[1] // f) for g in goals])
+    if found is None:
+        return None
+    on = np.zeros((cx, cy), dtype=bool)
+    on[found[0]] = True
+    on = ndimage.binary_dilation(on, structure=_EIGHT, iterations=BAND_WIDTH)
+    band = np.repeat(np.repeat(on, f, axis=0), f, axis=1)[:nx, :ny] & comp
+    return band
+
+
+def _seeds(scene: Scene, ids: Optional[Sequence[str]] = None) -> np.ndarray:
+    """Where the questions asked of a scene's grids start: the agent, the goal, the movable
+    objects (``ids`` and the goal object; default all)."""
     pts = [(scene.agent.pose.x, scene.agent.pose.y), (scene.goal.x, scene.goal.y)]
-    pts += [(o.pose.x, o.pose.y) for o in scene.objects]
+    keep = None if ids is None else set(ids) | {scene.goal_object}
+    pts += [(o.pose.x, o.pose.y) for o in scene.objects if keep is None or o.id in keep]
     return np.array(pts, dtype=float)
 
 

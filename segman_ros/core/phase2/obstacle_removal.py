@@ -70,6 +70,7 @@ from ..motion import optimizer, rrt
 from ..phase1 import contact_ring, segment_optimizer
 from ..phases import BLOCKED, Outcome, RelocationSegment
 from ..scene import Pose2D, Scene
+from .candidates import near_path_obstacles
 from .freegrid import CELL as GRID_CELL
 from .freegrid import FreeGrid
 from .search import forest
@@ -166,6 +167,28 @@ class RemovalProblem:
         self._bare_room = False
         self._ends: dict[tuple[int, Scene, str], list[np.ndarray]] = {}
         self._parent: dict[Scene, Scene] = {}   # configuration -> the one it was made from
+        # The obstacles the search may move (all, unless there are more than
+        # phase2.candidate_limit: then those nearest the blocked path, ``candidates``).
+        self.candidates: Optional[tuple[str, ...]] = None
+        self.grid_args: dict = {}
+        if len(scene.relocatable) > self.tuning.candidate_limit:
+            self.candidates = self._near_path_candidates()
+            self.grid_args = {"seed_ids": self.candidates, "max_margin": self.tuning.grid_max_margin}
+        self._warm_starts.grid_args = self.grid_args
+
+    def _near_path_candidates(self) -> tuple[str, ...]:
+        scene = self.scene
+        body = scene.object(self.goal)
+        o = (body.pose.x, body.pose.y)
+        if self.kind == Outcome.AGENT_BLOCKED:
+            start, goal, radius = (scene.agent.pose.x, scene.agent.pose.y), o, scene.agent.radius
+        else:
+            x0, x1, y0, y1 = rrt.object_footprint(scene, self.goal, True).extents()
+            start, goal = o, (scene.goal.x, scene.goal.y)
+            radius = max(scene.agent.radius, min(-x0, x1, -y0, y1))
+        ordered, _, _ = near_path_obstacles(scene, start, goal, radius, self.tuning.coarse_cell,
+                                            scene.relocatable, ignore=(self.goal,))
+        return tuple(ordered[:self.tuning.candidate_limit])
 
 
     # ------------------------------------------------------------------ sweep of the blocked path
@@ -184,7 +207,8 @@ class RemovalProblem:
 
     def _make_reach(self, scene: Scene) -> _Reach:
         boxes = scene.object_boxes()
-        grid = FreeGrid.for_clearance(scene, self.agent_fp, boxes, self.clearance, caches=self.ctx.caches)
+        grid = FreeGrid.for_clearance(scene, self.agent_fp, boxes, self.clearance, caches=self.ctx.caches,
+                                      **self.grid_args)
         p = np.array([scene.agent.pose.x, scene.agent.pose.y])
         field = ClearanceField.build(self.agent_fp, scene.wall_boxes() + boxes, scene.bounds)
         here = field.clearance(*p)
@@ -273,7 +297,8 @@ class RemovalProblem:
         def make():
             fp = rrt.object_footprint(scene, self.goal, inflate)
             others = scene.object_boxes(excluding=(self.goal,))
-            return FreeGrid.for_clearance(scene, fp, others, self.clearance, caches=self.ctx.caches)
+            return FreeGrid.for_clearance(scene, fp, others, self.clearance, caches=self.ctx.caches,
+                                          **self.grid_args)
         return self._object_grids.get_or_make((scene, inflate), make)
 
     def _object_path(self, scene: Scene) -> Optional[np.ndarray]:
@@ -361,7 +386,7 @@ class RemovalProblem:
         x0, x1, y0, y1 = rrt.object_footprint(scene, self.goal, False).extents()
         disc = Footprint.disc(max(-x0, x1, -y0, y1) + scene.agent.radius)
         others = scene.object_boxes(excluding=(self.goal,))
-        grid = FreeGrid.build(scene, disc, others, self.clearance, cell=self.tuning.pair_cell,
+        grid = FreeGrid.build(scene, disc, others, self.clearance, cell=self.tuning.pair_cell, **self.grid_args,
                               caches=self.ctx.caches)
         body = scene.object(self.goal)
         s = grid.free_node_near((body.pose.x, body.pose.y), self.tuning.room_search)
@@ -460,7 +485,8 @@ def remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome):
                                         float(elapsed)))
 
     search = _Search(problem, scene, problem.path_exists, problem.relocate, problem.reachable,
-                     ctx.options, ctx.rng, sweep_radius=problem.sweep_radius, progress=progress,
+                     ctx.options, ctx.rng, allowed=problem.candidates,
+                     sweep_radius=problem.sweep_radius, progress=progress,
                      cancel=ctx.cancel, deadline=ctx.deadline)
     try:
         result = search.run()

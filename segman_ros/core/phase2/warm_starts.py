@@ -23,6 +23,7 @@ class CarryWarmStarts:
         self.tuning = options.phase2
         self.margin = optimizer.clear_margin(options)
         self._pair_grids = BoundedCache(options.caches.search_entries)
+        self.grid_args: dict = {}   # FreeGrid window arguments (seeds, growth limit) of the search
 
     def for_target(self, scene: Scene, object_id: str, contacts, o: np.ndarray, tgt: np.ndarray,
                    earlier_ends: Sequence[np.ndarray], blue) -> Iterator[tuple[int, np.ndarray]]:
@@ -111,4 +112,4 @@ class CarryWarmStarts:
         pair = Footprint(fp.boxes, ((-float(delta[0]), -float(delta[1]), scene.agent.radius),))
         others = scene.object_boxes(excluding=(object_id,))
         return FreeGrid.for_clearance(scene, pair, others, self.margin, cell=self.tuning.pair_cell,
-                                      cache_static=False)
+                                      cache_static=False, **self.grid_args)
