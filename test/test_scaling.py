@@ -1,0 +1,173 @@
+"""Issue 15: grids that cover what a query needs, not the whole bounds; many obstacles.
+
+A tiled or windowed grid must equal the whole-bounds grid on its nodes (so plans do not change),
+and a Corner in a +-100 m hall must plan under a 2 GB address-space limit.
+"""
+import dataclasses
+import json
+import math
+import resource
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from segman_ros.core import geometry as g
+from segman_ros.core.caches import PlannerCaches
+from segman_ros.core.geometry import ClearanceField, Footprint, GridClearance
+from segman_ros.core.motion import rrt
+from segman_ros.core.phase2 import freegrid
+from segman_ros.core.phase2.candidates import near_path_obstacles
+from segman_ros.core.phase2.freegrid import FreeGrid
+from segman_ros.core.scene import Bounds, resolve_scene, scene_from_dict
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _whole_grid(grid: GridClearance) -> np.ndarray:
+    """The whole-bounds grid as it was made before tiles: every node at once."""
+    xs = grid.x0 + np.arange(grid.nx) * grid.cell
+    ys = grid.y0 + np.arange(grid.ny) * grid.cell
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    exact = grid.field.clearance_batch(np.column_stack([gx.ravel(), gy.ravel()])).reshape(gx.shape)
+    return np.minimum(exact, g.GRID_CAP)
+
+
+def test_tiles_and_blocks_equal_the_whole_grid():
+    boxes = [(0, 0, 0, 1, 0.1), (0.7, 0.5, 0.6, 0.3, 0.3), (-1.2, 1.1, 0, 0.2, 0.9)]
+    field = ClearanceField.build(Footprint.disc(0.18), boxes, Bounds(-2, 2, -1.5, 1.5))
+    grid = GridClearance(field, -2, 2, -1.5, 1.5, 0.01)
+    whole = grid.array
+    assert np.allclose(whole, _whole_grid(grid), atol=1e-12)
+    # Any window of nodes is the whole grid's slice, bit for bit.
+    for i0, i1, j0, j1 in ((0, 64, 0, 64), (37, 211, 5, 300), (390, 401, 290, 301), (100, 101, 0, 301)):
+        assert np.array_equal(grid.block(i0, i1, j0, j1), whole[i0:i1, j0:j1])
+    # Scalar lookups read tiles made on demand: only the tiles asked about exist.
+    assert grid.tiles_made == 0
+    rng = np.random.default_rng(3)
+    for x, y in rng.uniform(-0.5, 0.5, size=(300, 2)):
+        i, j = math.floor((x + 2) / 0.01 + 0.5), math.floor((y + 1.5) / 0.01 + 0.5)
+        assert grid.lower_bound(x, y) == whole[i, j] - grid.band
+    assert 0 < grid.tiles_made < (grid.nx // g.TILE + 1) * (grid.ny // g.TILE + 1)
+
+
+def test_a_hall_grid_makes_only_the_tiles_it_is_asked_about():
+    scene = resolve_scene("corner")
+    hall = dataclasses.replace(scene, bounds=Bounds(-100, 100, -100, 100))
+    checker = rrt.scene_checker(hall, None, [], 0.002, caches=PlannerCaches())
+    assert checker.grid.nx == 20001  # a whole-bounds array would be 3.2 GB
+    assert checker(0.0, 0.0) and not checker(2.0, 0.0)
+    assert checker.grid.tiles_made <= 2
+
+
+def test_many_box_fields_are_exact_below_their_index_reach():
+    rng = np.random.default_rng(0)
+    boxes = [tuple(map(float, b)) for b in zip(rng.uniform(-15, 15, 200), rng.uniform(-15, 15, 200),
+                                               rng.choice([0.0, 0.4], 200), rng.uniform(0.1, 2, 200),
+                                               rng.uniform(0.1, 2, 200))]
+    field = ClearanceField.build(Footprint.disc(0.2), boxes, Bounds(-16, 16, -16, 16))
+    plain = ClearanceField(field.rects, field.radii, field.region)
+    plain._buckets = None  # the one-pass answer over every box
+    pts = rng.uniform(-16, 16, size=(5000, 2))
+    exact = plain.clearance_batch(pts)
+    batch = field.clearance_batch(pts)
+    scalar = np.array([field.clearance(x, y) for x, y in pts])
+    near = exact < g.INDEX_FAR
+    assert near.any() and (~near).any()
+    assert np.array_equal(batch[near], exact[near])
+    assert np.allclose(scalar[near], exact[near], atol=1e-12)
+    assert (batch[~near] >= g.INDEX_FAR - 1e-12).all() and (scalar[~near] >= g.INDEX_FAR - 1e-12).all()
+
+
+def _room_in_hall(half: float):
+    scene = resolve_scene("wall_hard")
+    return dataclasses.replace(scene, bounds=Bounds(-half, half, -half, half))
+
+
+def test_reach_map_windows_answer_as_the_whole_grid():
+    scene = _room_in_hall(6.0)
+    checker = rrt.scene_checker(scene, None, [], 0.002, caches=PlannerCaches())
+    start = (scene.agent.pose.x, scene.agent.pose.y)
+    b = scene.bounds
+    auto = rrt.ReachMap(checker, scene, start)
+    whole = rrt.ReachMap(checker, scene, start, window=(b.x_min, b.x_max, b.y_min, b.y_max))
+    assert auto.nx * auto.ny < whole.nx * whole.ny / 4   # the room, not the hall
+    pts = np.random.default_rng(5).uniform(-2.5, 2.5, size=(4000, 2))
+    assert np.array_equal(auto.reachable(pts), whole.reachable(pts))
+    assert auto.reachable(pts).any()
+
+
+def test_free_grid_window_equals_the_whole_grid_on_its_nodes():
+    scene = _room_in_hall(8.0)
+    fp = Footprint.disc(scene.agent.radius)
+    boxes = scene.object_boxes()
+    grid = FreeGrid.for_clearance(scene, fp, boxes, 0.002, cache_static=False)
+    b = scene.bounds
+    nx = int(math.ceil((b.x_max - b.x_min) / grid.cell)) + 1
+    ny = int(math.ceil((b.y_max - b.y_min) / grid.cell)) + 1
+    assert grid.shape[0] * grid.shape[1] < nx * ny / 4
+    full = freegrid._static_free(scene, fp, 0.002 + grid.cell, grid.cell, None, (0, nx, 0, ny)).copy()
+    freegrid._carve(full, b.x_min, b.y_min, grid.cell, fp, boxes, 0.002 + grid.cell)
+    ia, ja = grid.ia, grid.ja
+    assert np.array_equal(grid.free, full[ia:ia + grid.shape[0], ja:ja + grid.shape[1]])
+    # Node positions are the whole grid's, bit for bit.
+    assert np.array_equal(grid.point([0, 5], [0, 7]),
+                          np.column_stack([b.x_min + (ia + np.array([0, 5])) * grid.cell,
+                                           b.y_min + (ja + np.array([0, 7])) * grid.cell]))
+    # The agent's component is closed inside the window.
+    p = (scene.agent.pose.x, scene.agent.pose.y)
+    lab = grid.labels[grid.free_node_near(p, 2)]
+    assert lab and not (grid.labels[0] == lab).any() and not (grid.labels[-1] == lab).any()
+
+
+def test_the_fifteen_tasks_grids_cover_their_bounds():
+    """On the tasks of Table I every window is the whole bounds: their plans cannot change."""
+    scene = resolve_scene("pcg_1_hard")
+    grid = FreeGrid.for_clearance(scene, Footprint.disc(scene.agent.radius), scene.object_boxes(), 0.002,
+                                  cache_static=False)
+    assert (grid.ia, grid.ja) == (0, 0) and grid.shape == (391, 391)
+
+
+def test_candidates_put_the_obstacles_across_the_path_first():
+    objects = [{"id": "obj", "x": -3.0, "y": 0.0, "size": [0.3, 0.3]}]
+    objects += [{"id": f"b{k}", "x": -2.0 + 0.45 * (k % 10), "y": 2.0 + 0.6 * (k // 10), "size": [0.3, 0.3]}
+                for k in range(30)]
+    # A wall across the hall with one gap at y = 0, plugged by "plug".
+    objects.append({"id": "plug", "x": 0.0, "y": 0.0, "size": [0.3, 0.6]})
+    scene = scene_from_dict({
+        "name": "plugged", "bounds": {"x_min": -4, "x_max": 4, "y_min": -5, "y_max": 5},
+        "agent": {"x": 3.0, "y": 0.0, "radius": 0.2},
+        "goal_object": "obj", "goal": {"x": -3.5, "y": -4.0, "size": [0.2, 0.2]},
+        "walls": [{"id": "low", "x": 0.0, "y": -2.65, "size": [0.3, 4.7]},
+                  {"id": "high", "x": 0.0, "y": 2.65, "size": [0.3, 4.7]}],
+        "objects": objects,
+    })
+    order, crossed, walk = near_path_obstacles(scene, (3.0, 0.0), (-3.0, 0.0), 0.2, 0.1,
+                                               ignore=("obj",))
+    assert crossed == ["plug"] and order[0] == "plug" and walk is not None
+    assert sorted(order) == sorted(scene.relocatable)
+
+
+def test_corner_in_a_100_m_hall_plans_under_a_2_gb_cap(tmp_path):
+    def cap():
+        lim = 2 * 2**30
+        resource.setrlimit(resource.RLIMIT_AS, (lim, lim))
+
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "scaling.py"), "one", "corner", "0",
+                           "--half", "100", "--time-limit", "60"], cwd=ROOT, capture_output=True,
+                          text=True, preexec_fn=cap, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = json.loads([ln for ln in proc.stdout.splitlines() if ln.startswith("{")][-1])
+    assert out["ok"], out          # planned and accepted by core/checker.py
+    assert out["peak_mb"] < 1024, out
+
+
+@pytest.mark.parametrize("half", [30.0])
+def test_reach_map_in_a_hall_is_small(half):
+    scene = dataclasses.replace(resolve_scene("corner"), bounds=Bounds(-half, half, -half, half))
+    checker = rrt.scene_checker(scene, None, [], 0.002, caches=PlannerCaches())
+    reach = rrt.ReachMap(checker, scene, (0.0, 0.0))
+    assert reach.nx * reach.ny < 1000 * 1000
+    assert reach.reachable([(1.2, -1.2)])[0] and not reach.reachable([(10.0, 10.0)])[0]
