@@ -162,8 +162,8 @@ class FreeGrid:
 
         A component of more than ``BAND_MIN`` nodes (a hall, not a room of the 15 tasks) is
         searched in a band around the shortest path on nodes ``BAND_FACTOR`` times coarser
-        (``BAND_WIDTH`` coarse nodes each side), and whole only when the band holds no path:
-        the path is then a real grid path, not always the shortest."""
+        (``BAND_WIDTH`` coarse nodes each side, then four times that), and whole only when
+        neither band holds a path. The path is then a real grid path, not always the shortest."""
         lab = self.labels[start]
         keep = [k for k, g in enumerate(goals) if lab != 0 and self.labels[g] == lab]
         if not keep:
@@ -171,12 +171,13 @@ class FreeGrid:
         comp = self.labels == lab
         found = None
         if int(comp.sum()) > BAND_MIN:
-            band = _band(comp, start, [goals[k] for k in keep])
-            inside = [k for k in keep if band is not None and band[goals[k]]]
-            if inside:
-                found = _shortest(band, start, [goals[k] for k in inside])
-                if found is not None:
-                    return self.point(*found[0]), inside[found[1]]
+            for width in (BAND_WIDTH, 4 * BAND_WIDTH):
+                band = _band(comp, start, [goals[k] for k in keep], width)
+                inside = [k for k in keep if band is not None and band[goals[k]]]
+                if inside:
+                    found = _shortest(band, start, [goals[k] for k in inside])
+                    if found is not None:
+                        return self.point(*found[0]), inside[found[1]]
         found = _shortest(comp, start, [goals[k] for k in keep])
         if found is None:
             return None
@@ -214,9 +215,9 @@ def _shortest(mask: np.ndarray, start, goals) -> Optional[tuple[tuple[np.ndarray
     """Dijkstra on the 8-connected nodes of ``mask`` from ``start`` to the nearest of ``goals``
     (all in ``mask``): ((i, j) of the path's nodes, index of the goal) or None."""
     nx, ny = mask.shape
-    ids = np.full(mask.shape, -1, dtype=np.int64)
+    ids = np.full(mask.shape, -1, dtype=np.int32)
     n = int(mask.sum())
-    ids[mask] = np.arange(n)
+    ids[mask] = np.arange(n, dtype=np.int32)
     rows, cols, w = [], [], []
     for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
         a = (slice(0, nx - di), slice(max(0, -dj), ny - max(0, dj)))
@@ -242,8 +243,8 @@ def _shortest(mask: np.ndarray, start, goals) -> Optional[tuple[tuple[np.ndarray
     return np.unravel_index(flat, mask.shape), best
 
 
-def _band(comp: np.ndarray, start, goals) -> Optional[np.ndarray]:
-    """The nodes of ``comp`` within ``BAND_WIDTH`` coarse nodes of the shortest path on the
+def _band(comp: np.ndarray, start, goals, width: int = 3) -> Optional[np.ndarray]:
+    """The nodes of ``comp`` within ``width`` coarse nodes of the shortest path on the
     coarse nodes (``BAND_FACTOR`` fine ones a side; a coarse node is in when any of its fine
     nodes is), or None when the coarse nodes hold no path."""
     f = BAND_FACTOR
@@ -257,7 +258,7 @@ def _band(comp: np.ndarray, start, goals) -> Optional[np.ndarray]:
         return None
     on = np.zeros((cx, cy), dtype=bool)
     on[found[0]] = True
-    on = ndimage.binary_dilation(on, structure=_EIGHT, iterations=BAND_WIDTH)
+    on = ndimage.binary_dilation(on, structure=_EIGHT, iterations=width)
     band = np.repeat(np.repeat(on, f, axis=0), f, axis=1)[:nx, :ny] & comp
     return band
 

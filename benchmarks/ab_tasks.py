@@ -1,0 +1,83 @@
+"""Interleaved A/B of two source trees on the 15 tasks: planning time per task, same seeds.
+
+    python benchmarks/ab_tasks.py A_TREE B_TREE [--seeds 0-9] [--tasks a,b]
+
+Each tree is a checkout of this repository (e.g. ``git archive main | tar -x -C /tmp/a``); it is
+put first on ``PYTHONPATH`` of its child processes. Per task the two trees run alternately (A then
+B, then B then A for the next task), one process per tree and task planning the seeds in order,
+as a warm worker would; every plan goes through ``core/checker.py``. Prints solved counts and
+median planning times, and B's median against A's.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+CHILD = r'''
+import json, sys
+from segman_ros.core import planner
+from segman_ros.core.checker import check_plan
+from segman_ros.core.errors import PlanningError
+from segman_ros.core.options import PlannerOptions
+from segman_ros.core.scene import resolve_scene
+task, seeds = sys.argv[1], [int(s) for s in sys.argv[2].split(",")]
+scene = resolve_scene(task)
+for seed in seeds:
+    try:
+        plan = planner.plan(scene, PlannerOptions(), seed=seed, time_limit=120.0)
+        ok = check_plan(scene, plan).ok
+        print(json.dumps({"seed": seed, "ok": ok, "time": plan.planning_time, "pnp": len(plan.steps)}))
+    except PlanningError as exc:
+        print(json.dumps({"seed": seed, "ok": False, "time": None, "error": type(exc).__name__}))
+'''
+
+
+def _seeds(text: str) -> list[int]:
+    if "-" in text:
+        lo, hi = text.split("-")
+        return list(range(int(lo), int(hi) + 1))
+    return [int(s) for s in text.split(",")]
+
+
+def run(tree: Path, task: str, seeds: list[int]) -> list[dict]:
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    out = subprocess.run([sys.executable, "-c", CHILD, task, ",".join(map(str, seeds))], env=env,
+                         cwd=tree, capture_output=True, text=True, check=True)
+    return [json.loads(ln) for ln in out.stdout.splitlines() if ln.startswith("{")]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("a", type=Path)
+    ap.add_argument("b", type=Path)
+    ap.add_argument("--seeds", default="0-9")
+    ap.add_argument("--tasks", default="all")
+    args = ap.parse_args()
+    sys.path.insert(0, str(args.b))
+    from segman_ros.core.scene import builtin_scene_names
+
+    tasks = builtin_scene_names() if args.tasks == "all" else args.tasks.split(",")
+    seeds = _seeds(args.seeds)
+    print("| task | A solved | B solved | A median s | B median s | B / A |")
+    print("|---|---|---|---|---|---|")
+    ratios = []
+    for n, task in enumerate(tasks):
+        order = [("a", args.a), ("b", args.b)] if n % 2 == 0 else [("b", args.b), ("a", args.a)]
+        res = {name: run(tree, task, seeds) for name, tree in order}
+        med = {k: statistics.median([r["time"] for r in v if r["ok"]] or [float("nan")]) for k, v in res.items()}
+        solved = {k: sum(r["ok"] for r in v) for k, v in res.items()}
+        ratio = med["b"] / med["a"]
+        ratios.append(ratio)
+        print(f"| {task} | {solved['a']}/{len(seeds)} | {solved['b']}/{len(seeds)} | {med['a']:.2f} | "
+              f"{med['b']:.2f} | {ratio:.2f} |", flush=True)
+    print(f"B / A: median {statistics.median(ratios):.2f}, worst {max(ratios):.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
