@@ -22,6 +22,7 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import resource
 import subprocess
 import sys
@@ -81,17 +82,24 @@ def run_one(scene_arg: str, seed: int, half: float | None, time_limit: float) ->
     return out
 
 
-def spawn(scene_arg: str, seed: int, half: float | None, time_limit: float, mem_cap_gb: float) -> dict:
+def spawn(scene_arg: str, seed: int, half: float | None, time_limit: float, mem_cap_gb: float,
+          tree: str | None = None) -> dict:
     cmd = [sys.executable, __file__, "one", scene_arg, str(seed), "--time-limit", str(time_limit)]
+    env = dict(os.environ)
+    if tree:  # another checkout's segman_ros (a baseline), this file's driver
+        env["PYTHONPATH"] = str(Path(tree).resolve())
     if half is not None:
         cmd += ["--half", str(half)]
 
     def cap():
         lim = int(mem_cap_gb * 2**30)
-        resource.setrlimit(resource.RLIMIT_AS, (lim, lim))
+        hard = resource.getrlimit(resource.RLIMIT_AS)[1]
+        if hard != resource.RLIM_INFINITY:
+            lim = min(lim, hard)
+        resource.setrlimit(resource.RLIMIT_AS, (lim, hard))
 
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, preexec_fn=cap,
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, preexec_fn=cap, env=env,
                           timeout=time_limit * 3 + 120)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
     if proc.returncode != 0 or not lines:
@@ -152,7 +160,7 @@ def print_table(title: str, key: str, label: str, rows: list[dict]) -> None:
               f"peak memory {exponent(xs, [r['peak_mb_median'] for r in rows]):.2f}")
 
 
-def draw(path: Path, halls: list[dict], boxes: list[dict]) -> None:
+def draw(path: Path, halls: list[dict], boxes: list[dict], baseline: dict | None = None) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -166,11 +174,24 @@ def draw(path: Path, halls: list[dict], boxes: list[dict]) -> None:
         m = [r["peak_mb_median"] for r in rows]
         ax.loglog(xs, t, "o-", color="tab:blue", label=f"median planning time (exp {exponent(xs, t):.2f})")
         ax.set_xlabel(xlabel)
-        ax.set_ylabel("s", color="tab:blue")
+        ax.set_ylabel("planning time, s", color="tab:blue")
+        ax.set_ylim(0.05, 200)
         ax2 = ax.twinx()
         ax2.set_yscale("log")
         ax2.plot(xs, m, "s--", color="tab:red", label=f"median peak RSS (exp {exponent(xs, m):.2f})")
-        ax2.set_ylabel("MB", color="tab:red")
+        ax2.set_ylabel("peak RSS, MB", color="tab:red")
+        ax2.set_ylim(50, 20000)
+        base = (baseline or {}).get("halls" if key == "side" else "boxes") or []
+        if base:
+            bx = [r[key] for r in base]
+            bt = [r["time_median"] if r["solved"] else float("nan") for r in base]
+            bm = [r["peak_mb_median"] for r in base]
+            ax.plot(bx, bt, "o:", color="tab:blue", alpha=0.4, label="before (baseline tree): time")
+            ax2.plot(bx, bm, "s:", color="tab:red", alpha=0.4, label="before: peak RSS")
+            for r in base:
+                if not r["solved"]:
+                    ax.annotate("fail: " + (r["errors"][0][:18] if r["errors"] else ""), (r[key], 0.07),
+                                fontsize=6, color="gray")
         lines = ax.get_legend_handles_labels()
         lines2 = ax2.get_legend_handles_labels()
         ax.legend(lines[0] + lines2[0], lines[1] + lines2[1], loc="upper left", fontsize=8)
@@ -193,6 +214,8 @@ def main(argv=None) -> int:
     ap.add_argument("--time-limit", type=float, default=60.0)
     ap.add_argument("--mem-cap", type=float, default=8.0, help="address-space limit per run, GB")
     ap.add_argument("--out", default=str(ROOT / "out" / "scaling"))
+    ap.add_argument("--tree", default=None, help="plan with another checkout's segman_ros (a baseline)")
+    ap.add_argument("--baseline", default=None, help="scaling.json of a baseline run, drawn dotted")
     a = ap.parse_args(argv)
     if a.mode == "one":
         print(json.dumps(run_one(a.rest[0], int(a.rest[1]), a.half, a.time_limit)), flush=True)
@@ -203,7 +226,7 @@ def main(argv=None) -> int:
     if a.mode in ("halls", "all"):
         for half in [float(s) for s in a.sizes.split(",")]:
             for seed in _seeds(a.seeds):
-                r = spawn("corner", seed, half, a.time_limit, a.mem_cap)
+                r = spawn("corner", seed, half, a.time_limit, a.mem_cap, a.tree)
                 r["side"] = 2 * half
                 r["kind"] = "hall"
                 runs.append(r)
@@ -215,7 +238,7 @@ def main(argv=None) -> int:
             p = Path(s)
             files += sorted(p.glob("*.yaml")) if p.is_dir() else [p]
         for f in files:
-            r = spawn(str(f.resolve()), 0, None, a.time_limit, a.mem_cap)
+            r = spawn(str(f.resolve()), 0, None, a.time_limit, a.mem_cap, a.tree)
             r["kind"] = "boxes"
             runs.append(r)
             print(f"{f.name} ({r.get('boxes', '?')} boxes): {'ok' if r.get('ok') else 'FAIL'} "
@@ -232,7 +255,8 @@ def main(argv=None) -> int:
     if boxes:
         print_table("Generated scenes by movable boxes", "boxes", "boxes", boxes)
     old.write_text(json.dumps({"runs": runs, "halls": halls, "boxes": boxes}, indent=1))
-    draw(out / "scaling.png", halls, boxes)
+    base = json.loads(Path(a.baseline).read_text()) if a.baseline else None
+    draw(out / "scaling.png", halls, boxes, base)
     print(f"\nwrote {old} and {out / 'scaling.png'}")
     return 0
 
