@@ -105,3 +105,4 @@ segman_planner:
       static_free_grids: 24  # Free-space grids of the walls for phase II (by walls, footprint, threshold, cell).
       reach_maps: 8  # Phase I's agent reach maps (by object position and agent start) within one phase I run.
       search_entries: 256  # Entries of each of phase II's per-search caches (reach, contacts, pair grids, object grids, carry room).
+      search_grid_bytes: 268435456  # Bytes of grids each of phase II's per-search grid caches (reach, object grids, pair grids) keeps.

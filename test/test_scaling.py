@@ -171,3 +171,11 @@ def test_reach_map_in_a_hall_is_small(half):
     reach = rrt.ReachMap(checker, scene, (0.0, 0.0))
     assert reach.nx * reach.ny < 1000 * 1000
     assert reach.reachable([(1.2, -1.2)])[0] and not reach.reachable([(10.0, 10.0)])[0]
+
+
+def test_windows_copied_from_tiles_equal_blocks():
+    boxes = [(0, 0, 0, 1, 0.1), (0.7, 0.5, 0.6, 0.3, 0.3)]
+    field = ClearanceField.build(Footprint.disc(0.18), boxes, Bounds(-2, 2, -1.5, 1.5))
+    grid = GridClearance(field, -2, 2, -1.5, 1.5, 0.01)
+    for i0, i1, j0, j1 in ((0, 401, 0, 301), (37, 211, 5, 300), (63, 65, 127, 129)):
+        assert np.array_equal(grid.window(i0, i1, j0, j1), grid.block(i0, i1, j0, j1))

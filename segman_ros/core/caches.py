@@ -14,12 +14,20 @@ from .options import CacheSizes
 
 
 class BoundedCache:
-    """A mapping of at most ``size`` entries; the least recently used goes first."""
+    """A mapping of at most ``size`` entries; the least recently used goes first.
 
-    def __init__(self, size: int):
+    With ``max_bytes`` and ``sizeof`` (value -> bytes) the entries' bytes are bounded too (the
+    newest entry always stays): grids of a hall are thousands of times a room's."""
+
+    def __init__(self, size: int, max_bytes: Optional[int] = None,
+                 sizeof: Optional[Callable[[Any], int]] = None):
         if size < 1:
             raise ValueError(f"cache size must be at least 1 (got {size})")
         self.size = int(size)
+        self.max_bytes = None if max_bytes is None or sizeof is None else int(max_bytes)
+        self._sizeof = sizeof
+        self._bytes: dict[Hashable, int] = {}
+        self.total_bytes = 0
         self._entries: "collections.OrderedDict[Hashable, Any]" = collections.OrderedDict()
 
     def get(self, key: Hashable) -> Optional[Any]:
@@ -32,8 +40,15 @@ class BoundedCache:
     def put(self, key: Hashable, value: Any) -> None:
         self._entries[key] = value
         self._entries.move_to_end(key)
-        while len(self._entries) > self.size:
-            self._entries.popitem(last=False)
+        if self.max_bytes is not None:
+            self.total_bytes -= self._bytes.get(key, 0)
+            self._bytes[key] = int(self._sizeof(value))
+            self.total_bytes += self._bytes[key]
+        while len(self._entries) > self.size or (
+                self.max_bytes is not None and self.total_bytes > self.max_bytes and len(self._entries) > 1):
+            old, _ = self._entries.popitem(last=False)
+            if self.max_bytes is not None:
+                self.total_bytes -= self._bytes.pop(old, 0)
 
     def get_or_make(self, key: Hashable, make: Callable[[], Any]) -> Any:
         """The value of ``key``, made by ``make()`` and kept when missing."""
@@ -52,6 +67,22 @@ class BoundedCache:
 
     def clear(self) -> None:
         self._entries.clear()
+        self._bytes.clear()
+        self.total_bytes = 0
+
+
+def array_bytes(value: Any) -> int:
+    """Bytes of the numpy arrays a cached value holds: its own, its attributes', and those of
+    an attribute ``grid`` (a phase II reach), one level deep."""
+    import numpy as np
+
+    total = 0
+    for v in (value, getattr(value, "grid", None)):
+        if isinstance(v, np.ndarray):
+            total += v.nbytes
+        elif v is not None and hasattr(v, "__dict__"):
+            total += sum(a.nbytes for a in vars(v).values() if isinstance(a, np.ndarray))
+    return total
 
 
 class PlannerCaches:

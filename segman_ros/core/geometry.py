@@ -444,6 +444,7 @@ class GridClearance:
             arr = np.zeros((0, 4))
         self._reach = arr
         self._tiles: dict[int, memoryview] = {}
+        self._tile_arrays: dict[int, np.ndarray] = {}
         self._tiles_y = (self.ny + TILE - 1) // TILE
         self.band = self.cell * math.sqrt(0.5) + 1e-12
         self.grid_hits = 0
@@ -497,11 +498,28 @@ class GridClearance:
 
     def _tile(self, key: int) -> memoryview:
         ti, tj = divmod(key, self._tiles_y)
-        values = self.block(ti * TILE, (ti + 1) * TILE, tj * TILE, (tj + 1) * TILE)
+        values = np.ascontiguousarray(self.block(ti * TILE, (ti + 1) * TILE, tj * TILE, (tj + 1) * TILE))
         # Scalar lookups through a memoryview: Python floats at list speed.
-        view = memoryview(np.ascontiguousarray(values).reshape(-1))
+        view = memoryview(values.reshape(-1))
         self._tiles[key] = view
+        self._tile_arrays[key] = values
         return view
+
+    def window(self, i0: int, i1: int, j0: int, j1: int) -> np.ndarray:
+        """A new array of the values of nodes ``[i0, i1) x [j0, j1)`` inside the grid, copied
+        from its tiles (made when missing and kept: reach maps ask for the same walls again)."""
+        out = np.empty((i1 - i0, j1 - j0))
+        for ti in range(i0 // TILE, (i1 - 1) // TILE + 1):
+            for tj in range(j0 // TILE, (j1 - 1) // TILE + 1):
+                key = ti * self._tiles_y + tj
+                if key not in self._tile_arrays:
+                    self._tile(key)
+                tile = self._tile_arrays[key]
+                a0, a1 = max(i0, ti * TILE), min(i1, (ti + 1) * TILE)
+                b0, b1 = max(j0, tj * TILE), min(j1, (tj + 1) * TILE)
+                out[a0 - i0:a1 - i0, b0 - j0:b1 - j0] = tile[a0 - ti * TILE:a1 - ti * TILE,
+                                                             b0 - tj * TILE:b1 - tj * TILE]
+        return out
 
     def lower_bound(self, x: float, y: float) -> float:
         """A lower bound of the clearance at (x, y) (exact outside the grid)."""

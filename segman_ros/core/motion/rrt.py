@@ -190,7 +190,7 @@ class ReachMap:
         self.ia, self.ja = ia, ja
         xs, ys = xs[ia:ib], ys[ja:jb]
         self.x0, self.y0, self.nx, self.ny = float(xs[0]), float(ys[0]), len(xs), len(ys)
-        values = grid.block(ia, ib, ja, jb)
+        values = grid.window(ia, ib, ja, jb)
         dyn = checker.dynamic
         for (cx, cy, yaw, sx, sy), r in zip(dyn.rects.tolist(), dyn.radii.tolist()):
             # Only the window the box can affect matters; elsewhere its distance is large.

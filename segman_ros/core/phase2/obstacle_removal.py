@@ -62,7 +62,7 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from .. import geometry
-from ..caches import BoundedCache
+from ..caches import BoundedCache, array_bytes
 from ..context import ProgressInfo, RunContext
 from ..errors import NoSolutionError
 from ..geometry import ClearanceField, Footprint
@@ -142,7 +142,7 @@ class RemovalProblem:
     """The phase I side of one obstacle-removal search: the three callables and the execution of
     the winning relocations. ``scene`` is where phase I got stuck, ``kind`` what it reported."""
 
-    def __init__(self, ctx: RunContext, scene: Scene, kind: Outcome):
+    def __init__(self, ctx: RunContext, scene: Scene, kind: Outcome, candidate_limit: Optional[int] = None):
         if kind not in BLOCKED:
             raise ValueError(f"unknown blocked kind {kind!r}")
         self.ctx = ctx
@@ -158,9 +158,10 @@ class RemovalProblem:
         # Backing off a contact this far puts the nearest grid node clear of the object too.
         self.backoff = self.clearance + 2.0 * GRID_CELL
         size = self.opts.caches.search_entries   # per-search caches, keyed by configuration
-        self._reach = BoundedCache(size)
+        budget = self.opts.caches.search_grid_bytes
+        self._reach = BoundedCache(size, budget, array_bytes)
         self._contacts = BoundedCache(size)
-        self._object_grids = BoundedCache(size)
+        self._object_grids = BoundedCache(size, budget, array_bytes)
         self._room = BoundedCache(size)
         self._warm_starts = CarryWarmStarts(self.opts)
         self._bare: Optional[Scene] = None   # the scene without the search's movable obstacles
@@ -171,7 +172,8 @@ class RemovalProblem:
         # phase2.candidate_limit: then those nearest the blocked path, ``candidates``).
         self.candidates: Optional[tuple[str, ...]] = None
         self.grid_args: dict = {}
-        if len(scene.relocatable) > self.tuning.candidate_limit:
+        self.candidate_limit = self.tuning.candidate_limit if candidate_limit is None else candidate_limit
+        if len(scene.relocatable) > self.candidate_limit:
             self.candidates = self._near_path_candidates()
             self.grid_args = {"seed_ids": self.candidates, "max_margin": self.tuning.grid_max_margin}
         self._warm_starts.grid_args = self.grid_args
@@ -188,7 +190,7 @@ class RemovalProblem:
             radius = max(scene.agent.radius, min(-x0, x1, -y0, y1))
         ordered, _, _ = near_path_obstacles(scene, start, goal, radius, self.tuning.coarse_cell,
                                             scene.relocatable, ignore=(self.goal,))
-        return tuple(ordered[:self.tuning.candidate_limit])
+        return tuple(ordered[:self.candidate_limit])
 
 
     # ------------------------------------------------------------------ sweep of the blocked path
@@ -473,8 +475,23 @@ class _Search(forest.ForestSearch):
 
 
 def remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome):
-    """Phase II as ``phases.ObstacleRemoval``: ``(segments, new_scene)``."""
-    problem = RemovalProblem(ctx, scene, blocked_kind)
+    """Phase II as ``phases.ObstacleRemoval``: ``(segments, new_scene)``.
+
+    With more relocatable obstacles than ``phase2.candidate_limit`` the search moves only the
+    candidates nearest the blocked path; when it ends without a solution, it runs again with
+    twice as many, up to all of them."""
+    limit = ctx.options.phase2.candidate_limit
+    while True:
+        try:
+            return _remove_obstacles(ctx, scene, blocked_kind, limit)
+        except NoSolutionError:
+            if limit >= len(scene.relocatable):
+                raise
+            limit *= 2
+
+
+def _remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome, limit: int):
+    problem = RemovalProblem(ctx, scene, blocked_kind, limit)
     base = ctx.stats.search_nodes_expanded
 
     def progress(*, phase: str, nodes_expanded: int, best_score: float, elapsed: float) -> None:

@@ -8,7 +8,7 @@ from typing import Iterator, Optional, Sequence
 import numpy as np
 
 from .. import geometry
-from ..caches import BoundedCache
+from ..caches import BoundedCache, array_bytes
 from ..geometry import Footprint
 from ..motion import optimizer
 from ..options import PlannerOptions
@@ -22,7 +22,8 @@ class CarryWarmStarts:
     def __init__(self, options: PlannerOptions):
         self.tuning = options.phase2
         self.margin = optimizer.clear_margin(options)
-        self._pair_grids = BoundedCache(options.caches.search_entries)
+        self._pair_grids = BoundedCache(options.caches.search_entries, options.caches.search_grid_bytes,
+                                        array_bytes)
         self.grid_args: dict = {}   # FreeGrid window arguments (seeds, growth limit) of the search
 
     def for_target(self, scene: Scene, object_id: str, contacts, o: np.ndarray, tgt: np.ndarray,
