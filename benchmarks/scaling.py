@@ -15,6 +15,12 @@ limit (``--mem-cap`` GB, default 8), planning time from ``Plan.statistics``, pea
 The table is printed and written to ``OUT/scaling.json``; ``OUT/scaling.png`` draws time and
 peak memory against the hall's side and against the box count on log axes, with the fitted
 exponent (slope of log cost against log size) of each series in the legend.
+
+Figures of 2026-12-15 (docs/scaling.png; a loaded 2-core machine; peak RSS includes the ~105 MB
+of imports). Corner, seeds 0-2, before (main 51f7185, seed 0) -> after: side 4 m 0.51 s / 132 MB
+-> 0.42 s / 125 MB; 20 m 3.1 s / 389 MB -> 0.61 s / 126 MB; 60 m 30 s / 2.5 GB -> 0.45 s / 126 MB;
+200 m MemoryError at a 4 GB cap -> 0.33 s / 127 MB (exponents before 1.2 time, 0.9 memory; after
+-0.07 and 0.00). Warehouse 40 m, 200 boxes, 30 s: 3/10 solved (6.3, 21, 27 s), peak 0.3-1.6 GB.
 """
 from __future__ import annotations
 
