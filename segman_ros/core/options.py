@@ -174,6 +174,9 @@ class PhaseTwoTuning(_OptionsMixin):
     approach_rrt_limit: float = _tune(0.5, "Time of one Bi-RRT call of a relocation's approach (keeps cancellation prompt), s.", 0.01, 60.0)
     dtw_points: int = _tune(50, "Points each clipped path is resampled to before its DTW distance is taken.", 2, 10000)
     approach_step_factor: float = _tune(4.0, "RRT range of an approach as a multiple of the first object-path range.", 0.1, 100.0)
+    candidate_limit: int = _tune(8, "With more relocatable obstacles than this, the search considers only this many, those nearest the blocked path (phase2/candidates.py).", 1, 10000)
+    coarse_cell: float = _tune(0.1, "Cell of the coarse grid that orders the candidate obstacles, m.", 0.01, 2.0)
+    grid_max_margin: float = _tune(6.0, "A free-space grid's window grows at most this far beyond the agent, the goal, the goal object and the candidates, m.", 0.5, 1000.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -206,6 +209,7 @@ class CacheSizes(_OptionsMixin):
     static_free_grids: int = _tune(24, "Free-space grids of the walls for phase II (by walls, footprint, threshold, cell).", 1, 10000)
     reach_maps: int = _tune(8, "Phase I's agent reach maps (by object position and agent start) within one phase I run.", 1, 10000)
     search_entries: int = _tune(256, "Entries of each of phase II's per-search caches (reach, contacts, pair grids, object grids, carry room).", 1, 1000000)
+    search_grid_bytes: int = _tune(268435456, "Bytes of grids each of phase II's per-search grid caches (reach, object grids, pair grids) keeps.", 1048576, 2**40)
 
 
 @dataclasses.dataclass(frozen=True)

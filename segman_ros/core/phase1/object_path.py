@@ -97,7 +97,7 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
         checker.reach_slack = opts.reach_slack
         if checker(*start) and checker(*goal):
             break
-    if not rrt.ReachMap(checker, scene, start).reachable([goal])[0]:
+    if not rrt.ReachMap(checker, scene, start, near=[goal]).reachable([goal])[0]:
         log.debug("object path: the goal is not connected to the object (grid)")
         return None
     region = rrt.region_of(scene, checker.footprint)

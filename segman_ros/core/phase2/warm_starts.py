@@ -8,7 +8,7 @@ from typing import Iterator, Optional, Sequence
 import numpy as np
 
 from .. import geometry
-from ..caches import BoundedCache
+from ..caches import BoundedCache, array_bytes
 from ..geometry import Footprint
 from ..motion import optimizer
 from ..options import PlannerOptions
@@ -22,7 +22,9 @@ class CarryWarmStarts:
     def __init__(self, options: PlannerOptions):
         self.tuning = options.phase2
         self.margin = optimizer.clear_margin(options)
-        self._pair_grids = BoundedCache(options.caches.search_entries)
+        self._pair_grids = BoundedCache(options.caches.search_entries, options.caches.search_grid_bytes,
+                                        array_bytes)
+        self.grid_args: dict = {}   # FreeGrid window arguments (seeds, growth limit) of the search
 
     def for_target(self, scene: Scene, object_id: str, contacts, o: np.ndarray, tgt: np.ndarray,
                    earlier_ends: Sequence[np.ndarray], blue) -> Iterator[tuple[int, np.ndarray]]:
@@ -111,4 +113,4 @@ class CarryWarmStarts:
         pair = Footprint(fp.boxes, ((-float(delta[0]), -float(delta[1]), scene.agent.radius),))
         others = scene.object_boxes(excluding=(object_id,))
         return FreeGrid.for_clearance(scene, pair, others, self.margin, cell=self.tuning.pair_cell,
-                                      cache_static=False)
+                                      cache_static=False, **self.grid_args)
