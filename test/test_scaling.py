@@ -132,7 +132,8 @@ def test_the_fifteen_tasks_grids_cover_their_bounds():
 
 def test_candidates_put_the_obstacles_across_the_path_first():
     objects = [{"id": "obj", "x": -3.0, "y": 0.0, "size": [0.3, 0.3]}]
-    objects += [{"id": f"b{k}", "x": -2.0 + 0.45 * (k % 10), "y": 2.0 + 0.6 * (k // 10), "size": [0.3, 0.3]}
+    # 30 boxes off the path, clear of the walls (scenes may not have objects inside walls).
+    objects += [{"id": f"b{k}", "x": -3.5 + 0.35 * (k % 8), "y": 2.0 + 0.6 * (k // 8), "size": [0.3, 0.3]}
                 for k in range(30)]
     # A wall across the hall with one gap at y = 0, plugged by "plug".
     objects.append({"id": "plug", "x": 0.0, "y": 0.0, "size": [0.3, 0.6]})
