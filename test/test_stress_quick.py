@@ -23,8 +23,11 @@ def test_quick_stress_is_healthy(tmp_path, processes):
     assert f["burst"]["answered"] == f["burst"]["clients"] == 16
     assert f["queued"]["max_parameter_latency_ms"] < 100 and f["queued"]["cancel_latency_ms"] < 100
     assert f["queued"]["goal_accepted"] and f["queued"]["beyond_queue"] == "BUSY"
+    # A +-100 m hall around Corner's contents plans within the budget (grids cover what a query
+    # needs); the budget itself is tested in test_worker_memory.py.
     widest = f["memory"]["bounds"]["+-100 m"]
-    assert widest["code"] == "INTERNAL" and "memory budget" in widest["message"]
+    assert widest["code"] == "NONE" and widest["peak_worker_rss_mb"] < f["memory"]["budget_mb"]
+    assert f["unwritable_bag_dir"]["plan_returned"] and f["unwritable_bag_dir"]["recording_error"]
     assert f["memory"]["next_request"] == "NONE"
     for part in ("burst:", "max parameter latency", "peak worker RSS"):
         assert part in text

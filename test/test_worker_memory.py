@@ -1,4 +1,4 @@
-"""The planning worker's memory budget (issue 14, item 2): a scene whose grids do not fit in the
+"""The planning worker's memory budget (issue 14, item 2): a plan that does not fit in the
 worker's address-space limit answers INTERNAL with a short message (no traceback), the worker
 is replaced so its memory goes back, and the next plan is served."""
 import dataclasses
@@ -11,6 +11,7 @@ from segman_ros.core.errors import ErrorCode, PlanningError
 from segman_ros.core.options import NodeOptions, PlannerOptions
 from segman_ros.core.request import BuiltinScenes, PlanRequest, make_job
 from segman_ros.core.scene import Bounds, load_builtin_scene
+from segman_ros.ros.faults import whole_bounds_target
 from segman_ros.ros.worker import PlanWorker
 
 pytestmark = pytest.mark.ros
@@ -38,13 +39,15 @@ def test_the_budget_is_a_node_parameter_of_a_few_gb():
 
 def test_a_plan_beyond_the_budget_is_internal_short_and_the_worker_is_replaced():
     soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    worker = PlanWorker(start_timeout=60, memory_mb=1024)
+    # The planner's own grids now cover only what a query needs (a +-100 m hall plans in a few
+    # hundred MB), so this worker allocates a 1 cm grid over the whole bounds first, as they did.
+    worker = PlanWorker(start_timeout=60, memory_mb=1024, target=whole_bounds_target())
     try:
         worker.start()
         first = worker.pid
         assert worker.plan(job(), time.monotonic() + 10)["steps"] is not None
         with pytest.raises(PlanningError) as caught:
-            worker.plan(job(100.0), time.monotonic() + 10)  # +-100 m: 1 cm grids of 20,000 x 20,000 cells
+            worker.plan(job(100.0), time.monotonic() + 10)  # +-100 m: 20,000 x 20,000 float64 = 3.2 GB
         error = caught.value
         assert error.code == ErrorCode.INTERNAL
         assert "memory budget (1024 MB" in error.message and "worker_memory_mb" in error.message

@@ -278,12 +278,16 @@ def main(args: argparse.Namespace) -> int:
         # 3. deadline accuracy of the real planner: every answer by its limit plus a margin
         figures["deadlines"] = deadlines(client, args.deadline_scene)
 
-        # 4. an unwritable bag directory
-        blocker = work / "a_file"
-        blocker.write_text("not a directory")
-        client.set_param("bag_dir", str(blocker / "bags"))
-        r = client.plan(scene_name=args.scene, seed=1)
-        client.set_param("bag_dir", str(bag_dir))
+        # 4. an unwritable bag directory (bag_dir is read-only at run time: put a file in its place)
+        bag_dir.mkdir(parents=True, exist_ok=True)
+        aside = work / "bags.aside"
+        bag_dir.rename(aside)
+        bag_dir.write_text("not a directory")
+        try:
+            r = client.plan(scene_name=args.scene, seed=1)
+        finally:
+            bag_dir.unlink()
+            aside.rename(bag_dir)
         figures["unwritable_bag_dir"] = {"plan_returned": bool(r.success), "recording_error": r.recording_error}
 
         # 5. a burst of clients at the same instant (separate participants, one process)
@@ -355,14 +359,16 @@ def main(args: argparse.Namespace) -> int:
     healthy = (figures["concurrent"]["only_success_or_busy"] and figures["concurrent"]["same_plan_under_load"]
                and figures["worker_kill"]["answer"] == "INTERNAL"
                and figures["worker_kill"]["next_request"] == "TIMEOUT"  # served again, by a fresh worker
-               and figures["unwritable_bag_dir"]["plan_returned"] and not unreadable
+               and figures["unwritable_bag_dir"]["plan_returned"]
+               and bool(figures["unwritable_bag_dir"]["recording_error"]) and not unreadable
                and figures["deadlines"]["worst_overshoot_s"] < DEADLINE_MARGIN
                and figures["deadlines_stalled_worker"]["worst_overshoot_s"] < DEADLINE_MARGIN
                and set(figures["deadlines_stalled_worker"]["by_code"]) == {"TIMEOUT"}
                and figures["burst"]["answered"] == figures["burst"]["clients"]
                and figures["queued"]["max_parameter_latency_ms"] < 100
                and figures["queued"]["cancel_latency_ms"] < 100
-               and figures["memory"]["bounds"][f"+-{bounds[-1]:g} m"]["code"] in ("INTERNAL", "TIMEOUT")
+               # planned since the grids cover only what a query needs; a clean error otherwise
+               and figures["memory"]["bounds"][f"+-{bounds[-1]:g} m"]["code"] in ("NONE", "INTERNAL", "TIMEOUT")
                and "Traceback" not in figures["memory"]["bounds"][f"+-{bounds[-1]:g} m"]["message"]
                and figures["memory"]["next_request"] == "NONE")
     return 0 if healthy else 1

@@ -1,6 +1,7 @@
 """Fault injection for tests and ``segman stress`` only; the node never imports this module.
 
-``python -m segman_ros.ros.faults --stall S [node arguments]`` runs the ordinary planner node
+``whole_bounds_target()`` is a worker whose plans allocate a grid over the whole bounds (the
+memory-budget test). ``python -m segman_ros.ros.faults --stall S [node arguments]`` runs the ordinary planner node
 whose worker stalls ``S`` seconds before each plan, deaf to cancel, like a planner stuck in one
 long call: the node's own deadline and cancel enforcement, and kills mid-plan, can be tested with
 a worker that does not cooperate. The stall is a wrapper of the worker's target
@@ -39,6 +40,34 @@ def stalled_child_main(conn, cancel_event, stall: float) -> None:
 def stalled_target(stall: float):
     """A picklable worker target that stalls ``stall`` s before every plan."""
     return functools.partial(stalled_child_main, stall=stall)
+
+
+def whole_bounds_child_main(conn, cancel_event, cell: float) -> None:
+    """``worker.child_main`` whose plans first allocate one float64 per ``cell`` over the whole
+    bounds, as the planner's grids did before they covered only what a query needs: a planner
+    that outgrows the worker's memory budget on a large floor."""
+    import numpy as np
+
+    from ..core import request
+    from .worker import child_main
+
+    run = request.PlanningJob.run
+
+    def hungry_run(self, *args, **kwargs):
+        b = self.scene.bounds
+        grid = np.ones((int((b.x_max - b.x_min) / cell) + 1, int((b.y_max - b.y_min) / cell) + 1))
+        try:
+            return run(self, *args, **kwargs)
+        finally:
+            del grid
+
+    request.PlanningJob.run = hungry_run
+    child_main(conn, cancel_event)
+
+
+def whole_bounds_target(cell: float = 0.01):
+    """A picklable worker target whose plans allocate a ``cell`` grid over the whole bounds."""
+    return functools.partial(whole_bounds_child_main, cell=cell)
 
 
 def main(argv: list[str] | None = None) -> int:
