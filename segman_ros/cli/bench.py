@@ -235,8 +235,7 @@ def main(args: argparse.Namespace) -> int:
     if unknown:
         print(f"segman bench: unknown task(s): {', '.join(unknown)}", file=sys.stderr)
         return 2
-    if args.runs < 1 or args.timeout <= 0:
-        print("segman bench: --runs must be >= 1 and --timeout > 0", file=sys.stderr)
+    if not _runs_valid(args):
         return 2
     jobs = [(t, args.first_seed + s) for t in tasks for s in range(args.runs)]
     records = []
@@ -261,6 +260,13 @@ def main(args: argparse.Namespace) -> int:
     return 0 if not failures else 1
 
 
+def _runs_valid(args: argparse.Namespace) -> bool:
+    if args.runs < 1 or args.timeout <= 0:
+        print("segman bench: --runs must be >= 1 and --timeout > 0", file=sys.stderr)
+        return False
+    return True
+
+
 def main_scenes(args: argparse.Namespace) -> int:
     """``--scenes``: every scene file once per seed, records as for ``--tasks``, a per-family table."""
     from . import bench_scenes
@@ -268,8 +274,7 @@ def main_scenes(args: argparse.Namespace) -> int:
     if not files:
         print(f"segman bench: no scene files match '{args.scenes}'", file=sys.stderr)
         return 2
-    if args.runs < 1 or args.timeout <= 0:
-        print("segman bench: --runs must be >= 1 and --timeout > 0", file=sys.stderr)
+    if not _runs_valid(args):
         return 2
     jobs = [(f, args.first_seed + s) for f in files for s in range(args.runs)]
     records = []

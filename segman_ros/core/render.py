@@ -67,21 +67,28 @@ def set_view(ax, scene: Scene) -> None:
     ax.tick_params(labelsize=7)
 
 
-def render_plan(scene: Scene, plan: Optional[Plan], path, title: Optional[str] = None) -> Path:
-    """Draw ``plan`` (or only the scene when None) to ``path`` (PNG); returns the path."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+def draw_start(ax, scene: Scene) -> None:
+    """Walls, bounds and goal, the objects where they start (the goal object in its own colour)
+    and the agent: what both the plan's and a failure's picture begin with."""
     from matplotlib.patches import Circle
 
-    fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
     draw_fixed(ax, scene)
     for o in scene.objects:
         color = GOAL_OBJECT if o.id == scene.goal_object else OBJECT
         _boxes(ax, o, facecolor=color, edgecolor="black", linewidth=0.5, alpha=0.35)
     ax.add_patch(Circle((scene.agent.pose.x, scene.agent.pose.y), scene.agent.radius,
                         facecolor=AGENT, edgecolor="black", linewidth=0.5, alpha=0.8))
+
+
+def render_plan(scene: Scene, plan: Optional[Plan], path, title: Optional[str] = None) -> Path:
+    """Draw ``plan`` (or only the scene when None) to ``path`` (PNG); returns the path."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
+    draw_start(ax, scene)
     if plan is not None and len(plan):
         ax.plot(plan.agent[:, 0], plan.agent[:, 1], color=AGENT_PATH, linewidth=0.9, alpha=0.8,
                 label="agent")
@@ -128,12 +135,7 @@ def render_failure(scene: Scene, failure: dict, path) -> Path:
     from matplotlib.patches import Circle
 
     fig, ax = plt.subplots(figsize=(7, 7.6), dpi=110)
-    draw_fixed(ax, scene)
-    for o in scene.objects:
-        color = GOAL_OBJECT if o.id == scene.goal_object else OBJECT
-        _boxes(ax, o, facecolor=color, edgecolor="black", linewidth=0.5, alpha=0.35)
-    ax.add_patch(Circle((scene.agent.pose.x, scene.agent.pose.y), scene.agent.radius,
-                        facecolor=AGENT, edgecolor="black", linewidth=0.5, alpha=0.8))
+    draw_start(ax, scene)
     path_pts = failure.get("object_path")
     if path_pts:
         import numpy as np
