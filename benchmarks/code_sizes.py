@@ -19,4 +19,5 @@ for path in root.rglob("*.py"):
         if kind:
             sizes[kind].append((node.end_lineno - node.lineno + 1, f"{rel}:{node.name}"))
 for kind, found in sizes.items():
-    print(f"largest {kind}s:", ", ".join(f"{name} {n}" for n, name in sorted(found, reverse=True)[:3]))
+    largest = ", ".join(f"{name} {n}" for n, name in sorted(found, reverse=True)[:3])
+    print(f"largest {'classes' if kind == 'class' else kind + 's'}: {largest}")
