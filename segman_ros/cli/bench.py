@@ -237,27 +237,40 @@ def main(args: argparse.Namespace) -> int:
         return 2
     if not _runs_valid(args):
         return 2
-    jobs = [(t, args.first_seed + s) for t in tasks for s in range(args.runs)]
-    records = []
-    for k, (task, seed) in enumerate(jobs):
-        _bar(k, len(jobs), f"{task} seed {seed} ...")
-        rec = _run_one(task, seed, args.timeout)
-        records.append(rec)
-        status = f"{rec['time_s']:.2f}s pnp {rec['pnp']}" if rec["success"] else f"FAIL {rec['failure'][:40]}"
-        _bar(k + 1, len(jobs), f"{task} seed {seed} {status}")
-    sys.stderr.write("\n")
+    jobs = [(t, t, args.first_seed + s) for t in tasks for s in range(args.runs)]
+    records = _run_jobs(jobs, lambda task, seed: _run_one(task, seed, args.timeout),
+                        lambda rec: f"{rec['time_s']:.2f}s pnp {rec['pnp']}")
     rows = summarise(records, tasks)
     print(table(rows))
-    failures = [r for r in records if not r["success"]]
-    for r in failures:
-        print(f"  failed: {r['task']} seed {r['seed']}: {r['failure']}")
-    out = Path(args.json)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(records, indent=1))
+    out = _write_records(records, args.json)
     png = out.with_suffix(".png")
     chart(rows, png)
     print(f"wrote {out} and {png}")
-    return 0 if not failures else 1
+    return 0 if all(r["success"] for r in records) else 1
+
+
+def _run_jobs(jobs, run, status) -> list[dict]:
+    """Run ``(label, what, seed)`` jobs one by one with a progress bar; ``status(rec)`` of a success."""
+    records = []
+    for k, (label, what, seed) in enumerate(jobs):
+        _bar(k, len(jobs), f"{label} seed {seed} ...")
+        rec = run(what, seed)
+        records.append(rec)
+        _bar(k + 1, len(jobs), f"{label} seed {seed} "
+                               f"{status(rec) if rec['success'] else 'FAIL ' + rec['failure'][:40]}")
+    sys.stderr.write("\n")
+    return records
+
+
+def _write_records(records: list[dict], path) -> Path:
+    """List the failed runs, write every record as JSON to ``path``; returns the path."""
+    for r in records:
+        if not r["success"]:
+            print(f"  failed: {r['task']} seed {r['seed']}: {r['failure']}")
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(records, indent=1))
+    return out
 
 
 def _runs_valid(args: argparse.Namespace) -> bool:
@@ -276,27 +289,17 @@ def main_scenes(args: argparse.Namespace) -> int:
         return 2
     if not _runs_valid(args):
         return 2
-    jobs = [(f, args.first_seed + s) for f in files for s in range(args.runs)]
-    records = []
-    for k, (path, seed) in enumerate(jobs):
-        name = Path(path).stem
-        _bar(k, len(jobs), f"{name} seed {seed} ...")
+    def run(path, seed) -> dict:
         rec = _run_one(path, seed, args.timeout, args.max_memory)
         rec.update(bench_scenes.solution_info(path))
-        records.append(rec)
-        status = (f"{rec['time_s']:.2f}s pnp {rec['pnp']} (solution {rec.get('solution_pnp', '-')})"
-                  if rec["success"] else f"FAIL {rec['failure'][:40]}")
-        _bar(k + 1, len(jobs), f"{name} seed {seed} {status}")
-    sys.stderr.write("\n")
+        return rec
+
+    jobs = [(Path(f).stem, f, args.first_seed + s) for f in files for s in range(args.runs)]
+    records = _run_jobs(jobs, run, lambda rec: f"{rec['time_s']:.2f}s pnp {rec['pnp']} "
+                                               f"(solution {rec.get('solution_pnp', '-')})")
     print(bench_scenes.table(bench_scenes.summarise(records)))
-    failures = [r for r in records if not r["success"]]
-    for r in failures:
-        print(f"  failed: {r['task']} seed {r['seed']}: {r['failure']}")
-    out = Path(args.json)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(records, indent=1))
-    print(f"wrote {out}")
-    return 0 if not failures else 1
+    print(f"wrote {_write_records(records, args.json)}")
+    return 0 if all(r["success"] for r in records) else 1
 
 
 if __name__ == "__main__":
