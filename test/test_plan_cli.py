@@ -61,3 +61,24 @@ def test_segman_bench_runs_each_plan_in_its_own_process(tmp_path):
 def test_segman_bench_rejects_unknown_tasks(tmp_path):
     r = _segman("bench", "--tasks", "no_such_task", "--json", str(tmp_path / "b.json"))
     assert r.returncode == 2 and "unknown task" in r.stderr
+
+
+def test_option_values_come_from_params_file_then_set(tmp_path):
+    import argparse
+
+    from segman_ros.cli._options import option_values, planner_options
+    params = tmp_path / "p.yaml"
+    params.write_text("segman_planner:\n  ros__parameters:\n    record: false\n    tight_retry: true\n"
+                      "    phase2:\n      min_move: 0.03\n")
+    args = argparse.Namespace(params=str(params), overrides=["phase2.min_move=0.04", "seed=7"])
+    assert option_values(args) == {"tight_retry": True, "phase2.min_move": 0.04, "seed": 7}   # node-only 'record' left out
+    options = planner_options(args)
+    assert options.tight_retry is True and options.phase2.min_move == 0.04 and options.seed == 7
+
+
+def test_segman_plan_and_bench_refuse_a_bad_option(tmp_path):
+    for verb in (("plan", "corner", "--no-picture", "--out", str(tmp_path)), ("bench", "--tasks", "corner")):
+        r = _segman(*verb, "--set", "tight_retry=banana")
+        assert r.returncode == 2 and "tight_retry" in r.stderr and "banana" in r.stderr, r.stderr
+        r = _segman(*verb, "--set", "nonsense")
+        assert r.returncode == 2 and "KEY=VALUE" in r.stderr, r.stderr

@@ -19,6 +19,8 @@ import sys
 import time
 from pathlib import Path
 
+from ._options import add_option_arguments, option_values
+
 HELP = "Benchmark the planner on the paper's tasks (one process per run); print Table I, write JSON and PNG."
 
 NO_OBSTACLE = ["maze_easy", "maze_hard", "wall_easy", "wall", "o_room", "corner", "pcg_1", "pcg_2"]
@@ -60,6 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--timeout", type=float, default=60.0, help="time limit of one run, s (default 60)")
     parser.add_argument("--json", default="out/bench/bench.json",
                         help="JSON file of the runs (default out/bench/bench.json; the chart goes beside it)")
+    add_option_arguments(parser)
     parser.add_argument("--first-seed", type=int, default=0, help=argparse.SUPPRESS)
 
 
@@ -70,9 +73,11 @@ def _tasks(spec: str) -> list[str]:
     return [t.strip() for t in spec.split(",") if t.strip()]
 
 
-def _run_one(task: str, seed: int, timeout: float, max_memory_mb: float | None = None) -> dict:
-    """One run in a child process; the record of the JSON file."""
-    cmd = [sys.executable, "-m", "segman_ros.cli.bench", "--worker", task, str(seed), repr(timeout)]
+def _run_one(task: str, seed: int, timeout: float, max_memory_mb: float | None = None,
+             options: dict | None = None) -> dict:
+    """One run in a child process (planner options: dotted name -> value); the record of the JSON file."""
+    cmd = [sys.executable, "-m", "segman_ros.cli.bench", "--worker", task, str(seed), repr(timeout),
+           json.dumps(options or {})]
     t0 = time.monotonic()
     record = {"task": task, "seed": seed, "success": False, "time_s": None, "pnp": None, "failure": ""}
 
@@ -99,8 +104,9 @@ def _run_one(task: str, seed: int, timeout: float, max_memory_mb: float | None =
     return record
 
 
-def worker(task: str, seed: int, timeout: float) -> int:
-    """Plan one task, check the plan, print one JSON line."""
+def worker(task: str, seed: int, timeout: float, options_json: str = "{}") -> int:
+    """Plan one task with the given options (JSON of dotted name -> value), check the plan, print
+    one JSON line."""
     from ..core import checker, planner
     from ..core.errors import PlanningError
     from ..core.options import PlannerOptions
@@ -108,7 +114,7 @@ def worker(task: str, seed: int, timeout: float) -> int:
 
     out = {"task": task, "seed": seed, "success": False, "time_s": None, "pnp": None, "failure": ""}
     scene = resolve_scene(task)
-    options = PlannerOptions()
+    options = PlannerOptions().with_values(json.loads(options_json))
     t0 = time.perf_counter()
     try:
         plan = planner.plan(scene, options, seed=seed, time_limit=timeout)
@@ -238,7 +244,7 @@ def main(args: argparse.Namespace) -> int:
     if not _runs_valid(args):
         return 2
     jobs = [(t, t, args.first_seed + s) for t in tasks for s in range(args.runs)]
-    records = _run_jobs(jobs, lambda task, seed: _run_one(task, seed, args.timeout),
+    records = _run_jobs(jobs, lambda task, seed: _run_one(task, seed, args.timeout, args.max_memory, args.option_values),
                         lambda rec: f"{rec['time_s']:.2f}s pnp {rec['pnp']}")
     rows = summarise(records, tasks)
     print(table(rows))
@@ -274,6 +280,15 @@ def _write_records(records: list[dict], path) -> Path:
 
 
 def _runs_valid(args: argparse.Namespace) -> bool:
+    """Checks --runs/--timeout and the planner options; stores the options as ``args.option_values``."""
+    from ..core.errors import PlanningError
+    from ..core.options import PlannerOptions
+    try:
+        args.option_values = option_values(args)
+        PlannerOptions().with_values(args.option_values)
+    except (ValueError, PlanningError) as exc:
+        print(f"segman bench: {getattr(exc, 'message', exc)}", file=sys.stderr)
+        return False
     if args.runs < 1 or args.timeout <= 0:
         print("segman bench: --runs must be >= 1 and --timeout > 0", file=sys.stderr)
         return False
@@ -290,7 +305,7 @@ def main_scenes(args: argparse.Namespace) -> int:
     if not _runs_valid(args):
         return 2
     def run(path, seed) -> dict:
-        rec = _run_one(path, seed, args.timeout, args.max_memory)
+        rec = _run_one(path, seed, args.timeout, args.max_memory, args.option_values)
         rec.update(bench_scenes.solution_info(path))
         return rec
 
@@ -304,6 +319,6 @@ def main_scenes(args: argparse.Namespace) -> int:
 
 if __name__ == "__main__":
     if len(sys.argv) >= 5 and sys.argv[1] == "--worker":
-        sys.exit(worker(sys.argv[2], int(sys.argv[3]), float(sys.argv[4])))
+        sys.exit(worker(sys.argv[2], int(sys.argv[3]), float(sys.argv[4]), *sys.argv[5:6]))
     print("usage: segman bench ... (this module's own entry is the per-run worker)", file=sys.stderr)
     sys.exit(2)

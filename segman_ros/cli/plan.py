@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+from ._options import add_option_arguments, planner_options
+
 HELP = "Plan a scene (file or built-in name) without ROS; write plan.json and plan.png."
 
 
@@ -20,20 +22,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--animate", nargs="?", const="plan.gif", default=None, metavar="FILE",
                         help="also write an animation of the plan (default plan.gif in the output "
                              "folder; .mp4 needs ffmpeg)")
+    add_option_arguments(parser)
 
 
 def main(args: argparse.Namespace) -> int:
     from ..core import checker, planner
     from ..core.errors import PlanningError
-    from ..core.options import PlannerOptions
     from ..core.scene import resolve_scene
 
     try:
         scene = resolve_scene(args.scene)
-    except PlanningError as exc:
-        print(f"segman plan: {exc.message}", file=sys.stderr)
+        options = planner_options(args)
+    except (PlanningError, ValueError) as exc:
+        print(f"segman plan: {getattr(exc, 'message', exc)}", file=sys.stderr)
         return 2
-    options = PlannerOptions()
     out = Path(args.out) if args.out else Path("out") / "plan" / scene.name
     print(f"scene {scene.name} ({scene.title or scene.name}): {len(scene.walls)} walls, "
           f"{len(scene.objects)} objects, goal object '{scene.goal_object}'")
