@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import dataclasses
 import json
 import os
 import re
@@ -160,86 +161,149 @@ def run_burst(domain_id: int, clients: int, fields: dict | None = None, timeout:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def main(args: argparse.Namespace) -> int:
-    from .. import ros_env
-    ros_env.apply_local_env()  # this command is a launcher: its graph stays on this machine
-    import dataclasses
+@dataclasses.dataclass(frozen=True)
+class Settings:
+    """What one stress run does (``--quick`` makes every count small)."""
+    scene: str                   # scene of the load parts
+    deadline_scene: str          # scene planned under each time limit
+    sequential: int              # sequential requests
+    clients: int                 # concurrent clients
+    burst: int                   # clients at the same instant
+    queue_size: int              # queue_size of the stalled node
+    limits: list[float]          # time limits tried, s
+    tasks: list[str]             # scenes whose peak worker memory is measured
+    bounds: list[float]          # half sides of the halls Corner's contents are placed in, m
 
+    @staticmethod
+    def from_args(args: argparse.Namespace) -> "Settings":
+        scene_dir = Path(__file__).resolve().parents[2] / "config" / "scenes"
+        return Settings(
+            scene=args.scene, deadline_scene=args.deadline_scene,
+            sequential=20 if args.quick else args.requests, clients=4 if args.quick else args.clients,
+            burst=16 if args.quick else args.burst, queue_size=args.queue_size,
+            limits=[float(v) for v in args.deadlines.split(",")][: 2 if args.quick else None],
+            tasks=["corner", "lock"] if args.quick else sorted(p.stem for p in scene_dir.glob("*.yaml")),
+            bounds=[10.0, 100.0] if args.quick else [10.0, 30.0, 100.0])
+
+
+def _codes(responses) -> dict:
+    from ..core.errors import ErrorCode
+    return dict(collections.Counter(ErrorCode(r.error_code).name for r in responses))
+
+
+def _deadlines(c, scene: str, limits: list[float]) -> dict:
+    """Plan ``scene`` under each time limit; how late did the answers come?"""
+    overshoots, answers = [], []
+    for limit in limits:
+        t0 = time.monotonic()
+        answers.append(c.plan(scene_name=scene, seed=1, time_limit=limit))
+        overshoots.append(time.monotonic() - t0 - limit)
+    return {"scene": scene, "limits_s": limits, "by_code": _codes(answers),
+            "worst_overshoot_s": round(max(overshoots), 3),
+            "overshoots_s": [round(o, 3) for o in overshoots]}
+
+
+def _memory(c, settings: Settings) -> dict:
+    """Peak worker memory over the tasks, then Corner's contents inside ever larger bounds."""
     from ..core.errors import ErrorCode
     from ..core.scene import Bounds, load_builtin_scene
-    from ..ros import bag, conversions, launch
-    from ..ros.client import PlannerClient
-    n_seq = 20 if args.quick else args.requests
-    n_burst = 16 if args.quick else args.burst
-    scene_dir = Path(__file__).resolve().parents[2] / "config" / "scenes"
-    tasks = ["corner", "lock"] if args.quick else sorted(p.stem for p in scene_dir.glob("*.yaml"))
-    bounds = [10.0, 100.0] if args.quick else [10.0, 30.0, 100.0]
-    n_clients = 4 if args.quick else args.clients
-    limits = [float(v) for v in args.deadlines.split(",")][: 2 if args.quick else None]
-    work = Path(tempfile.mkdtemp(prefix="segman_stress_"))
-    bag_dir, log = work / "bags", work / "node.log"
-    domain = ros_env.fresh_domain_id()
-    figures: dict = {"domain_id": domain, "work_dir": str(work)}
-
-    def codes(responses) -> dict:
-        return dict(collections.Counter(ErrorCode(r.error_code).name for r in responses))
-
-    def deadlines(c, scene: str) -> dict:
-        """Plan ``scene`` under each time limit; how late did the answers come?"""
-        overshoots, answers = [], []
-        for limit in limits:
-            t0 = time.monotonic()
-            answers.append(c.plan(scene_name=scene, seed=1, time_limit=limit))
-            overshoots.append(time.monotonic() - t0 - limit)
-        return {"scene": scene, "limits_s": limits, "by_code": codes(answers),
-                "worst_overshoot_s": round(max(overshoots), 3),
-                "overshoots_s": [round(o, 3) for o in overshoots]}
-
-    def memory(c, names, halves) -> dict:
-        peaks, by_code = {}, {}
-        for name in names:
-            r, mb = _with_peak_rss(c, lambda: c.plan(scene_name=name, seed=1, time_limit=10.0))
-            peaks[name], by_code[name] = mb, ErrorCode(r.error_code).name
-        wide = {}
-        corner = load_builtin_scene("corner")
-        for half in halves:
-            scene = dataclasses.replace(corner, bounds=Bounds(-half, half, -half, half))
-            msg = conversions.scene_to_msg(scene)
-            t0 = time.monotonic()
-            r, mb = _with_peak_rss(c, lambda: c.plan(scene=msg, use_inline_scene=True, seed=1, time_limit=10.0))
-            wide[f"+-{half:g} m"] = {"peak_worker_rss_mb": mb, "code": ErrorCode(r.error_code).name,
-                                     "message": r.error_msg, "seconds": round(time.monotonic() - t0, 1)}
-        after = c.plan(scene_name=args.scene, seed=1)
-        return {"tasks_peak_worker_rss_mb": max(peaks.values()), "tasks": peaks, "tasks_by_code": by_code,
-                "bounds": wide, "next_request": ErrorCode(after.error_code).name,
-                "budget_mb": int(c.get_param("worker_memory_mb").integer_value)}
-
-    def queued(c, queue_size: int) -> dict:
-        """A plan running (stalled), ``queue_size`` requests waiting (the last an action goal): how
-        long do parameter reads and a cancel take?"""
-        c.worker_pid()
-        mark = len(c.worker_states)
-        running = c.plan_async(scene_name=args.scene, time_limit=2.0)
-        c.wait_worker(lambda s: s["state"] == "planning", since=mark, timeout=30)
-        waiting = [c.plan_async(scene_name=args.scene, seed=k, time_limit=2.0) for k in range(queue_size - 1)]
-        goal = c.wait(c.action_client.send_goal_async(c.Goal(scene_name=args.scene, time_limit=2.0)), 30)
-        over = c.plan(scene_name=args.scene, timeout=30)
-        latencies = []
-        for _ in range(20):
-            t0 = time.monotonic()
-            c.get_param("queue_size")
-            latencies.append(time.monotonic() - t0)
+    from ..ros import conversions
+    peaks, by_code = {}, {}
+    for name in settings.tasks:
+        r, mb = _with_peak_rss(c, lambda: c.plan(scene_name=name, seed=1, time_limit=10.0))
+        peaks[name], by_code[name] = mb, ErrorCode(r.error_code).name
+    wide = {}
+    corner = load_builtin_scene("corner")
+    for half in settings.bounds:
+        scene = dataclasses.replace(corner, bounds=Bounds(-half, half, -half, half))
+        msg = conversions.scene_to_msg(scene)
         t0 = time.monotonic()
-        c.wait(goal.cancel_goal_async(), 10)
-        cancel = time.monotonic() - t0
-        result = c.wait(goal.get_result_async(), 10).result
-        answers = [c.wait(f, 60) for f in [running, *waiting]]
-        return {"queue_size": queue_size, "goal_accepted": bool(goal.accepted),
-                "beyond_queue": ErrorCode(over.error_code).name,
-                "max_parameter_latency_ms": round(1000 * max(latencies), 1),
-                "cancel_latency_ms": round(1000 * cancel, 1), "canceled_goal": ErrorCode(result.error_code).name,
-                "waiting_answers": codes(answers)}
+        r, mb = _with_peak_rss(c, lambda: c.plan(scene=msg, use_inline_scene=True, seed=1, time_limit=10.0))
+        wide[f"+-{half:g} m"] = {"peak_worker_rss_mb": mb, "code": ErrorCode(r.error_code).name,
+                                 "message": r.error_msg, "seconds": round(time.monotonic() - t0, 1)}
+    after = c.plan(scene_name=settings.scene, seed=1)
+    return {"tasks_peak_worker_rss_mb": max(peaks.values()), "tasks": peaks, "tasks_by_code": by_code,
+            "bounds": wide, "next_request": ErrorCode(after.error_code).name,
+            "budget_mb": int(c.get_param("worker_memory_mb").integer_value)}
 
+
+def _queued(c, scene: str, queue_size: int) -> dict:
+    """A plan running (stalled), ``queue_size`` requests waiting (the last an action goal): how
+    long do parameter reads and a cancel take?"""
+    from ..core.errors import ErrorCode
+    c.worker_pid()
+    mark = len(c.worker_states)
+    running = c.plan_async(scene_name=scene, time_limit=2.0)
+    c.wait_worker(lambda s: s["state"] == "planning", since=mark, timeout=30)
+    waiting = [c.plan_async(scene_name=scene, seed=k, time_limit=2.0) for k in range(queue_size - 1)]
+    goal = c.wait(c.action_client.send_goal_async(c.Goal(scene_name=scene, time_limit=2.0)), 30)
+    over = c.plan(scene_name=scene, timeout=30)
+    latencies = []
+    for _ in range(20):
+        t0 = time.monotonic()
+        c.get_param("queue_size")
+        latencies.append(time.monotonic() - t0)
+    t0 = time.monotonic()
+    c.wait(goal.cancel_goal_async(), 10)
+    cancel = time.monotonic() - t0
+    result = c.wait(goal.get_result_async(), 10).result
+    answers = [c.wait(f, 60) for f in [running, *waiting]]
+    return {"queue_size": queue_size, "goal_accepted": bool(goal.accepted),
+            "beyond_queue": ErrorCode(over.error_code).name,
+            "max_parameter_latency_ms": round(1000 * max(latencies), 1),
+            "cancel_latency_ms": round(1000 * cancel, 1), "canceled_goal": ErrorCode(result.error_code).name,
+            "waiting_answers": _codes(answers)}
+
+
+def _sequential(client, proc, settings: Settings) -> dict:
+    """Sequential load; resident memory of node and worker sampled along the way."""
+    rss, responses = [], []
+    started = time.monotonic()
+    n = settings.sequential
+    for i in range(n):
+        responses.append(client.plan(scene_name=settings.scene, seed=i % 10))
+        if i % max(1, n // 10) == 0 or i == n - 1:
+            rss.append(_rss_kib(proc.pid) + _rss_kib(client.latest_worker_pid()))
+    return {"requests": n, "by_code": _codes(responses), "seconds": round(time.monotonic() - started, 1),
+            "rss_kib_samples": rss, "rss_growth_kib": rss[-1] - rss[0],
+            "rss_growth_second_half_kib": rss[-1] - rss[len(rss) // 2]}
+
+
+def _concurrent(client, settings: Settings) -> dict:
+    """Concurrent clients, and determinism while others are refused."""
+    from ..core.errors import ErrorCode
+    alone = client.plan(scene_name=settings.scene, seed=42)
+    futures = [client.plan_async(scene_name=settings.scene, seed=42)]
+    futures += [client.plan_async(scene_name=settings.scene, seed=100 + k) for k in range(settings.clients - 1)]
+    answered = [client.wait(f, 120) for f in futures]
+    same = (answered[0].success and list(answered[0].steps) == list(alone.steps)
+            and [list(p.positions) for p in answered[0].trajectory.points]
+            == [list(p.positions) for p in alone.trajectory.points])
+    return {"clients": settings.clients, "answered": len(answered), "by_code": _codes(answered),
+            "only_success_or_busy": all(r.success or r.error_code == ErrorCode.BUSY for r in answered),
+            "same_plan_under_load": bool(same)}
+
+
+def _unwritable_bag_dir(client, scene: str, bag_dir: Path, work: Path) -> dict:
+    """bag_dir is read-only at run time: put a file in its place; the plan must still come back."""
+    bag_dir.mkdir(parents=True, exist_ok=True)
+    aside = work / "bags.aside"
+    bag_dir.rename(aside)
+    bag_dir.write_text("not a directory")
+    try:
+        r = client.plan(scene_name=scene, seed=1)
+    finally:
+        bag_dir.unlink()
+        aside.rename(bag_dir)
+    return {"plan_returned": bool(r.success), "recording_error": r.recording_error}
+
+
+def _healthy_node(settings: Settings, work: Path, bag_dir: Path, domain: int) -> dict:
+    """The parts run against a node with a healthy worker."""
+    from ..ros import launch
+    from ..ros.client import PlannerClient
+    log = work / "node.log"
+    figures: dict = {}
     proc = launch.start_node(bag_dir, log, domain)
     client = None
     try:
@@ -247,89 +311,58 @@ def main(args: argparse.Namespace) -> int:
         client = PlannerClient(domain)
         client.ready()
         client.worker_pid()  # the worker is warm
-
-        # 1. sequential load and memory
-        rss, responses = [], []
-        started = time.monotonic()
-        for i in range(n_seq):
-            responses.append(client.plan(scene_name=args.scene, seed=i % 10))
-            if i % max(1, n_seq // 10) == 0 or i == n_seq - 1:
-                rss.append(_rss_kib(proc.pid) + _rss_kib(client.latest_worker_pid()))
-        figures["sequential"] = {"requests": n_seq, "by_code": codes(responses),
-                                 "seconds": round(time.monotonic() - started, 1),
-                                 "rss_kib_samples": rss, "rss_growth_kib": rss[-1] - rss[0],
-                                 "rss_growth_second_half_kib": rss[-1] - rss[len(rss) // 2]}
-
-        # 2. concurrent clients, and determinism while others are refused
-        alone = client.plan(scene_name=args.scene, seed=42)
-        futures = [client.plan_async(scene_name=args.scene, seed=42)]
-        futures += [client.plan_async(scene_name=args.scene, seed=100 + k) for k in range(n_clients - 1)]
-        answered = []
-        for f in futures:
-            answered.append(client.wait(f, 120))
-        same = (answered[0].success and list(answered[0].steps) == list(alone.steps)
-                and [list(p.positions) for p in answered[0].trajectory.points]
-                == [list(p.positions) for p in alone.trajectory.points])
-        figures["concurrent"] = {"clients": n_clients, "answered": len(answered), "by_code": codes(answered),
-                                 "only_success_or_busy": all(r.success or r.error_code == ErrorCode.BUSY
-                                                             for r in answered),
-                                 "same_plan_under_load": bool(same)}
-
-        # 3. deadline accuracy of the real planner: every answer by its limit plus a margin
-        figures["deadlines"] = deadlines(client, args.deadline_scene)
-
-        # 4. an unwritable bag directory (bag_dir is read-only at run time: put a file in its place)
-        bag_dir.mkdir(parents=True, exist_ok=True)
-        aside = work / "bags.aside"
-        bag_dir.rename(aside)
-        bag_dir.write_text("not a directory")
-        try:
-            r = client.plan(scene_name=args.scene, seed=1)
-        finally:
-            bag_dir.unlink()
-            aside.rename(bag_dir)
-        figures["unwritable_bag_dir"] = {"plan_returned": bool(r.success), "recording_error": r.recording_error}
-
-        # 5. a burst of clients at the same instant (separate participants, one process)
-        figures["burst"] = run_burst(domain, n_burst, {"scene_name": args.scene})
-
-        # 6. peak worker memory: the tasks, then Corner's contents inside ever larger bounds
-        figures["memory"] = memory(client, tasks, bounds)
+        figures["sequential"] = _sequential(client, proc, settings)
+        figures["concurrent"] = _concurrent(client, settings)
+        # deadline accuracy of the real planner: every answer by its limit plus a margin
+        figures["deadlines"] = _deadlines(client, settings.deadline_scene, settings.limits)
+        figures["unwritable_bag_dir"] = _unwritable_bag_dir(client, settings.scene, bag_dir, work)
+        # a burst of clients at the same instant (separate participants, one process)
+        figures["burst"] = run_burst(domain, settings.burst, {"scene_name": settings.scene})
+        figures["memory"] = _memory(client, settings)
     finally:
         if client is not None:
             client.close()
         _stop(proc)
+    return figures
 
-    # A second node whose worker stalls before every plan, deaf to cancel (ros/faults.py):
-    # the node's own enforcement of deadlines, and kills in the middle of a plan.
-    stall_log = work / "stalled_node.log"
-    stall_domain = ros_env.fresh_domain_id()
-    proc = launch.start_node(bag_dir, stall_log, stall_domain, stall=30.0,
-                             extra_args=("-p", f"queue_size:={args.queue_size}"))
+
+def _stalled_node(settings: Settings, work: Path, bag_dir: Path) -> dict:
+    """A second node whose worker stalls before every plan, deaf to cancel (ros/faults.py): the
+    node's own enforcement of deadlines, responsiveness with a full queue, and kills in the
+    middle of a plan (the worker, then the node)."""
+    from .. import ros_env
+    from ..core.errors import ErrorCode
+    from ..ros import launch
+    from ..ros.client import PlannerClient
+    log = work / "stalled_node.log"
+    domain = ros_env.fresh_domain_id()
+    figures: dict = {}
+    proc = launch.start_node(bag_dir, log, domain, stall=30.0,
+                             extra_args=("-p", f"queue_size:={settings.queue_size}"))
     client = None
     try:
-        _wait_log(stall_log, "ready", proc)
-        client = PlannerClient(stall_domain)
+        _wait_log(log, "ready", proc)
+        client = PlannerClient(domain)
         client.ready()
         client.worker_pid()
-        figures["deadlines_stalled_worker"] = deadlines(client, args.scene)
-        figures["queued"] = queued(client, args.queue_size)
+        figures["deadlines_stalled_worker"] = _deadlines(client, settings.scene, settings.limits)
+        figures["queued"] = _queued(client, settings.scene, settings.queue_size)
 
-        # 5. the worker killed mid-plan (once the node has handed it the request)
+        # the worker killed mid-plan (once the node has handed it the request)
         pid = client.worker_pid()
         mark = len(client.worker_states)
-        f = client.plan_async(scene_name=args.scene, time_limit=20.0)
+        f = client.plan_async(scene_name=settings.scene, time_limit=20.0)
         client.wait_worker(lambda s: s["state"] == "planning", since=mark, timeout=30)
         os.kill(pid, signal.SIGKILL)  # the worker of the node we started
         killed = client.wait(f, 30)
-        after = client.plan(scene_name=args.scene, seed=1, time_limit=0.5)
+        after = client.plan(scene_name=settings.scene, seed=1, time_limit=0.5)
         figures["worker_kill"] = {"answer": ErrorCode(killed.error_code).name, "message": killed.error_msg,
                                   "next_request": ErrorCode(after.error_code).name}
 
-        # 6. the node killed mid-plan
+        # the node killed mid-plan
         client.worker_pid()
         mark = len(client.worker_states)
-        client.plan_async(scene_name=args.scene, time_limit=20.0)
+        client.plan_async(scene_name=settings.scene, time_limit=20.0)
         client.wait_worker(lambda s: s["state"] == "planning", since=mark, timeout=30)
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(10)
@@ -337,8 +370,12 @@ def main(args: argparse.Namespace) -> int:
         if client is not None:
             client.close()
         _stop(proc)
+    return figures
 
-    # 7. every bag under a final name reads back
+
+def _bags(bag_dir: Path) -> dict:
+    """Every bag under a final name reads back; no temporary folder is left."""
+    from ..ros import bag
     final = [p for p in bag_dir.iterdir() if not p.name.startswith(".")] if bag_dir.exists() else []
     unreadable = []
     for p in final:
@@ -348,30 +385,45 @@ def main(args: argparse.Namespace) -> int:
                 m.to_ros()
         except Exception as exc:  # report, do not stop
             unreadable.append(f"{p.name}: {exc}")
-    figures["bags"] = {"written": len(final), "verified": len(final) - len(unreadable),
-                       "unreadable": unreadable,
-                       "temporary_left": len([p for p in bag_dir.iterdir() if p.name.endswith(".tmp")])
-                       if bag_dir.exists() else 0}
+    return {"written": len(final), "verified": len(final) - len(unreadable), "unreadable": unreadable,
+            "temporary_left": len([p for p in bag_dir.iterdir() if p.name.endswith(".tmp")])
+            if bag_dir.exists() else 0}
 
+
+def _healthy(figures: dict, settings: Settings) -> bool:
+    """Every figure within what the README promises."""
+    widest = figures["memory"]["bounds"][f"+-{settings.bounds[-1]:g} m"]
+    return (figures["concurrent"]["only_success_or_busy"] and figures["concurrent"]["same_plan_under_load"]
+            and figures["worker_kill"]["answer"] == "INTERNAL"
+            and figures["worker_kill"]["next_request"] == "TIMEOUT"  # served again, by a fresh worker
+            and figures["unwritable_bag_dir"]["plan_returned"]
+            and bool(figures["unwritable_bag_dir"]["recording_error"]) and not figures["bags"]["unreadable"]
+            and figures["deadlines"]["worst_overshoot_s"] < DEADLINE_MARGIN
+            and figures["deadlines_stalled_worker"]["worst_overshoot_s"] < DEADLINE_MARGIN
+            and set(figures["deadlines_stalled_worker"]["by_code"]) == {"TIMEOUT"}
+            and figures["burst"]["answered"] == figures["burst"]["clients"]
+            and figures["queued"]["max_parameter_latency_ms"] < 100
+            and figures["queued"]["cancel_latency_ms"] < 100
+            # planned since the grids cover only what a query needs; a clean error otherwise
+            and widest["code"] in ("NONE", "INTERNAL", "TIMEOUT") and "Traceback" not in widest["message"]
+            and figures["memory"]["next_request"] == "NONE")
+
+
+def main(args: argparse.Namespace) -> int:
+    from .. import ros_env
+    ros_env.apply_local_env()  # this command is a launcher: its graph stays on this machine
+    settings = Settings.from_args(args)
+    work = Path(tempfile.mkdtemp(prefix="segman_stress_"))
+    bag_dir = work / "bags"
+    domain = ros_env.fresh_domain_id()
+    figures: dict = {"domain_id": domain, "work_dir": str(work)}
+    figures.update(_healthy_node(settings, work, bag_dir, domain))
+    figures.update(_stalled_node(settings, work, bag_dir))
+    figures["bags"] = _bags(bag_dir)
     _print(figures)
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2))
-    healthy = (figures["concurrent"]["only_success_or_busy"] and figures["concurrent"]["same_plan_under_load"]
-               and figures["worker_kill"]["answer"] == "INTERNAL"
-               and figures["worker_kill"]["next_request"] == "TIMEOUT"  # served again, by a fresh worker
-               and figures["unwritable_bag_dir"]["plan_returned"]
-               and bool(figures["unwritable_bag_dir"]["recording_error"]) and not unreadable
-               and figures["deadlines"]["worst_overshoot_s"] < DEADLINE_MARGIN
-               and figures["deadlines_stalled_worker"]["worst_overshoot_s"] < DEADLINE_MARGIN
-               and set(figures["deadlines_stalled_worker"]["by_code"]) == {"TIMEOUT"}
-               and figures["burst"]["answered"] == figures["burst"]["clients"]
-               and figures["queued"]["max_parameter_latency_ms"] < 100
-               and figures["queued"]["cancel_latency_ms"] < 100
-               # planned since the grids cover only what a query needs; a clean error otherwise
-               and figures["memory"]["bounds"][f"+-{bounds[-1]:g} m"]["code"] in ("NONE", "INTERNAL", "TIMEOUT")
-               and "Traceback" not in figures["memory"]["bounds"][f"+-{bounds[-1]:g} m"]["message"]
-               and figures["memory"]["next_request"] == "NONE")
-    return 0 if healthy else 1
+    return 0 if _healthy(figures, settings) else 1
 
 
 def _print(f: dict) -> None:
