@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -28,6 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from ..core import checker, planner
     from ..core.errors import PlanningError
+    from ..core.quality import plan_quality
     from ..core.scene import resolve_scene
 
     try:
@@ -51,10 +53,12 @@ def main(args: argparse.Namespace) -> int:
         return 1
     report = checker.check_plan(scene, plan, options)
     out.mkdir(parents=True, exist_ok=True)
+    quality = plan_quality(plan, scene)
     data = plan.to_dict()
+    data["quality"] = quality.to_dict()
     data["check"] = {"ok": report.ok, "violations": [v.__dict__ for v in report.violations]}
     (out / "plan.json").write_text(json.dumps(data, indent=1))
-    print(_summary(plan, report))
+    print(_summary(plan, report, quality))
     if not args.no_picture:
         from ..core.render import render_plan
         render_plan(scene, plan, out / "plan.png")
@@ -83,12 +87,13 @@ def _write_failure(scene, exc, seconds: float, seed: int, out: Path, picture: bo
     print("wrote " + " and ".join(str(p) for p in written))
 
 
-def _summary(plan, report) -> str:
+def _summary(plan, report, quality) -> str:
     s = plan.statistics
     lines = [
         f"seed {plan.seed}: planned in {plan.planning_time:.2f} s, "
         f"{plan.pick_and_place_count} pick-and-place (authors' count {plan.reference_pick_and_place_count}), "
-        f"{len(plan)} trajectory points, {plan.times[-1]:.1f} s of motion",
+        f"{len(plan)} trajectory points",
+        "  " + quality.summary(),
         f"  optimizer: {s.optimizer_calls} calls, {s.optimizer_iterations} iterations, "
         f"{s.optimizer_seconds:.2f} s (building {s.optimizer_build_seconds:.2f} s), "
         f"{s.straight_carries} straight carries in closed form; "
@@ -99,6 +104,7 @@ def _summary(plan, report) -> str:
         what = "relocate" if step.obstacle_relocation else "move"
         lines.append(f"  {k:2d}. {what} {step.object_id}: ({step.pick_pose.x:+.3f}, {step.pick_pose.y:+.3f}) -> "
                      f"({step.place_pose.x:+.3f}, {step.place_pose.y:+.3f})  "
+                     f"{math.hypot(step.place_pose.x - step.pick_pose.x, step.place_pose.y - step.pick_pose.y):.3f} m, "
                      f"points {step.first_point}-{step.last_point}")
         if k == 12 and len(plan.steps) > 14:
             lines.append(f"  ... {len(plan.steps) - 13} more")

@@ -14,6 +14,13 @@ import numpy as np
 _MIN_DT = 1e-3  # s between points where the agent does not move (grasp, release)
 
 
+def grasp_stops(carried: list[str]) -> set[int]:
+    """Indices where the agent rests: both points of every grasp and release (where the carried
+    object changes)."""
+    changes = {i for i in range(1, len(carried)) if carried[i] != carried[i - 1]}
+    return changes | {i - 1 for i in changes}
+
+
 def time_parametrize(points: np.ndarray, stops: set[int], max_velocity: float,
                      max_acceleration: float) -> tuple[np.ndarray, np.ndarray]:
     """Times (strictly increasing, from 0) and velocity vectors for the (N, 2) ``points``.

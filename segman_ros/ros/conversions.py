@@ -28,7 +28,7 @@ from ..core.plan import PickPlaceStep as CorePickPlaceStep
 from ..core.plan import Plan, Statistics
 from ..core.request import GoalSpec, PlanRequest
 from ..core.scene import Agent, Body, Bounds, Box, GoalRegion, Pose2D, Scene, validate_scene
-from ..core.timing import time_parametrize
+from ..core.timing import grasp_stops, time_parametrize
 
 
 def pose_to_msg(pose: Pose2D) -> Pose2DMsg:
@@ -225,9 +225,8 @@ def plan_to_trajectory(plan: Plan, node_opts: NodeOptions, stamp=None) -> JointT
 
     The agent rests at every grasp and release (where the carried object changes).
     """
-    stops = {i for i in range(1, len(plan.carried)) if plan.carried[i] != plan.carried[i - 1]}
-    stops |= {i - 1 for i in stops}
-    times, velocities = time_parametrize(plan.agent, stops, node_opts.max_velocity, node_opts.max_acceleration)
+    times, velocities = time_parametrize(plan.agent, grasp_stops(plan.carried), node_opts.max_velocity,
+                                         node_opts.max_acceleration)
     traj = JointTrajectory(joint_names=list(node_opts.joint_names))
     traj.header.frame_id = node_opts.frame_id
     if stamp is not None:
