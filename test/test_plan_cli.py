@@ -71,7 +71,8 @@ def test_option_values_come_from_params_file_then_set(tmp_path):
     params.write_text("segman_planner:\n  ros__parameters:\n    record: false\n    tight_retry: true\n"
                       "    phase2:\n      min_move: 0.03\n")
     args = argparse.Namespace(params=str(params), overrides=["phase2.min_move=0.04", "seed=7"])
-    assert option_values(args) == {"tight_retry": True, "phase2.min_move": 0.04, "seed": 7}   # node-only 'record' left out
+    # node-only 'record' left out
+    assert option_values(args) == {"tight_retry": True, "phase2.min_move": 0.04, "seed": 7}
     options = planner_options(args)
     assert options.tight_retry is True and options.phase2.min_move == 0.04 and options.seed == 7
 

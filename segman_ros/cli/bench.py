@@ -41,6 +41,18 @@ PAPER = {"maze_easy": (2.66, 0.41, 100, 15.9), "maze_hard": (3.96, 1.94, 100, 18
          "multi_block": (16.79, 2.39, 90, 10.66), "pcg_1_hard": (46.49, 4.95, 90, 4.7),
          "lock": (378.93, 326.51, 90, 10.4)}
 
+# Levit et al. as re-implemented by the SeGMan authors, "Random" variant (the better of their two
+# on most tasks): solved (%) and PnP count, from the paper's comparison table
+# (segman_paper.tex, Table "tab:runtime_comparison", 10 runs per task, 1000 s limit). None: not solved.
+LEVIT = {"maze_easy": (100, 3.2), "maze_hard": None, "wall_easy": (100, 3.0), "wall": (100, 5.3),
+         "o_room": (100, 3.8), "corner": (100, 2.0), "pcg_1": (100, 3.1), "pcg_2": (100, 3.0),
+         "two_blocks": (100, 2.3), "four_blocks": (10, 5.0), "wall_hard": None, "slot": (60, 5.33),
+         "multi_block": (90, 3.89), "pcg_1_hard": (10, 4.0), "lock": (40, 4.75)}
+
+# Plan-quality figures of a run record (core/quality.py), averaged per task in the quality table.
+QUALITY_KEYS = ("obstacle_relocations", "goal_object_path_length", "object_path_length", "agent_path_length",
+                "trajectory_duration", "min_displacement", "median_displacement")
+
 # The authors' code on a 2-core machine of this kind: planner times (s) and its PnP count.
 AUTHORS = {"corner": ([0.48, 0.75, 0.77], "4"), "maze_easy": ([4.51, 4.05, 3.66], "15"),
            "maze_hard": ([3.2], "14"), "wall_easy": ([3.95], "13"), "wall": ([2.6], "7"),
@@ -110,6 +122,7 @@ def worker(task: str, seed: int, timeout: float, options_json: str = "{}") -> in
     from ..core import checker, planner
     from ..core.errors import PlanningError
     from ..core.options import PlannerOptions
+    from ..core.quality import plan_quality
     from ..core.scene import resolve_scene
 
     out = {"task": task, "seed": seed, "success": False, "time_s": None, "pnp": None, "failure": ""}
@@ -132,7 +145,8 @@ def worker(task: str, seed: int, timeout: float, options_json: str = "{}") -> in
     report = checker.check_plan(scene, plan, options)
     out.update(time_s=round(plan.planning_time, 3), pnp=plan.pick_and_place_count,
                reference_pnp=plan.reference_pick_and_place_count, check=report.summary(),
-               optimizer_calls=plan.statistics.optimizer_calls, rrt_calls=plan.statistics.rrt_calls)
+               optimizer_calls=plan.statistics.optimizer_calls, rrt_calls=plan.statistics.rrt_calls,
+               quality=plan_quality(plan, scene).to_dict())
     if report.ok:
         out["success"] = True
     else:
@@ -175,9 +189,20 @@ def summarise(records: list[dict], tasks: list[str]) -> list[dict]:
             "pnp": statistics.mean(pnps) if pnps else None, "pnp_max": max(pnps) if pnps else None,
             "ref_pnp": statistics.mean(refs) if refs else None,
             "paper": PAPER.get(task), "authors_median": statistics.median(authors[0]) if authors[0] else None,
-            "authors_pnp": authors[1],
+            "authors_pnp": authors[1], "levit": LEVIT.get(task, None),
+            **quality_means(ok),
         })
     return rows
+
+
+def quality_means(ok: list[dict]) -> dict:
+    """Mean of every quality figure over the solved runs (``None`` without any), and the smallest
+    displacement of any of them (``min_displacement_min``)."""
+    figures = [r["quality"] for r in ok if r.get("quality")]
+    means = {k: (statistics.mean(q[k] for q in figures) if figures else None) for k in QUALITY_KEYS}
+    means["min_displacement_min"] = min((q["min_displacement"] for q in figures if q["pick_and_place_count"]),
+                                        default=None)
+    return means
 
 
 def table(rows: list[dict]) -> str:
@@ -200,6 +225,34 @@ def table(rows: list[dict]) -> str:
     lines.append("ours: planner time over solved runs (s), PnP = real grasp-release cycles (mean, max), "
                  "(auth.) = counted the authors' way; paper = Table I, SeGMan; authors here = their code "
                  "on this kind of machine (median s); speed-up = their median / our median.")
+    return "\n".join(lines)
+
+
+def quality_table(rows: list[dict]) -> str:
+    """Plan quality per task: our PnP beside the paper's SeGMan and Levit et al. counts, then our
+    means of the other figures (core/quality.py)."""
+    head = (f"{'Task':12s} | {'PnP ours':>8s} {'SeGMan':>6s} {'Levit':>5s} {'solved':>6s} | {'reloc':>5s} "
+            f"{'goal m':>6s} {'objs m':>6s} {'agent m':>7s} {'motion s':>8s} | {'move cm: min':>12s} "
+            f"{'lowest':>6s} {'median':>6s}")
+    lines = [head, "-" * len(head)]
+
+    def cm(v):
+        return _fmt(None if v is None else 100.0 * v, 1)
+    for r in rows:
+        paper_pnp = r["paper"][3] if r["paper"] else None
+        levit = r.get("levit")
+        lines.append(
+            f"{TITLES.get(r['task'], r['task']):12s} | {_fmt(r['pnp'], 1):>8s} {_fmt(paper_pnp, 1):>6s} "
+            f"{(_fmt(levit[1], 1) if levit else 'fail'):>5s} {(str(levit[0]) + '%') if levit else '-':>6s} | "
+            f"{_fmt(r.get('obstacle_relocations'), 1):>5s} {_fmt(r.get('goal_object_path_length')):>6s} "
+            f"{_fmt(r.get('object_path_length')):>6s} {_fmt(r.get('agent_path_length')):>7s} "
+            f"{_fmt(r.get('trajectory_duration'), 1):>8s} | {cm(r.get('min_displacement')):>12s} "
+            f"{cm(r.get('min_displacement_min')):>6s} {cm(r.get('median_displacement')):>6s}")
+    lines.append("quality, means over solved runs: PnP = pick-and-place count; SeGMan, Levit = the paper's comparison "
+                 "table (Levit et al. 'Random', re-implemented by the SeGMan authors; solved = its rate); reloc = "
+                 "obstacle relocations; goal m / objs m = path of the goal object / of all carried objects; "
+                 "motion s = trajectory timed at the node's default limits; move cm = pick-to-place distance per "
+                 "pick-and-place: smallest per run (mean), lowest of all runs, median per run (mean).")
     return "\n".join(lines)
 
 
@@ -244,10 +297,13 @@ def main(args: argparse.Namespace) -> int:
     if not _runs_valid(args):
         return 2
     jobs = [(t, t, args.first_seed + s) for t in tasks for s in range(args.runs)]
-    records = _run_jobs(jobs, lambda task, seed: _run_one(task, seed, args.timeout, args.max_memory, args.option_values),
+    records = _run_jobs(jobs,
+                        lambda task, seed: _run_one(task, seed, args.timeout, args.max_memory, args.option_values),
                         lambda rec: f"{rec['time_s']:.2f}s pnp {rec['pnp']}")
     rows = summarise(records, tasks)
     print(table(rows))
+    print()
+    print(quality_table(rows))
     out = _write_records(records, args.json)
     png = out.with_suffix(".png")
     chart(rows, png)
