@@ -2,7 +2,8 @@
 
 Each run's record is the one ``--tasks`` writes (``task`` is the scene file's path), plus, for a
 generated scene (a ``<name>.solution.json`` beside it), ``family`` and ``solution_pnp``: the stored
-solution's pick-and-place count, an upper bound on the puzzle's, shown beside ours.
+solution's pick-and-place count, an upper bound on the puzzle's, shown beside ours, and
+``solution_quality``: the stored solution's plan-quality figures (core/quality.py).
 """
 from __future__ import annotations
 
@@ -11,6 +12,8 @@ import json
 import os
 import statistics
 from pathlib import Path
+
+from .bench import quality_means
 
 
 def scene_files(spec: str) -> list[str]:
@@ -32,8 +35,15 @@ def solution_info(scene_file: str) -> dict:
     except (OSError, ValueError):
         return {}
     gen = data.get("generator", {})
-    return {"family": gen.get("family", ""),
+    info = {"family": gen.get("family", ""),
             "solution_pnp": gen.get("pnp_bound", data.get("pick_and_place_count"))}
+    try:
+        from ..core.plan import Plan
+        from ..core.quality import plan_quality
+        info["solution_quality"] = plan_quality(Plan.from_dict(data)).to_dict()
+    except (KeyError, TypeError, ValueError):   # a side file without a readable trajectory
+        pass
+    return info
 
 
 def summarise(records: list[dict]) -> list[dict]:
@@ -61,7 +71,7 @@ def summarise(records: list[dict]) -> list[dict]:
                      "all_solution_pnp_median": (statistics.median([r["solution_pnp"] for r in runs
                                                                    if r.get("solution_pnp") is not None])
                                                  if any(r.get("solution_pnp") is not None for r in runs) else None),
-                     "failures": failures})
+                     "failures": failures, **quality_means(ok)})
     return rows
 
 
@@ -84,15 +94,23 @@ def _failure_class(r: dict) -> str:
 def table(rows: list[dict]) -> str:
     def f(v, d=2):
         return "-" if v is None else f"{v:.{d}f}"
+    def cm(v):
+        return f(None if v is None else 100.0 * v, 1)
     head = (f"{'family':10s} | {'solved':>8s} | {'median s':>8s} {'max s':>7s} | {'PnP ours':>8s} "
-            f"{'solution':>8s} {'<=bound':>7s} | failures")
+            f"{'solution':>8s} {'<=bound':>7s} | {'reloc':>5s} {'goal m':>6s} {'agent m':>7s} {'motion s':>8s} "
+            f"{'move cm: min':>12s} {'lowest':>6s} | failures")
     lines = [head, "-" * len(head)]
     for r in rows:
         fails = ", ".join(f"{k} x{v}" for k, v in sorted(r["failures"].items(), key=lambda kv: -kv[1])) or "-"
         lines.append(f"{r['family']:10s} | {r['solved']:>3d}/{r['runs']:<4d} | "
                      f"{f(r['median']):>8s} {f(r['max']):>7s} | "
                      f"{f(r['pnp_median'], 1):>8s} {f(r['solution_pnp_median'], 1):>8s} "
-                     f"{r['at_or_below_bound']:>7d} | {fails}")
+                     f"{r['at_or_below_bound']:>7d} | {f(r.get('obstacle_relocations'), 1):>5s} "
+                     f"{f(r.get('goal_object_path_length')):>6s} {f(r.get('agent_path_length')):>7s} "
+                     f"{f(r.get('trajectory_duration'), 1):>8s} {cm(r.get('min_displacement')):>12s} "
+                     f"{cm(r.get('min_displacement_min')):>6s} | {fails}")
     lines.append("median s: planner time over solved runs; PnP: medians over solved runs, ours and the stored "
-                 "solution's (an upper bound); <=bound: solved runs with our count at or below it.")
+                 "solution's (an upper bound); <=bound: solved runs with our count at or below it; then our "
+                 "plan-quality means over solved runs (as in --tasks; the stored solution's figures are in "
+                 "the JSON records as solution_quality).")
     return "\n".join(lines)
