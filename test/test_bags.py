@@ -258,3 +258,36 @@ def test_the_layout_before_still_reads(tmp_path):
     messages, _ = bag.read_bag(bag.write_bag(tmp_path, "old", old, {}))
     scene, request, response = bag.plan_messages(messages)
     assert request.scene_name == "lock" and response.error_msg == "é ok" and len(scene.objects[1].boxes) == 3
+
+
+def test_every_message_decodes_alike_from_its_recorded_schema(tmp_path):
+    """The path for bags of an older definition (rosbags from the recorded schema, copied into
+    today's class) gives what rclpy's CDR gives, for every type of a plan bag (events included)."""
+    messages, _ = bag.read_bag(bag.write_bag(tmp_path, "b", _records(), {}))
+    for m in messages:
+        direct = bag.RecordedMessage(m.topic, m.type_name, m.time_ns, m.data).to_ros()
+        via_schema = bag._to_current(bag._decode_recorded(m.type_name, m.schema, m.data),
+                                     bag.message_class(m.type_name))
+        assert via_schema == direct, m.type_name
+
+
+def test_a_message_of_an_older_definition_reads_with_defaults_for_new_fields():
+    """A field added to a type (here the plan-quality figures of PlanStatistics) does not make
+    bags recorded before unreadable: they decode with their recorded definition."""
+    from mcap_ros2._dynamic import serialize_dynamic
+    from segman_msgs.msg import PlanStatistics
+    type_name = "segman_msgs/msg/PlanStatistics"
+    today = bag.message_definition(type_name)
+    own, deps = today.split(bag.SEPARATOR, 1)
+    older = "\n".join(ln for ln in own.splitlines() if not ln.startswith(("uint32 obstacle_", "float64 "))) + "\n"
+    assert older != own
+    older += bag.SEPARATOR + deps
+    data = serialize_dynamic(type_name, older)[type_name](
+        {"optimizer_calls": 3, "rrt_calls": 5, "pick_and_place_count": 4, "reference_pick_and_place_count": 6,
+         "optimizer_iterations": 0, "search_nodes_expanded": 0,
+         "phase_times": [{"phase": "pick", "seconds": 0.25}]})
+    msg = bag.RecordedMessage("/x", type_name, 0, data, older).to_ros()
+    assert isinstance(msg, PlanStatistics)
+    assert (msg.optimizer_calls, msg.rrt_calls, msg.pick_and_place_count) == (3, 5, 4)
+    assert msg.phase_times[0].phase == "pick" and msg.phase_times[0].seconds == 0.25
+    assert msg.trajectory_duration == 0.0 and msg.obstacle_relocations == 0

@@ -362,11 +362,65 @@ class RecordedMessage:
     type_name: str
     time_ns: int
     data: bytes  # CDR
+    schema: str = ""  # the definition the bag recorded for the type ("": assume today's)
 
     def to_ros(self) -> Any:
-        """The message as an instance of its generated rclpy class."""
+        """The message as an instance of its generated rclpy class.
+
+        A bag recorded under an older definition of the type (a field added since) is decoded
+        with the definition it recorded, then copied field by field into today's class (fields it
+        lacks keep their defaults): the CDR of the old layout does not decode as the new one."""
+        cls = message_class(self.type_name)
+        if self.schema and self.schema != schema_for(self.type_name)[1]:
+            return _to_current(_decode_recorded(self.type_name, self.schema, self.data), cls)
         from rclpy.serialization import deserialize_message
-        return deserialize_message(self.data, message_class(self.type_name))
+        return deserialize_message(self.data, cls)
+
+
+@lru_cache(maxsize=16)
+def _recorded_typestore(schema: str):
+    """A rosbags type store of a recorded schema (``ros2idl`` in rosbag2's sectioned form, or
+    ``ros2msg`` text, which needs the type name: see ``_decode_recorded``)."""
+    from rosbags.typesys import Stores, get_typestore
+    from rosbags.typesys.idl import get_types_from_idl
+    store = get_typestore(Stores.EMPTY)
+    types: dict = {}
+    for section in schema.split(SEPARATOR)[1:]:
+        _header, idl = section.split("\n", 1)
+        types.update(get_types_from_idl(idl))
+    store.register(types)
+    return store
+
+
+def _decode_recorded(type_name: str, schema: str, data: bytes):
+    """The message decoded by rosbags from the schema text the bag recorded."""
+    if schema.startswith(SEPARATOR + "IDL: "):
+        store = _recorded_typestore(schema)
+    else:
+        from rosbags.typesys import Stores, get_typestore
+        from rosbags.typesys.msg import get_types_from_msg
+        store = get_typestore(Stores.EMPTY)
+        store.register(get_types_from_msg(schema, type_name))
+    return store.deserialize_cdr(data, type_name)
+
+
+def _to_current(value: Any, cls: type) -> Any:
+    """A rosbags message as an instance of today's rclpy ``cls``: the fields both know."""
+    from rosidl_parser.definition import AbstractNestedType, NamespacedType
+    msg = cls()
+    for name, slot in zip(cls.get_fields_and_field_types(), cls.SLOT_TYPES):
+        if not hasattr(value, name):
+            continue
+        item = getattr(value, name)
+        inner = slot.value_type if isinstance(slot, AbstractNestedType) else slot
+        if isinstance(inner, NamespacedType):
+            import importlib
+            sub = getattr(importlib.import_module(".".join(inner.namespaces)), inner.name)
+            item = [_to_current(v, sub) for v in item] if inner is not slot else _to_current(item, sub)
+        elif hasattr(item, "tolist"):
+            item = item.tolist()
+        setattr(msg, name, item)
+    return msg
 
 
 def message_class(type_name: str) -> type:
@@ -470,7 +524,8 @@ def _read_mcap(path: Path, file: Path, topics: dict[str, tuple[str, int]]) -> li
             schema = schemas.get(channel.schema_id) if channel is not None else None
             if schema is None:
                 raise BagError(f"{name}: a message on an unknown channel or schema")
-            out.append(RecordedMessage(channel.topic, schema.name, record.log_time, bytes(record.data)))
+            out.append(RecordedMessage(channel.topic, schema.name, record.log_time, bytes(record.data),
+                                       schema.data.decode("utf-8", "replace")))
     try:
         for record in reader.records:
             if isinstance(record, Chunk):

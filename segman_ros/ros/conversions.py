@@ -26,6 +26,7 @@ from ..core.errors import PlanningError
 from ..core.options import NodeOptions
 from ..core.plan import PickPlaceStep as CorePickPlaceStep
 from ..core.plan import Plan, Statistics
+from ..core.quality import plan_quality
 from ..core.request import GoalSpec, PlanRequest
 from ..core.scene import Agent, Body, Bounds, Box, GoalRegion, Pose2D, Scene, validate_scene
 from ..core.timing import grasp_stops, time_parametrize
@@ -253,12 +254,20 @@ def fill_response(response, plan_dict: dict, scene: Scene, node_opts: NodeOption
                                        grasp_point=_grasp_point(plan, s))
                       for s in plan.steps]
     st = plan.statistics
+    quality = plan_quality(plan, scene, node_opts.max_velocity, node_opts.max_acceleration)
     response.statistics = PlanStatistics(
         optimizer_calls=int(st.optimizer_calls), optimizer_iterations=int(st.optimizer_iterations),
         rrt_calls=int(st.rrt_calls), search_nodes_expanded=int(st.search_nodes_expanded),
         pick_and_place_count=int(plan.pick_and_place_count),
         reference_pick_and_place_count=int(plan.reference_pick_and_place_count),
-        phase_times=[PhaseTime(phase=k, seconds=float(v)) for k, v in sorted(st.phase_times.items())])
+        phase_times=[PhaseTime(phase=k, seconds=float(v)) for k, v in sorted(st.phase_times.items())],
+        obstacle_relocations=int(quality.obstacle_relocations),
+        goal_object_path_length=float(quality.goal_object_path_length),
+        object_path_length=float(quality.object_path_length),
+        agent_path_length=float(quality.agent_path_length),
+        trajectory_duration=float(quality.trajectory_duration),
+        min_displacement=float(quality.min_displacement),
+        median_displacement=float(quality.median_displacement))
     return plan
 
 
