@@ -90,6 +90,11 @@ def test_service_round_trip_on_corner(scene_first):
     plan = _check_response(r, load_builtin_scene("corner"))
     assert plan.pick_and_place_count == r.statistics.pick_and_place_count == len(r.steps)
     assert r.statistics.optimizer_calls > 0 and r.statistics.rrt_calls > 0
+    # the plan-quality figures: the trajectory's own duration, the corner's carry of 'obj'
+    assert r.statistics.trajectory_duration == pytest.approx(times[-1], abs=1e-9)
+    assert r.statistics.goal_object_path_length == r.statistics.object_path_length > 1.0
+    assert r.statistics.agent_path_length > r.statistics.goal_object_path_length
+    assert 0 < r.statistics.min_displacement <= r.statistics.median_displacement
 
 
 def test_same_seed_same_plan_through_the_service(scene_first):

@@ -31,6 +31,10 @@ def test_segman_plan_writes_json_and_picture(tmp_path):
     data = json.loads((tmp_path / "plan.json").read_text())
     assert data["seed"] == 1 and data["check"]["ok"] and data["pick_and_place_count"] == len(data["steps"])
     assert Plan.from_dict(data).pick_and_place_count == data["pick_and_place_count"]
+    from segman_ros.core.quality import plan_quality
+    assert data["quality"] == plan_quality(Plan.from_dict(data)).to_dict()   # the figures of the plan written
+    assert data["quality"]["pick_and_place_count"] == data["pick_and_place_count"]
+    assert "quality: " in r.stdout and "s of motion" in r.stdout
     png = (tmp_path / "plan.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
 
@@ -54,6 +58,10 @@ def test_segman_bench_runs_each_plan_in_its_own_process(tmp_path):
     assert [(x["task"], x["seed"], x["success"]) for x in records] == [("corner", 0, True), ("corner", 1, True)]
     assert all(x["pnp"] >= 1 and x["time_s"] > 0 and x["failure"] == "" for x in records)
     assert "Corner" in r.stdout and "0.62" in r.stdout  # our row beside the paper's mean
+    assert all(x["quality"]["pick_and_place_count"] == x["pnp"] and x["quality"]["agent_path_length"] > 0
+               for x in records)
+    quality_rows = r.stdout.split("Levit", 1)[1]   # the quality table follows the time table
+    assert "Corner" in quality_rows and " 3.7 " in quality_rows and " 2.0 " in quality_rows
     assert out.with_suffix(".png").read_bytes()[:4] == b"\x89PNG"
     assert "2/2" in r.stderr  # the progress bar
 

@@ -15,6 +15,7 @@ from segman_ros.core import errors  # noqa: E402
 from segman_ros.core.errors import ErrorCode  # noqa: E402
 from segman_ros.core.options import NodeOptions, PlannerOptions  # noqa: E402
 from segman_ros.core.plan import PickPlaceStep, Plan, Statistics  # noqa: E402
+from segman_ros.core.quality import plan_quality  # noqa: E402
 from segman_ros.core.scene import Pose2D, load_builtin_scene  # noqa: E402
 from segman_ros.ros import conversions, requests  # noqa: E402
 
@@ -59,6 +60,17 @@ def test_a_plan_fills_the_response_and_round_trips():
         [(s.object_id, s.first_point, s.last_point) for s in original.steps]
     assert back.pick_and_place_count == original.pick_and_place_count
     assert outcome.plan is not None and outcome.error is None
+    node = NodeOptions()
+    quality = plan_quality(original, scene, node.max_velocity, node.max_acceleration)
+    st = response.statistics
+    assert st.obstacle_relocations == 0 and st.pick_and_place_count == 1
+    assert st.agent_path_length == pytest.approx(1.5 * math.sqrt(2))         # (1.6, -1.6) -> (0.1, -0.1)
+    assert st.goal_object_path_length == st.object_path_length == pytest.approx(0.7 * math.sqrt(2))  # from point 2
+    end = response.trajectory.points[-1].time_from_start
+    assert st.trajectory_duration == pytest.approx(end.sec + end.nanosec * 1e-9, abs=1e-9)
+    assert st.trajectory_duration == pytest.approx(quality.trajectory_duration) > 0
+    assert st.min_displacement == st.median_displacement == pytest.approx(0.7 * math.sqrt(2))
+    assert st.min_displacement == pytest.approx(quality.min_displacement)
 
 
 @pytest.mark.parametrize("error", [cls("from the worker", "manipulation", "planner")
