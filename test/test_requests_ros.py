@@ -68,7 +68,7 @@ def test_a_plan_fills_the_response_and_round_trips():
     assert st.goal_object_path_length == st.object_path_length == pytest.approx(0.7 * math.sqrt(2))  # from point 2
     end = response.trajectory.points[-1].time_from_start
     assert st.trajectory_duration == pytest.approx(end.sec + end.nanosec * 1e-9, abs=1e-9)
-    assert st.trajectory_duration == pytest.approx(quality.trajectory_duration) > 0
+    assert st.trajectory_duration > 0 and st.trajectory_duration == pytest.approx(quality.trajectory_duration)
     assert st.min_displacement == st.median_displacement == pytest.approx(0.7 * math.sqrt(2))
     assert st.min_displacement == pytest.approx(quality.min_displacement)
 
