@@ -26,9 +26,10 @@ from ..core.errors import PlanningError
 from ..core.options import NodeOptions
 from ..core.plan import PickPlaceStep as CorePickPlaceStep
 from ..core.plan import Plan, Statistics
+from ..core.quality import plan_quality
 from ..core.request import GoalSpec, PlanRequest
 from ..core.scene import Agent, Body, Bounds, Box, GoalRegion, Pose2D, Scene, validate_scene
-from ..core.timing import time_parametrize
+from ..core.timing import grasp_stops, time_parametrize
 
 
 def pose_to_msg(pose: Pose2D) -> Pose2DMsg:
@@ -225,9 +226,8 @@ def plan_to_trajectory(plan: Plan, node_opts: NodeOptions, stamp=None) -> JointT
 
     The agent rests at every grasp and release (where the carried object changes).
     """
-    stops = {i for i in range(1, len(plan.carried)) if plan.carried[i] != plan.carried[i - 1]}
-    stops |= {i - 1 for i in stops}
-    times, velocities = time_parametrize(plan.agent, stops, node_opts.max_velocity, node_opts.max_acceleration)
+    times, velocities = time_parametrize(plan.agent, grasp_stops(plan.carried), node_opts.max_velocity,
+                                         node_opts.max_acceleration)
     traj = JointTrajectory(joint_names=list(node_opts.joint_names))
     traj.header.frame_id = node_opts.frame_id
     if stamp is not None:
@@ -254,12 +254,20 @@ def fill_response(response, plan_dict: dict, scene: Scene, node_opts: NodeOption
                                        grasp_point=_grasp_point(plan, s))
                       for s in plan.steps]
     st = plan.statistics
+    quality = plan_quality(plan, scene, node_opts.max_velocity, node_opts.max_acceleration)
     response.statistics = PlanStatistics(
         optimizer_calls=int(st.optimizer_calls), optimizer_iterations=int(st.optimizer_iterations),
         rrt_calls=int(st.rrt_calls), search_nodes_expanded=int(st.search_nodes_expanded),
         pick_and_place_count=int(plan.pick_and_place_count),
         reference_pick_and_place_count=int(plan.reference_pick_and_place_count),
-        phase_times=[PhaseTime(phase=k, seconds=float(v)) for k, v in sorted(st.phase_times.items())])
+        phase_times=[PhaseTime(phase=k, seconds=float(v)) for k, v in sorted(st.phase_times.items())],
+        obstacle_relocations=int(quality.obstacle_relocations),
+        goal_object_path_length=float(quality.goal_object_path_length),
+        object_path_length=float(quality.object_path_length),
+        agent_path_length=float(quality.agent_path_length),
+        trajectory_duration=float(quality.trajectory_duration),
+        min_displacement=float(quality.min_displacement),
+        median_displacement=float(quality.median_displacement))
     return plan
 
 
