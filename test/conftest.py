@@ -169,6 +169,7 @@ class Processes:
 
     def __init__(self):
         self.children: list[subprocess.Popen] = []
+        self.shm_names: set[str] = set()  # Fast DDS files the children mapped (ros_env docstring)
 
     def start(self, args: list[str], domain_id: int | None = None, env: dict | None = None,
               **kwargs) -> subprocess.Popen:
@@ -182,7 +183,21 @@ class Processes:
     def python(self, code_or_args: list[str], **kwargs) -> subprocess.Popen:
         return self.start([sys.executable, *code_or_args], **kwargs)
 
+    def note_shm(self) -> None:
+        """Remember the Fast DDS shared-memory files the running children have mapped, so that
+        ``stop_all`` can remove what a killed child leaves (call it once a child is up)."""
+        for proc in self.children:
+            if proc.poll() is None:
+                self.shm_names |= ros_env.fastdds_shm_names(proc.pid)
+
+    def kill(self, proc: subprocess.Popen) -> None:
+        """SIGKILL our own child (by its handle) and wait for it; its files are removed by ``stop_all``."""
+        self.note_shm()
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+
     def stop_all(self) -> None:
+        self.note_shm()
         for proc in self.children:
             if proc.poll() is None:
                 # Only our own child, by its PID (its session holds nothing else we did not start).
@@ -200,6 +215,7 @@ class Processes:
                 except ProcessLookupError:
                     pass
                 proc.wait()
+        ros_env.remove_unused_fastdds_shm(self.shm_names)
 
 
 @pytest.fixture

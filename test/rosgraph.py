@@ -53,6 +53,7 @@ def running_node(bag_dir: Path, *extra_args: str, record: bool = True, stall: fl
         client = Client(domain)
         client.ready()
         client.worker_pid()  # the worker is warm
+        procs.note_shm()  # the node's participant exists now
         yield client, proc, log
     finally:
         if client is not None:

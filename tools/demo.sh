@@ -15,10 +15,19 @@ LOG="$OUT/node.log"
 .venv/bin/segman_planner --ros-args --params-file config/segman.yaml -p record:=true \
   -p bag_dir:="$OUT/bags" > "$LOG" 2>&1 &
 NODE_PID=$!
-# Stop the node we started (by its PID) however this script ends, then remove the Fast DDS
-# shared-memory segments that ended processes leave in /dev/shm (rmw_fastrtps always adds its
-# shared-memory transport under the localhost discovery range).
-trap 'kill -INT "$NODE_PID" 2>/dev/null; wait "$NODE_PID" 2>/dev/null || true; .venv/bin/fastdds shm clean >/dev/null 2>&1 || true' EXIT
+# Stop the node we started (by its PID) however this script ends. rmw_fastrtps always adds its
+# shared-memory transport under the localhost discovery range; a node that stops in order removes
+# its files in /dev/shm, one that had to be ended hard does not: so note the node's files first and
+# remove, once it has ended, those nobody holds any more (its own only; segman_ros/ros_env.py).
+stop_node() {
+  local shm
+  shm="$(python3 segman_ros/ros_env.py --shm-of "$NODE_PID" 2>/dev/null || true)"
+  kill -INT "$NODE_PID" 2>/dev/null
+  wait "$NODE_PID" 2>/dev/null || true
+  # shellcheck disable=SC2086  # one name per word
+  [ -z "$shm" ] || python3 segman_ros/ros_env.py --remove-unused-shm $shm || true
+}
+trap stop_node EXIT
 
 .venv/bin/segman call "$SCENE" --wait 60 --out "$OUT"
 echo "[demo] node log: $LOG"

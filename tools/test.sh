@@ -14,7 +14,8 @@ set +e
 lint=$?
 "$ROOT/.venv/bin/python" -m pytest -q -p no:cacheprovider "$@" test
 rc=$?
-# The shared-memory segments Fast DDS leaves behind for ended processes (the tests' nodes).
+# The shared-memory segments Fast DDS leaves behind for killed processes: the test harness removes
+# its own children's (test/conftest.py); this also catches the node segman stress kills.
 "$ROOT/.venv/bin/fastdds" shm clean >/dev/null 2>&1 || true
 set -e
 if [ "$rc" -eq 5 ]; then
