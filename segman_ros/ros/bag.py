@@ -10,6 +10,13 @@ Service calls are recorded as Jazzy records them (``ros2 bag record --services``
 on ``<service>/_service_event``. Their schema is ``ros2idl`` (the interfaces' own IDL): rosbags
 files ``ros2msg`` definitions of ``srv`` types under ``<pkg>/srv/msg/...`` and then cannot find
 the bag's type, while it keeps IDL names as they are. Every other type has a ``ros2msg`` schema.
+The topic and type names are Jazzy's, the schema is not: Jazzy's rosbag2 writes ``ros2msg`` text
+that is the ``.srv`` under an ``SRV:`` header plus its dependencies (no event struct), which
+neither rosbags nor mcap-ros2-support can parse. Whatever the schema, the ``srv/..._Event`` name
+itself keeps two tools from the events (rosbags 0.11.9 and mcap-ros2-support 0.6.0, the newest):
+the rosbag1 writer of rosbags asserts ``/msg/`` in every type name (ROS 1 has no service types:
+convert with ``--exclude-msgtype segman_msgs/srv/PlanManipulation_Event``), and the message-name
+check of mcap-ros2-support knows the ``_Request``/``_Response`` suffixes but not ``_Event``.
 
 The folder is written as ``.<name>.tmp`` and renamed when complete, so a killed process never
 leaves a half-written bag under a final name. ``read_bag`` trusts nothing in a bag: it checks
