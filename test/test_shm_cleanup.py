@@ -52,8 +52,12 @@ def test_a_localhost_participant_maps_shared_memory(processes):
 def test_files_of_a_live_participant_are_kept(processes):
     proc = _start_probe(processes)
     names = ros_env.fastdds_shm_names(proc.pid)
-    assert ros_env.remove_unused_fastdds_shm(names) == []
-    assert _present(names) == names
+    removed = ros_env.remove_unused_fastdds_shm(names)
+    # its own segment and the ports it listens on are locked; a port it only wrote to may belong
+    # to a peer of its domain that has ended, and only such a one may go
+    assert _present(_own_segments(names)) == _own_segments(names)
+    assert not {r for r in removed if not r.startswith("fastrtps_port")}
+    assert ros_env._held(ros_env.SHM_DIR / f"{min(_own_segments(names))}_el")
 
 
 def test_a_killed_participant_leaves_its_files_and_they_are_removed(processes):
