@@ -35,6 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--publish", action="store_true",
                         help="republish the recorded messages with their recorded timing instead")
     parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor with --publish")
+    parser.add_argument("--wait", type=float, default=10.0, metavar="S",
+                        help="with --publish: wait up to S seconds for a subscriber before the first message "
+                             "(default 10; 0: do not wait)")
     parser.add_argument("--animate", nargs="?", const="-", default=None, metavar="FILE",
                         help="instead: write an animation of the recorded plan (.gif, or .mp4 with ffmpeg; "
                              "default out/replay/<bag name>.gif)")
@@ -138,7 +141,17 @@ def compare(recorded, fresh, tolerance: float = TRAJECTORY_TOLERANCE) -> list[st
     return diffs
 
 
-def publish(bag_path: str, rate: float) -> int:
+def _wait_for_subscribers(pubs: dict, wait: float) -> None:
+    """Until a subscriber of any recorded topic has matched (then a moment for the others, which
+    discovery finds at about the same time), at most ``wait`` seconds: on a loaded machine
+    discovery can take seconds, and a message published before it is lost to a volatile reader."""
+    end = time.monotonic() + wait
+    while time.monotonic() < end and not any(p.get_subscription_count() for p in pubs.values()):
+        time.sleep(0.05)
+    time.sleep(min(0.5, max(0.0, end - time.monotonic())))
+
+
+def publish(bag_path: str, rate: float, wait: float = 10.0) -> int:
     from ..ros import bag
     from ..ros.qos import LATCHED
     from ..ros.session import ros_session
@@ -149,7 +162,7 @@ def publish(bag_path: str, rate: float) -> int:
         for m in messages:
             if m.topic not in pubs:
                 pubs[m.topic] = node.create_publisher(bag.message_class(m.type_name), m.topic, LATCHED)
-        time.sleep(0.5)  # let subscribers match before the first message
+        _wait_for_subscribers(pubs, wait)
         start_wall, start_bag = time.monotonic(), messages[0].time_ns if messages else 0
         for m in messages:
             due = start_wall + (m.time_ns - start_bag) / 1e9 / rate
@@ -165,7 +178,7 @@ def _run(args: argparse.Namespace) -> int:
         from . import _animate_bag
         return _animate_bag.main(args.bag, args.animate)
     if args.publish:
-        return publish(args.bag, args.rate)
+        return publish(args.bag, args.rate, args.wait)
     recorded, fresh = replan(args.bag)
     diffs = compare(recorded, fresh)
     print(f"recorded: success {recorded.success}, error {recorded.error_code}, {len(recorded.steps)} steps, "

@@ -359,13 +359,15 @@ def _stalled_node(settings: Settings, work: Path, bag_dir: Path) -> dict:
         figures["worker_kill"] = {"answer": ErrorCode(killed.error_code).name, "message": killed.error_msg,
                                   "next_request": ErrorCode(after.error_code).name}
 
-        # the node killed mid-plan
-        client.worker_pid()
+        # the node killed mid-plan; Fast DDS leaves a killed process's shared memory behind
+        worker = client.worker_pid()
         mark = len(client.worker_states)
         client.plan_async(scene_name=settings.scene, time_limit=20.0)
         client.wait_worker(lambda s: s["state"] == "planning", since=mark, timeout=30)
+        left_behind = ros_env.fastdds_shm_names(proc.pid) | ros_env.fastdds_shm_names(worker)
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(10)
+        ros_env.remove_unused_fastdds_shm(left_behind)
     finally:
         if client is not None:
             client.close()
