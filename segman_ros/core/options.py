@@ -241,9 +241,11 @@ class PlannerOptions(_OptionsMixin):
                               "cell/sqrt(2) of a free point of a passage exactly as wide as the body), m.", 0.0, 0.05)
     tight_retry: bool = _opt(
         False, "When the walls leave only contact-tight passages (none with rrt_clearance and collision_margin beyond "
-        "`clearance`, one with contact), plan again with the margins of contact (contact_margin, contact_motion_step).")
-    contact_margin: float = _opt(-0.0003, "rrt_clearance of the contact-tight retry (collision_margin: twice it, the optimizer's smooth distances under-estimate), m; negative: overlap tolerated.", -0.00045, 0.0)
-    contact_motion_step: float = _opt(0.0004, "motion_step of the contact-tight retry, m.", 0.0001, 0.01)
+        "`clearance`, one with contact), plan again for an agent smaller by contact_shrink, then move every point of "
+        "that plan onto the real agent's free space (checked exactly; plans touch, never penetrate beyond check_tolerance).")
+    contact_shrink: float = _opt(
+        0.01, "Radius reduction of the agent in the contact-tight retry, m: at least the margins plus a grid cell's "
+        "half diagonal, so that grids and sampling see an agent-wide passage as open.", 0.001, 0.05)
     motion_step: float = _opt(0.002, "Least advance of the exact motion checks (a motion may graze half of it beyond the margin), m.", 0.0001, 0.01)
     path_resolution: float = _opt(0.05, "Spacing of waypoints after interpolating an RRT path, m.", 0.005, 1.0)
     prescreen_depth: float = _opt(

@@ -9,11 +9,13 @@ configuration it leaves behind.
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
 from typing import Callable, Optional
 
+from . import contact_repair
 from .caches import PlannerCaches
 from .context import ProgressInfo, RunContext
 from .errors import InvalidRequestError, NoSolutionError, PlanningError
@@ -22,7 +24,7 @@ from .phase1 import PhaseOne
 from .phase2.obstacle_removal import remove_obstacles
 from .phases import ObstacleRemoval, Outcome, RelocationSegment
 from .plan import Plan, TrajectoryBuilder
-from .scene import Pose2D, Scene
+from .scene import Agent, Pose2D, Scene
 
 log = logging.getLogger(__name__)
 
@@ -57,15 +59,16 @@ class Planner:
         try:
             return self._plan(scene, options, seed, time_limit, progress, cancel, obstacle_removal)
         except NoSolutionError as first:
-            tight = _contact_options(scene, options) if options.tight_retry else None
-            if tight is None:
+            if not options.tight_retry or not _contact_tight(scene, options):
                 raise
             left = None if time_limit is None else time_limit - (time.monotonic() - t0)
             if left is not None and left <= 0.05:
                 raise
-            log.info("no plan with the margins (%s); planning again with contact margins", first.message)
+            log.info("no plan with the margins (%s); planning again for a smaller agent", first.message)
             try:
-                plan = self._plan(scene, tight, seed, left, progress, cancel, obstacle_removal)
+                smaller = _smaller_agent(scene, options.contact_shrink)
+                plan = self._plan(smaller, options, seed, left, progress, cancel, obstacle_removal)
+                plan = contact_repair.repair(scene, plan, options.clearance)
             except NoSolutionError as second:
                 second.planning_time = time.monotonic() - t0
                 raise second from first
@@ -208,7 +211,8 @@ def _walls_block(ctx: RunContext, result, info: dict) -> None:
         raise NoSolutionError(
             f"{body} fits the way to {goal_text} only in contact with the walls: "
             f"{tight.describe()}; the planner keeps margins of {1000 * keep:.1f} mm (rrt_clearance, "
-            f"collision_margin) beyond the clearance: set tight_retry: true to plan again with contact margins",
+            f"collision_margin) beyond the clearance: set tight_retry: true to plan again for a smaller agent "
+            f"and repair its plan for contact",
             phase="manipulation", cause="margin", narrowest=tight.as_dict(), **info)
     if not spot.closed and asked > 0.0 and spot.clearance >= -opts.check_tolerance:
         message = (f"the scene cannot be solved with clearance {asked:.3f} m: the walls leave {body} "
@@ -221,18 +225,23 @@ def _walls_block(ctx: RunContext, result, info: dict) -> None:
     raise NoSolutionError(message, phase="manipulation", cause=cause, narrowest=spot.as_dict(), **info)
 
 
-def _contact_options(scene: Scene, options: PlannerOptions) -> Optional[PlannerOptions]:
-    """The options of a contact-tight retry, or None when it cannot help: the planner's margins
-    are already those of contact, or the walls leave the agent a way to the goal object and the
-    object a way to its goal region that are wider than those margins need."""
+def _smaller_agent(scene: Scene, shrink: float) -> Scene:
+    """``scene`` with the agent's radius less ``shrink`` (at most a quarter of it)."""
+    r = scene.agent.radius
+    return dataclasses.replace(scene, agent=Agent(scene.agent.pose, r - min(shrink, 0.25 * r)))
+
+
+def _contact_tight(scene: Scene, options: PlannerOptions) -> bool:
+    """Whether a contact-tight retry may help: the walls leave the agent no way to the goal
+    object, or the object none to its goal region, with the planner's margins beyond the
+    clearance (the first attempt's failure may then be theirs), while the margins are positive."""
     from . import diagnose
     from .motion import rrt
     from .phase1.contacts import contact_ring
     from .phase1.object_path import object_position
 
-    m = options.contact_margin
-    if options.rrt_clearance <= m and options.collision_margin <= 2 * m:
-        return None
+    if max(options.rrt_clearance, options.collision_margin) <= 0.0:
+        return False
     oid = scene.goal_object
     o = object_position(scene)
     g = scene.goal
@@ -242,9 +251,4 @@ def _contact_options(scene: Scene, options: PlannerOptions) -> Optional[PlannerO
                                      o - contact_ring(scene, oid, 0.02), asked, "the agent")
     obj = diagnose.walls_narrowest(scene, rrt.object_footprint(scene, oid, inflate_to_agent=False), tuple(o),
                                    [(g.x, g.y)], asked, oid)
-    if agent is None and obj is None:
-        return None
-    return options.replace(rrt_clearance=m, collision_margin=2 * m, motion_step=options.contact_motion_step,
-                           reach_slack=max(options.reach_slack, slack),
-                           optimizer=options.optimizer.replace(straight_check_step=min(
-                               options.optimizer.straight_check_step, options.contact_motion_step)))
+    return agent is not None or obj is not None
