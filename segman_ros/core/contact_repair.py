@@ -243,10 +243,18 @@ def _repair(scene: Scene, plan: Plan, clearance: float) -> Plan:
             cons = _Constraints(agent_fp, walls + resting(rest, touching), scene.bounds, clearance,
                                 touching=resting({t: rest[t] for t in touching}))
             if nxt is not None:
-                n_oid, g0, g1 = nxt
-                a0 = plan.agent[g0] + drift[n_oid]
+                n_oid = nxt[0]
                 grasp_cons = _Constraints(agent_fp, walls + resting(rest, (n_oid,)), scene.bounds, clearance)
-                grasp_at = a0 + _grasp_shift(grasp_cons, a0, boxes_at(n_oid, rest[n_oid]), r, n_oid)
+                # Where the plan grasps, relative to the object (which may have drifted) or else
+                # where it grasps in the world.
+                for a0 in (plan.agent[nxt[1]] + drift[n_oid], plan.agent[nxt[1]]):
+                    grasp_at = _grasp_point(grasp_cons, a0, boxes_at(n_oid, rest[n_oid]), r)
+                    if grasp_at is not None:
+                        break
+                else:
+                    x, y = plan.agent[nxt[1]]
+                    raise _Unrepairable(f"the grasp of '{n_oid}' near ({x:.3f}, {y:.3f}): the real agent cannot "
+                                        f"touch it there and clear the walls")
                 end = grasp_at
             else:   # the plan's last point: anywhere free near where the smaller agent ended
                 end = _project(cons, plan.agent[i1])
@@ -296,36 +304,37 @@ def _repair(scene: Scene, plan: Plan, clearance: float) -> Plan:
                 planning_time=plan.planning_time, goal_object=plan.goal_object)
 
 
-def _grasp_shift(cons: _Constraints, a0, obj_boxes, r: float, oid: str) -> np.ndarray:
-    """The shift s of the agent's grasp point ``a0``: at ``a0 + s`` it touches the object
-    (within CONTACT_GAP, not inside) and clears the walls and the other objects (``cons``)."""
-    a0 = np.asarray(a0, dtype=float)
+def _grasp_point(cons: _Constraints, a0, obj_boxes, r: float) -> Optional[np.ndarray]:
+    """A point near ``a0`` where the agent touches the object (within CONTACT_GAP, not inside)
+    and clears the walls and the other objects (``cons``); None when none is found."""
+    p = np.asarray(a0, dtype=float).copy()
 
-    def contact(s):
-        p = a0 + s
-        d = disc_body_signed_distance(float(p[0]), float(p[1]), r, obj_boxes)
+    def contact(q):
+        d = disc_body_signed_distance(float(q[0]), float(q[1]), r, obj_boxes)
         h = 1e-7
-        g = np.array([disc_body_signed_distance(float(p[0]) + h, float(p[1]), r, obj_boxes)
-                      - disc_body_signed_distance(float(p[0]) - h, float(p[1]), r, obj_boxes),
-                      disc_body_signed_distance(float(p[0]), float(p[1]) + h, r, obj_boxes)
-                      - disc_body_signed_distance(float(p[0]), float(p[1]) - h, r, obj_boxes)]) / (2 * h)
+        g = np.array([disc_body_signed_distance(float(q[0]) + h, float(q[1]), r, obj_boxes)
+                      - disc_body_signed_distance(float(q[0]) - h, float(q[1]), r, obj_boxes),
+                      disc_body_signed_distance(float(q[0]), float(q[1]) + h, r, obj_boxes)
+                      - disc_body_signed_distance(float(q[0]), float(q[1]) - h, r, obj_boxes)]) / (2 * h)
         n = float(np.hypot(*g))
-        g = g / n if n > 0 else np.array([1.0, 0.0])
-        return d, g
+        return d, (g / n if n > 0 else np.array([1.0, 0.0]))
 
-    s = np.zeros(2)
     for _ in range(PROJECTION_ROUNDS):
-        d, g = contact(s)
-        vals, grads = cons.linearised(a0 + s)
-        if (len(vals) == 0 or vals.min() >= -1e-10) and 0.0 <= d <= CONTACT_GAP:
-            return s
+        d, g = contact(p)
+        vals, grads = cons.linearised(p)
+        walls_ok = len(vals) == 0 or vals.min() >= -1e-10
+        if walls_ok and 0.0 <= d <= CONTACT_GAP:
+            return p
         # Touch: d + g.v >= 0 and d + g.v <= CONTACT_GAP / 2 (aim inside the band).
         v = _smallest_step(vals, grads, extra=[(g, -d), (-g, d - CONTACT_GAP / 2)])
-        if v is None:
-            break
-        s = s + v
-    d, _ = contact(s)
-    if -1e-9 <= d <= CONTACT_GAP and cons.margin((a0 + s)[None, :])[0] >= -1e-9:
-        return s
-    raise _Unrepairable(f"the grasp of '{oid}' at ({a0[0]:.3f}, {a0[1]:.3f}): the real agent cannot touch it "
-                        f"there and clear the walls")
+        if v is None:   # as in _project: one constraint at a time
+            if not 0.0 <= d <= CONTACT_GAP:
+                v = (CONTACT_GAP / 2 - d) * g
+            else:
+                k = int(np.argmin(vals))
+                v = -vals[k] * grads[k]
+        p = p + v
+    d, _ = contact(p)
+    if -1e-9 <= d <= CONTACT_GAP and cons.margin(p[None, :])[0] >= -1e-9:
+        return p
+    return None
