@@ -31,7 +31,14 @@ from typing import Optional
 import numpy as np
 
 from .errors import NoSolutionError
-from .geometry import ClearanceField, Footprint, c_space_rects, densify, disc_body_signed_distance
+from .geometry import (
+    ClearanceField,
+    Footprint,
+    c_space_rects,
+    densify,
+    disc_body_signed_distance,
+    grown_boundary_points,
+)
 from .plan import Plan, TrajectoryBuilder
 from .scene import Pose2D, Scene
 
@@ -44,7 +51,10 @@ VERIFY_SLACK = 0.0002  # m: sampled clearance tolerated below the asked one (wit
 CONTACT_GAP = 0.0003   # m: the agent is moved to within this of the object it carries
 ACTIVE = 0.03          # m: obstacles nearer than this enter a point's projection
 PROJECTION_ROUNDS = 30
-MAX_SPLITS = 14        # halvings of a piece whose inside dips below the clearance
+MAX_MOVE = 0.08         # m: no point is moved further (the shrink is at most 0.05 m; the rest: drift)
+GRASP_RING_STEP = 0.005  # m: spacing of the contact points tried when the plan's grasp cannot be kept
+GRASP_TRIES = 12         # of those, the nearest tried
+MAX_SPLITS = 14          # halvings of a piece whose inside dips below the clearance
 
 
 class _Constraints:
@@ -128,8 +138,10 @@ def _smallest_step(values: np.ndarray, grads: np.ndarray, extra=()) -> Optional[
 
 
 def _project(cons: _Constraints, p) -> Optional[np.ndarray]:
-    """p moved by the least displacement onto the footprint's free space (None: none near)."""
-    q = np.asarray(p, dtype=float).copy()
+    """p moved by the least displacement onto the footprint's free space (None: none within
+    MAX_MOVE)."""
+    p = np.asarray(p, dtype=float)
+    q = p.copy()
     for _ in range(PROJECTION_ROUNDS):
         vals, grads = cons.linearised(q)
         if len(vals) == 0 or vals.min() >= -1e-10:
@@ -142,29 +154,37 @@ def _project(cons: _Constraints, p) -> Optional[np.ndarray]:
             k = int(np.argmin(vals))
             v = -vals[k] * grads[k]
         q = q + v
+        if np.hypot(*(q - p)) > MAX_MOVE:
+            return None
     vals, _ = cons.linearised(q)
     return q if len(vals) == 0 or vals.min() >= -1e-9 else None
 
 
-def _repair_path(cons: _Constraints, path: np.ndarray, what: str) -> np.ndarray:
+def _repair_path(cons: _Constraints, path, what: str) -> np.ndarray:
     """The points of ``path`` (ends kept: the caller has placed them) moved onto the free space,
     its straight pieces verified exactly and split where they dip into an obstacle."""
+    path = np.ascontiguousarray(path, dtype=float).reshape(-1, 2)
     if len(path) < 2:
         return path
     for end in (path[0], path[-1]):
         if cons.margin(end[None, :])[0] < -VERIFY_SLACK:
             raise _Unrepairable(f"{what}: an end at ({end[0]:.3f}, {end[1]:.3f}) is in collision")
     pts = densify(path, REPAIR_STEP)
-    inner = pts[1:-1]
-    if len(inner):
-        bad = np.flatnonzero(cons.margin(inner) < 0.0)
-        for k in bad:
-            q = _project(cons, inner[k])
-            if q is None:
-                x, y = inner[k]
-                raise _Unrepairable(f"{what}: no free place for the real agent near ({x:.3f}, {y:.3f})")
-            inner[k] = q
-    pts[1:-1] = inner
+    # Keep the path's own points and the repaired ones; points added on straight pieces that
+    # needed no repair would only lengthen the plan.
+    keep = np.zeros(len(pts), dtype=bool)
+    keep[[0, -1]] = True
+    keep[np.flatnonzero(np.isin(pts.view([("x", float), ("y", float)]).ravel(),
+                                path.view([("x", float), ("y", float)]).ravel()))] = True
+    bad = np.flatnonzero(cons.margin(pts[1:-1]) < 0.0) + 1 if len(pts) > 2 else np.zeros(0, dtype=int)
+    for k in bad:
+        q = _project(cons, pts[k])
+        if q is None:
+            x, y = pts[k]
+            raise _Unrepairable(f"{what}: no free place for the real agent near ({x:.3f}, {y:.3f})")
+        pts[k] = q
+        keep[k] = True
+    pts = pts[keep]
     out = [pts[0]]
     for a, b in zip(pts[:-1], pts[1:]):
         _verified_piece(cons, a, b, out, what, 0)
@@ -245,10 +265,9 @@ def _repair(scene: Scene, plan: Plan, clearance: float) -> Plan:
             if nxt is not None:
                 n_oid = nxt[0]
                 grasp_cons = _Constraints(agent_fp, walls + resting(rest, (n_oid,)), scene.bounds, clearance)
-                # Where the plan grasps, relative to the object (which may have drifted) or else
-                # where it grasps in the world.
-                for a0 in (plan.agent[nxt[1]] + drift[n_oid], plan.agent[nxt[1]]):
-                    grasp_at = _grasp_point(grasp_cons, a0, boxes_at(n_oid, rest[n_oid]), r)
+                obj_boxes = boxes_at(n_oid, rest[n_oid])
+                for a0 in _grasp_candidates(grasp_cons, plan.agent[nxt[1]], drift[n_oid], obj_boxes, r):
+                    grasp_at = _grasp_point(grasp_cons, a0, obj_boxes, r)
                     if grasp_at is not None:
                         break
                 else:
@@ -302,6 +321,18 @@ def _repair(scene: Scene, plan: Plan, clearance: float) -> Plan:
                 offsets=offsets, steps=list(builder.steps), statistics=plan.statistics,
                 reference_pick_and_place_count=plan.reference_pick_and_place_count,
                 planning_time=plan.planning_time, goal_object=plan.goal_object)
+
+
+def _grasp_candidates(cons: _Constraints, planned, drift, obj_boxes, r: float):
+    """Starting points for ``_grasp_point``: where the plan grasps relative to the object (which
+    may have drifted), where it grasps in the world, then the nearest of the points touching the
+    object that (nearly) clear the walls, nearest first."""
+    yield planned + drift
+    yield planned
+    ring = grown_boundary_points(obj_boxes, r + CONTACT_GAP / 2, GRASP_RING_STEP)
+    ring = ring[cons.margin(ring) >= -ACTIVE]
+    order = np.argsort(np.hypot(*(ring - (planned + drift)).T))
+    yield from ring[order[:GRASP_TRIES]]
 
 
 def _grasp_point(cons: _Constraints, a0, obj_boxes, r: float) -> Optional[np.ndarray]:
