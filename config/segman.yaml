@@ -27,7 +27,7 @@ segman_planner:
     rrt_clearance: 0.002  # Margin of Bi-RRT states beyond `clearance`, m; negative: that much overlap is tolerated (motions are checked to motion_step, which may add half of it; the checker tolerates check_tolerance).
     reach_slack: 0.0  # Reach maps count grid nodes this much below the clearance as free (a node lies within cell/sqrt(2) of a free point of a passage exactly as wide as the body), m.
     tight_retry: false  # When the walls leave only contact-tight passages (none with rrt_clearance and collision_margin beyond `clearance`, one with contact), plan again for an agent smaller by contact_shrink, then move every point of that plan onto the real agent's free space (checked exactly; plans touch, never penetrate beyond check_tolerance).
-    contact_shrink: 0.02  # Radius reduction of the agent in the contact-tight retry, m: more than the margins plus a grid cell and its half (phase II's free grids keep path_margin + cell at their nodes), so that grids and sampling see an agent-wide passage as open.
+    contact_shrink: 0.01  # Radius reduction of the agent in the contact-tight retry, m (its second attempt takes twice it): more than the margins plus a grid cell's half diagonal, so that reach maps and sampling see an agent-wide passage as open; twice it also opens it to phase II's free grids (path_margin + a cell at their nodes).
     motion_step: 0.002  # Least advance of the exact motion checks (a motion may graze half of it beyond the margin), m.
     path_resolution: 0.05  # Spacing of waypoints after interpolating an RRT path, m.
     prescreen_depth: 0.05  # A subgoal whose best rigid carry along the path penetrates deeper than this gets no optimizer call, m.

@@ -287,25 +287,11 @@ def _repair(scene: Scene, plan: Plan, clearance: float) -> Plan:
         step = next(steps)
         assert grasp_at is not None
         off = rest[oid] - grasp_at
-        # The carry follows the plan's, translated from where it now starts towards where it
-        # puts the object at its planned place (drift never accumulates over many carries).
-        planned = np.array(plan.agent[i0:i1 + 1], dtype=float)
-        t0, t1 = grasp_at - planned[0], plan.offsets[i0] - off
-        run = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(planned, axis=0).T))])
-        f = (run / run[-1] if run[-1] > 0 else np.zeros(len(run)))[:, None]
-        pts = planned + t0 + f * (t1 - t0)
-        pts[0] = grasp_at
         fp = Footprint(boxes=tuple((b[0] - grasp_at[0], b[1] - grasp_at[1], b[2], b[3], b[4])
                                    for b in boxes_at(oid, rest[oid])), discs=((0.0, 0.0, r),))
         cons = _Constraints(fp, walls + resting(rest, (oid,)), scene.bounds, clearance)
-        end = _project(cons, pts[-1])
-        if end is None:
-            raise _Unrepairable(f"no free place to release '{oid}' near ({pts[-1][0]:.3f}, {pts[-1][1]:.3f}) "
-                                f"(the agent's planned release point)")
-        log.debug("carry of %s from %s (planned %s): release moved by %s", oid, rest[oid],
-                  plan.agent[i0] + plan.offsets[i0], end - pts[-1])
-        pts[-1] = end
-        path = _repair_path(cons, pts, f"a carry of '{oid}'")
+        path = _repair_carry(cons, np.array(plan.agent[i0:i1 + 1], dtype=float), grasp_at,
+                             plan.offsets[i0] - off, oid)
         pick = Pose2D(float(rest[oid][0]), float(rest[oid][1]), step.pick_pose.yaw)
         builder.grasp(oid, off, step.obstacle_relocation, pick)
         builder.move(path)
@@ -321,6 +307,33 @@ def _repair(scene: Scene, plan: Plan, clearance: float) -> Plan:
                 offsets=offsets, steps=list(builder.steps), statistics=plan.statistics,
                 reference_pick_and_place_count=plan.reference_pick_and_place_count,
                 planning_time=plan.planning_time, goal_object=plan.goal_object)
+
+
+def _repair_carry(cons: _Constraints, planned: np.ndarray, grasp_at, to_planned_place, oid: str) -> np.ndarray:
+    """A carry's agent path: the plan's, translated from where it now starts (``grasp_at``)
+    towards one of three ends, then repaired: the translation that puts the object at its planned
+    place (``to_planned_place``; drift then never accumulates over many carries), none (the
+    agent's planned release point), or the start's all along."""
+    t0 = grasp_at - planned[0]
+    run = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(planned, axis=0).T))])
+    f = (run / run[-1] if run[-1] > 0 else np.zeros(len(run)))[:, None]
+    failure = None
+    for t1 in (to_planned_place, np.zeros(2), t0):
+        pts = planned + t0 + f * (t1 - t0)
+        pts[0] = grasp_at
+        end = _project(cons, pts[-1])
+        if end is None:
+            failure = _Unrepairable(f"no free place to release '{oid}' near ({pts[-1][0]:.3f}, {pts[-1][1]:.3f}) "
+                                    f"(the agent's planned release point)")
+            continue
+        log.debug("carry of %s from %s: end %s moved by %s", oid, grasp_at, pts[-1], end - pts[-1])
+        pts[-1] = end
+        try:
+            return _repair_path(cons, pts, f"a carry of '{oid}'")
+        except _Unrepairable as exc:
+            failure = exc
+    assert failure is not None
+    raise failure
 
 
 def _grasp_candidates(cons: _Constraints, planned, drift, obj_boxes, r: float):

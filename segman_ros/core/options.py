@@ -244,9 +244,9 @@ class PlannerOptions(_OptionsMixin):
         "`clearance`, one with contact), plan again for an agent smaller by contact_shrink, then move every point of "
         "that plan onto the real agent's free space (checked exactly; plans touch, never penetrate beyond check_tolerance).")
     contact_shrink: float = _opt(
-        0.02, "Radius reduction of the agent in the contact-tight retry, m: more than the margins plus a grid cell and "
-        "its half (phase II's free grids keep path_margin + cell at their nodes), so that grids and sampling see an "
-        "agent-wide passage as open.", 0.001, 0.05)
+        0.01, "Radius reduction of the agent in the contact-tight retry, m (its second attempt takes twice it): more than "
+        "the margins plus a grid cell's half diagonal, so that reach maps and sampling see an agent-wide passage as open; "
+        "twice it also opens it to phase II's free grids (path_margin + a cell at their nodes).", 0.001, 0.025)
     motion_step: float = _opt(0.002, "Least advance of the exact motion checks (a motion may graze half of it beyond the margin), m.", 0.0001, 0.01)
     path_resolution: float = _opt(0.05, "Spacing of waypoints after interpolating an RRT path, m.", 0.005, 1.0)
     prescreen_depth: float = _opt(

@@ -28,6 +28,12 @@ from .scene import Agent, Pose2D, Scene
 
 log = logging.getLogger(__name__)
 
+# The contact-tight retry's attempts: (factor of contact_shrink, step of the seed). A smaller
+# shrink keeps the plan nearer the real agent's (easier to repair); a larger one opens agent-wide
+# passages to phase II's grids (which keep path_margin + a cell at their nodes); another seed gives
+# another plan where the repair refused one. Same request seed, same sequence, same plan.
+RETRY_SCHEDULE = ((1.0, 0), (2.0, 0), (1.0, 1))
+
 
 class Planner:
     """A planner and its caches (problem structures, wall grids): keep one for the life of a
@@ -65,13 +71,19 @@ class Planner:
             if left is not None and left <= 0.05:
                 raise
             log.info("no plan with the margins (%s); planning again for a smaller agent", first.message)
-            try:
-                smaller = _smaller_agent(scene, options.contact_shrink)
-                plan = self._plan(smaller, options, seed, left, progress, cancel, obstacle_removal)
-                plan = contact_repair.repair(scene, plan, options.clearance)
-            except NoSolutionError as second:
-                second.planning_time = time.monotonic() - t0
-                raise second from first
+            for attempt, (factor, seed_step) in enumerate(RETRY_SCHEDULE):
+                try:
+                    smaller = _smaller_agent(scene, factor * options.contact_shrink)
+                    plan = self._plan(smaller, options, seed + seed_step, left, progress, cancel, obstacle_removal)
+                    plan = contact_repair.repair(scene, plan, options.clearance)
+                    break
+                except NoSolutionError as second:
+                    second.planning_time = time.monotonic() - t0
+                    left = None if time_limit is None else time_limit - second.planning_time
+                    if attempt + 1 == len(RETRY_SCHEDULE) or (left is not None and left <= 0.05):
+                        raise second from first
+                    log.info("contact-tight attempt %d failed (%s)", attempt, second.message)
+            plan.seed = seed
             plan.planning_time = time.monotonic() - t0
             return plan
 
@@ -226,9 +238,40 @@ def _walls_block(ctx: RunContext, result, info: dict) -> None:
 
 
 def _smaller_agent(scene: Scene, shrink: float) -> Scene:
-    """``scene`` with the agent's radius less ``shrink`` (at most a quarter of it)."""
-    r = scene.agent.radius
-    return dataclasses.replace(scene, agent=Agent(scene.agent.pose, r - min(shrink, 0.25 * r)))
+    """The world of the contact-tight retry: ``scene`` with the agent's radius less ``shrink``
+    (at most a quarter of it) and every movable object grown by as much (less where it rests
+    nearer than that to a wall, the bounds or another object, so that none overlaps anything).
+
+    Only the walls and the bounds come nearer: the agent's distance to an object is the real one,
+    so a motion of the smaller agent that clears the objects clears them for the real agent, and
+    its contacts with them are real contacts (up to the grown corners, which the repair fixes)."""
+    from . import geometry
+
+    shrink = min(shrink, 0.25 * scene.agent.radius)
+    walls = [(b, w.bounding_radius) for w in scene.walls for b in w.world_boxes()]
+    bounds = scene.bounds
+    grown = []
+    for o in scene.objects:
+        mine = o.world_boxes()
+        room = shrink * math.sqrt(2.0)   # growing a box by g moves its corners by g * sqrt(2)
+        for x, y, yaw, sx, sy in mine:
+            corners = geometry.box_corners((x, y, yaw, sx, sy))
+            room = min(room, corners[:, 0].min() - bounds.x_min, bounds.x_max - corners[:, 0].max(),
+                       corners[:, 1].min() - bounds.y_min, bounds.y_max - corners[:, 1].max())
+        near = [b for b, rad in walls if math.hypot(b[0] - o.pose.x, b[1] - o.pose.y)
+                <= rad + o.bounding_radius + 2.0 * shrink]
+        near_objects = [b for p in scene.objects if p.id != o.id
+                        and math.hypot(p.pose.x - o.pose.x, p.pose.y - o.pose.y)
+                        <= p.bounding_radius + o.bounding_radius + 4.0 * shrink for b in p.world_boxes()]
+        if near:
+            room = min(room, geometry.body_signed_distance(mine, near))
+        if near_objects:
+            room = min(room, 0.5 * geometry.body_signed_distance(mine, near_objects))
+        g = max(0.0, room / math.sqrt(2.0) - 1e-9)
+        boxes = tuple(dataclasses.replace(b, size_x=b.size_x + 2.0 * g, size_y=b.size_y + 2.0 * g) for b in o.boxes)
+        grown.append(dataclasses.replace(o, boxes=boxes))
+    return dataclasses.replace(scene, agent=Agent(scene.agent.pose, scene.agent.radius - shrink),
+                               objects=tuple(grown))
 
 
 def _contact_tight(scene: Scene, options: PlannerOptions) -> bool:
