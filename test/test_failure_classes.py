@@ -5,6 +5,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from segman_ros.core import planner
@@ -69,14 +70,28 @@ def test_goal_region_in_a_corner():
     assert scene.goal.contains(end.x, end.y)
 
 
-def test_zero_slack_passage_and_touching_start_are_valid_and_named():
+@pytest.mark.parametrize("seed", [0, 1])
+def test_zero_slack_passage_and_touching_start_are_planned(seed):
     # The room split by a wall with one 0.4 m gap, agent (radius 0.2) exactly touching the wall on
-    # one side, object on the other: the scene is valid (contact is not collision). The planner
-    # keeps its 2 mm margins by default, so it does not pass; the error says that the passage is
-    # exactly as wide as the agent, where it is, and how to plan with contact margins.
+    # one side, object on the other: contact is not collision, so the scene is valid and, by
+    # default, solved. The first attempt (2 mm margins) fails; the contact-tight retry plans for a
+    # smaller agent and repairs that plan for the real one: the agent passes the gap on its centre
+    # line, touching both sides, and never penetrates beyond the checker's tolerance.
+    scene = _split(-0.15, 0.25, agent=(0.65, -0.6))
+    assert PlannerOptions().tight_retry
+    plan = _solved(scene, seed)
+    through = plan.agent[np.abs(plan.agent[:, 0] - 0.4) < 0.04]
+    assert len(through) and np.abs(through[:, 1] - 0.05).max() < 0.001   # the gap's centre line
+    report = check_plan(scene, plan)
+    assert report.max_penetration < 0.5 * PlannerOptions().check_tolerance
+
+
+def test_zero_slack_passage_is_named_without_the_retry():
+    # With the retry off, the planner keeps its 2 mm margins and does not pass; the error says that
+    # the passage is exactly as wide as the agent, where it is, and how to plan with contact.
     scene = _split(-0.15, 0.25, agent=(0.65, -0.6))
     with pytest.raises(NoSolutionError) as info:
-        planner.plan(scene, seed=0, time_limit=30)
+        planner.plan(scene, PlannerOptions(tight_retry=False), seed=0, time_limit=30)
     e = info.value
     assert e.cause == "margin" and "only in contact with the walls" in e.message and "tight_retry" in e.message
     assert abs(e.narrowest["width"] - 0.4) < 0.015 and abs(e.narrowest["x"] - 0.4) < 0.25

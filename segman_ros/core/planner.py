@@ -81,6 +81,11 @@ class Planner:
                     second.planning_time = time.monotonic() - t0
                     left = None if time_limit is None else time_limit - second.planning_time
                     if attempt + 1 == len(RETRY_SCHEDULE) or (left is not None and left <= 0.05):
+                        # Its numbers may be the smaller agent's: say so.
+                        mm = 1000 * factor * options.contact_shrink
+                        second.message = (f"with contact (planned for an agent {mm:.0f} mm smaller, then repaired "
+                                          f"for the real one): {second.message}")
+                        second.args = (second.message,)
                         raise second from first
                     log.info("contact-tight attempt %d failed (%s)", attempt, second.message)
             plan.seed = seed
@@ -277,7 +282,7 @@ def _smaller_agent(scene: Scene, shrink: float) -> Scene:
 def _contact_tight(scene: Scene, options: PlannerOptions) -> bool:
     """Whether a contact-tight retry may help: the walls leave the agent no way to the goal
     object, or the object none to its goal region, with the planner's margins beyond the
-    clearance (the first attempt's failure may then be theirs), while the margins are positive."""
+    clearance (the first attempt's failure may then be theirs), but one with contact."""
     from . import diagnose
     from .motion import rrt
     from .phase1.contacts import contact_ring
@@ -290,8 +295,11 @@ def _contact_tight(scene: Scene, options: PlannerOptions) -> bool:
     g = scene.goal
     slack = diagnose.CELL / math.sqrt(2.0)
     asked = options.clearance + max(options.rrt_clearance, options.collision_margin) + slack
-    agent = diagnose.walls_narrowest(scene, rrt.agent_footprint(scene), (scene.agent.pose.x, scene.agent.pose.y),
-                                     o - contact_ring(scene, oid, 0.02), asked, "the agent")
-    obj = diagnose.walls_narrowest(scene, rrt.object_footprint(scene, oid, inflate_to_agent=False), tuple(o),
-                                   [(g.x, g.y)], asked, oid)
-    return agent is not None or obj is not None
+    spots = [diagnose.walls_narrowest(scene, rrt.agent_footprint(scene), (scene.agent.pose.x, scene.agent.pose.y),
+                                      o - contact_ring(scene, oid, 0.02), asked, "the agent"),
+             diagnose.walls_narrowest(scene, rrt.object_footprint(scene, oid, inflate_to_agent=False), tuple(o),
+                                      [(g.x, g.y)], asked, oid)]
+    spots = [s for s in spots if s is not None]
+    # Some way is too narrow for the margins; the retry helps only if each is wide enough for
+    # contact (as precise as the diagnosis grid): walls that block outright stay a wall error.
+    return bool(spots) and all(not s.closed and s.clearance >= options.clearance - slack for s in spots)
