@@ -3,7 +3,8 @@
 In a passage exactly as wide as the agent, the agent's centre is free only on the passage's
 centre line (a band as wide as twice the tolerated penetration), where random sampling and 1 cm
 grids find nothing. The contact-tight retry of the planner therefore plans with the agent's radius
-shrunk by ``contact_shrink``; this module then moves every point of that plan onto the real
+shrunk by ``contact_shrink`` and the movable objects grown by as much (``planner._smaller_agent``:
+only walls and bounds come nearer); this module then moves every point of that plan onto the real
 agent's free space:
 
 * each grasp moves the agent out along the object's normal until it just touches it, and onto
@@ -16,8 +17,9 @@ agent's free space:
 * the repaired path is checked exactly every ``VERIFY_STEP`` against the same obstacles; where a
   straight piece dips below the clearance the piece is split and its middle repaired as well.
 
-A carry's end is repaired like any point, so an object may be placed up to about
-``contact_shrink`` off its planned place; its next carry starts from where it really is.
+A carry's end is repaired like any point, so an object may be placed a little off its planned
+place (at most ``MAX_MOVE``); its next carry starts from where it really is and aims back at the
+plan's.
 
 A point or piece that cannot be repaired (the smaller agent went where the real one cannot) fails
 the whole repair with ``NoSolutionError``; no penetration beyond ``VERIFY_SLACK`` is ever accepted.
