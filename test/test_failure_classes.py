@@ -86,6 +86,21 @@ def test_zero_slack_passage_and_touching_start_are_planned(seed):
     assert report.max_penetration < 0.5 * PlannerOptions().check_tolerance
 
 
+@pytest.mark.parametrize("seed", [1, 3])
+def test_zero_slack_maze_with_touching_start_is_planned(seed):
+    # A generated maze whose corridors are exactly the agent's width (slack 0), the agent starting
+    # in one, touching both walls: solved by default and checked; without the retry it is not.
+    from segman_ros.core import geometry
+    from segman_ros.core.generate import generate
+
+    scene = generate("maze", seed, {"cells": 4, "slack": 0.0}, check=False).scene
+    a = scene.agent
+    assert abs(geometry.disc_body_signed_distance(a.pose.x, a.pose.y, a.radius, scene.wall_boxes())) < 1e-9
+    _solved(scene)
+    with pytest.raises(NoSolutionError):
+        planner.plan(scene, PlannerOptions(tight_retry=False), seed=0, time_limit=30)
+
+
 def test_zero_slack_passage_is_named_without_the_retry():
     # With the retry off, the planner keeps its 2 mm margins and does not pass; the error says that
     # the passage is exactly as wide as the agent, where it is, and how to plan with contact.

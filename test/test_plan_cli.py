@@ -68,12 +68,13 @@ def test_option_values_come_from_params_file_then_set(tmp_path):
 
     from segman_ros.cli._options import option_values, planner_options
     params = tmp_path / "p.yaml"
-    params.write_text("segman_planner:\n  ros__parameters:\n    record: false\n    tight_retry: true\n"
+    params.write_text("segman_planner:\n  ros__parameters:\n    record: false\n    tight_retry: false\n"
                       "    phase2:\n      min_move: 0.03\n")
     args = argparse.Namespace(params=str(params), overrides=["phase2.min_move=0.04", "seed=7"])
-    assert option_values(args) == {"tight_retry": True, "phase2.min_move": 0.04, "seed": 7}   # node-only 'record' left out
+    # (the node-only 'record' is left out; tight_retry's default is true)
+    assert option_values(args) == {"tight_retry": False, "phase2.min_move": 0.04, "seed": 7}
     options = planner_options(args)
-    assert options.tight_retry is True and options.phase2.min_move == 0.04 and options.seed == 7
+    assert options.tight_retry is False and options.phase2.min_move == 0.04 and options.seed == 7
 
 
 def test_segman_plan_and_bench_refuse_a_bad_option(tmp_path):
