@@ -240,9 +240,10 @@ class PlannerOptions(_OptionsMixin):
     reach_slack: float = _opt(0.0, "Reach maps count grid nodes this much below the clearance as free (a node lies within "
                               "cell/sqrt(2) of a free point of a passage exactly as wide as the body), m.", 0.0, 0.05)
     tight_retry: bool = _opt(
-        True, "When the walls leave only contact-tight passages (none with rrt_clearance and collision_margin beyond "
-        "`clearance`, one with contact), plan again for an agent smaller by contact_shrink, then move every point of "
-        "that plan onto the real agent's free space (checked exactly; plans touch, never penetrate beyond check_tolerance).")
+        True, "When the first attempt fails and the walls leave only contact-tight passages (none with rrt_clearance and "
+        "collision_margin beyond `clearance`, one with contact), or phase II fails, plan again for an agent smaller by "
+        "contact_shrink, then move every point of that plan onto the real agent's free space (checked exactly; plans "
+        "touch, never penetrate beyond check_tolerance).")
     contact_shrink: float = _opt(
         0.01, "Radius reduction of the agent in the contact-tight retry, m (its second attempt takes twice it): more than "
         "the margins plus a grid cell's half diagonal, so that reach maps and sampling see an agent-wide passage as open; "

@@ -18,7 +18,7 @@ from typing import Callable, Optional
 from . import contact_repair
 from .caches import PlannerCaches
 from .context import ProgressInfo, RunContext
-from .errors import InvalidRequestError, NoSolutionError, PlanningError
+from .errors import InvalidRequestError, NoSolutionError, PlanningError, PlanningTimeout
 from .options import PlannerOptions
 from .phase1 import PhaseOne
 from .phase2.obstacle_removal import remove_obstacles
@@ -65,7 +65,8 @@ class Planner:
         try:
             return self._plan(scene, options, seed, time_limit, progress, cancel, obstacle_removal)
         except NoSolutionError as first:
-            if not options.tight_retry or not _contact_tight(scene, options):
+            kind = _retry_kind(scene, options, first) if options.tight_retry else None
+            if kind is None:
                 raise
             left = None if time_limit is None else time_limit - (time.monotonic() - t0)
             if left is not None and left <= 0.05:
@@ -77,10 +78,18 @@ class Planner:
                     plan = self._plan(smaller, options, seed + seed_step, left, progress, cancel, obstacle_removal)
                     plan = contact_repair.repair(scene, plan, options.clearance)
                     break
+                except PlanningTimeout:
+                    if kind == "relocation":   # the retry was a guess: report the first failure
+                        first.planning_time = time.monotonic() - t0
+                        raise first from None
+                    raise
                 except NoSolutionError as second:
                     second.planning_time = time.monotonic() - t0
                     left = None if time_limit is None else time_limit - second.planning_time
                     if attempt + 1 == len(RETRY_SCHEDULE) or (left is not None and left <= 0.05):
+                        if kind == "relocation":
+                            first.planning_time = second.planning_time
+                            raise first from None
                         # Its numbers may be the smaller agent's: say so.
                         mm = 1000 * factor * options.contact_shrink
                         second.message = (f"with contact (planned for an agent {mm:.0f} mm smaller, then repaired "
@@ -303,3 +312,15 @@ def _contact_tight(scene: Scene, options: PlannerOptions) -> bool:
     # Some way is too narrow for the margins; the retry helps only if each is wide enough for
     # contact (as precise as the diagnosis grid): walls that block outright stay a wall error.
     return bool(spots) and all(not s.closed and s.clearance >= options.clearance - slack for s in spots)
+
+
+def _retry_kind(scene: Scene, options: PlannerOptions, failure: NoSolutionError) -> Optional[str]:
+    """Why the contact-tight retry runs after ``failure``: "tight" (a way the goal object needs
+    is too narrow for the margins, wide enough for contact), "relocation" (phase II failed: its
+    carries of other objects may need such passages; the first failure stays the one reported
+    if the retry fails too), or None: it does not run."""
+    if _contact_tight(scene, options):
+        return "tight"
+    if failure.phase == "obstacle_removal" and max(options.rrt_clearance, options.collision_margin) > 0.0:
+        return "relocation"
+    return None
