@@ -9,22 +9,30 @@ configuration it leaves behind.
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
 from typing import Callable, Optional
 
+from . import contact_repair
 from .caches import PlannerCaches
 from .context import ProgressInfo, RunContext
-from .errors import InvalidRequestError, NoSolutionError, PlanningError
+from .errors import InvalidRequestError, NoSolutionError, PlanningError, PlanningTimeout
 from .options import PlannerOptions
 from .phase1 import PhaseOne
 from .phase2.obstacle_removal import remove_obstacles
 from .phases import ObstacleRemoval, Outcome, RelocationSegment
 from .plan import Plan, TrajectoryBuilder
-from .scene import Pose2D, Scene
+from .scene import Agent, Pose2D, Scene
 
 log = logging.getLogger(__name__)
+
+# The contact-tight retry's attempts: (factor of contact_shrink, step of the seed). A smaller
+# shrink keeps the plan nearer the real agent's (easier to repair); a larger one opens agent-wide
+# passages to phase II's grids (which keep path_margin + a cell at their nodes); another seed gives
+# another plan where the repair refused one. Same request seed, same sequence, same plan.
+RETRY_SCHEDULE = ((1.0, 0), (2.0, 0), (1.0, 1))
 
 
 class Planner:
@@ -57,18 +65,39 @@ class Planner:
         try:
             return self._plan(scene, options, seed, time_limit, progress, cancel, obstacle_removal)
         except NoSolutionError as first:
-            tight = _contact_options(scene, options) if options.tight_retry else None
-            if tight is None:
+            kind = _retry_kind(scene, options, first) if options.tight_retry else None
+            if kind is None:
                 raise
             left = None if time_limit is None else time_limit - (time.monotonic() - t0)
             if left is not None and left <= 0.05:
                 raise
-            log.info("no plan with the margins (%s); planning again with contact margins", first.message)
-            try:
-                plan = self._plan(scene, tight, seed, left, progress, cancel, obstacle_removal)
-            except NoSolutionError as second:
-                second.planning_time = time.monotonic() - t0
-                raise second from first
+            log.info("no plan with the margins (%s); planning again for a smaller agent", first.message)
+            for attempt, (factor, seed_step) in enumerate(RETRY_SCHEDULE):
+                try:
+                    smaller = _smaller_agent(scene, factor * options.contact_shrink)
+                    plan = self._plan(smaller, options, seed + seed_step, left, progress, cancel, obstacle_removal)
+                    plan = contact_repair.repair(scene, plan, options.clearance)
+                    break
+                except PlanningTimeout:
+                    if kind == "relocation":   # the retry was a guess: report the first failure
+                        first.planning_time = time.monotonic() - t0
+                        raise first from None
+                    raise
+                except NoSolutionError as second:
+                    second.planning_time = time.monotonic() - t0
+                    left = None if time_limit is None else time_limit - second.planning_time
+                    if attempt + 1 == len(RETRY_SCHEDULE) or (left is not None and left <= 0.05):
+                        if kind == "relocation":
+                            first.planning_time = second.planning_time
+                            raise first from None
+                        # Its numbers may be the smaller agent's: say so.
+                        mm = 1000 * factor * options.contact_shrink
+                        second.message = (f"with contact (planned for an agent {mm:.0f} mm smaller, then repaired "
+                                          f"for the real one): {second.message}")
+                        second.args = (second.message,)
+                        raise second from first
+                    log.info("contact-tight attempt %d failed (%s)", attempt, second.message)
+            plan.seed = seed
             plan.planning_time = time.monotonic() - t0
             return plan
 
@@ -208,7 +237,8 @@ def _walls_block(ctx: RunContext, result, info: dict) -> None:
         raise NoSolutionError(
             f"{body} fits the way to {goal_text} only in contact with the walls: "
             f"{tight.describe()}; the planner keeps margins of {1000 * keep:.1f} mm (rrt_clearance, "
-            f"collision_margin) beyond the clearance: set tight_retry: true to plan again with contact margins",
+            f"collision_margin) beyond the clearance: set tight_retry: true to plan again for a smaller agent "
+            f"and repair its plan for contact",
             phase="manipulation", cause="margin", narrowest=tight.as_dict(), **info)
     if not spot.closed and asked > 0.0 and spot.clearance >= -opts.check_tolerance:
         message = (f"the scene cannot be solved with clearance {asked:.3f} m: the walls leave {body} "
@@ -221,30 +251,76 @@ def _walls_block(ctx: RunContext, result, info: dict) -> None:
     raise NoSolutionError(message, phase="manipulation", cause=cause, narrowest=spot.as_dict(), **info)
 
 
-def _contact_options(scene: Scene, options: PlannerOptions) -> Optional[PlannerOptions]:
-    """The options of a contact-tight retry, or None when it cannot help: the planner's margins
-    are already those of contact, or the walls leave the agent a way to the goal object and the
-    object a way to its goal region that are wider than those margins need."""
+def _smaller_agent(scene: Scene, shrink: float) -> Scene:
+    """The world of the contact-tight retry: ``scene`` with the agent's radius less ``shrink``
+    (at most a quarter of it) and every movable object grown by as much (less where it rests
+    nearer than that to a wall, the bounds or another object, so that none overlaps anything).
+
+    Only the walls and the bounds come nearer: the agent's distance to an object is the real one,
+    so a motion of the smaller agent that clears the objects clears them for the real agent, and
+    its contacts with them are real contacts (up to the grown corners, which the repair fixes)."""
+    from . import geometry
+
+    shrink = min(shrink, 0.25 * scene.agent.radius)
+    walls = [(b, w.bounding_radius) for w in scene.walls for b in w.world_boxes()]
+    bounds = scene.bounds
+    grown = []
+    for o in scene.objects:
+        mine = o.world_boxes()
+        room = shrink * math.sqrt(2.0)   # growing a box by g moves its corners by g * sqrt(2)
+        for x, y, yaw, sx, sy in mine:
+            corners = geometry.box_corners((x, y, yaw, sx, sy))
+            room = min(room, corners[:, 0].min() - bounds.x_min, bounds.x_max - corners[:, 0].max(),
+                       corners[:, 1].min() - bounds.y_min, bounds.y_max - corners[:, 1].max())
+        near = [b for b, rad in walls if math.hypot(b[0] - o.pose.x, b[1] - o.pose.y)
+                <= rad + o.bounding_radius + 2.0 * shrink]
+        near_objects = [b for p in scene.objects if p.id != o.id
+                        and math.hypot(p.pose.x - o.pose.x, p.pose.y - o.pose.y)
+                        <= p.bounding_radius + o.bounding_radius + 4.0 * shrink for b in p.world_boxes()]
+        if near:
+            room = min(room, geometry.body_signed_distance(mine, near))
+        if near_objects:
+            room = min(room, 0.5 * geometry.body_signed_distance(mine, near_objects))
+        g = max(0.0, room / math.sqrt(2.0) - 1e-9)
+        boxes = tuple(dataclasses.replace(b, size_x=b.size_x + 2.0 * g, size_y=b.size_y + 2.0 * g) for b in o.boxes)
+        grown.append(dataclasses.replace(o, boxes=boxes))
+    return dataclasses.replace(scene, agent=Agent(scene.agent.pose, scene.agent.radius - shrink),
+                               objects=tuple(grown))
+
+
+def _contact_tight(scene: Scene, options: PlannerOptions) -> bool:
+    """Whether a contact-tight retry may help: the walls leave the agent no way to the goal
+    object, or the object none to its goal region, with the planner's margins beyond the
+    clearance (the first attempt's failure may then be theirs), but one with contact."""
     from . import diagnose
     from .motion import rrt
     from .phase1.contacts import contact_ring
     from .phase1.object_path import object_position
 
-    m = options.contact_margin
-    if options.rrt_clearance <= m and options.collision_margin <= 2 * m:
-        return None
+    if max(options.rrt_clearance, options.collision_margin) <= 0.0:
+        return False
     oid = scene.goal_object
     o = object_position(scene)
     g = scene.goal
     slack = diagnose.CELL / math.sqrt(2.0)
     asked = options.clearance + max(options.rrt_clearance, options.collision_margin) + slack
-    agent = diagnose.walls_narrowest(scene, rrt.agent_footprint(scene), (scene.agent.pose.x, scene.agent.pose.y),
-                                     o - contact_ring(scene, oid, 0.02), asked, "the agent")
-    obj = diagnose.walls_narrowest(scene, rrt.object_footprint(scene, oid, inflate_to_agent=False), tuple(o),
-                                   [(g.x, g.y)], asked, oid)
-    if agent is None and obj is None:
-        return None
-    return options.replace(rrt_clearance=m, collision_margin=2 * m, motion_step=options.contact_motion_step,
-                           reach_slack=max(options.reach_slack, slack),
-                           optimizer=options.optimizer.replace(straight_check_step=min(
-                               options.optimizer.straight_check_step, options.contact_motion_step)))
+    spots = [diagnose.walls_narrowest(scene, rrt.agent_footprint(scene), (scene.agent.pose.x, scene.agent.pose.y),
+                                      o - contact_ring(scene, oid, 0.02), asked, "the agent"),
+             diagnose.walls_narrowest(scene, rrt.object_footprint(scene, oid, inflate_to_agent=False), tuple(o),
+                                      [(g.x, g.y)], asked, oid)]
+    spots = [s for s in spots if s is not None]
+    # Some way is too narrow for the margins; the retry helps only if each is wide enough for
+    # contact (as precise as the diagnosis grid): walls that block outright stay a wall error.
+    return bool(spots) and all(not s.closed and s.clearance >= options.clearance - slack for s in spots)
+
+
+def _retry_kind(scene: Scene, options: PlannerOptions, failure: NoSolutionError) -> Optional[str]:
+    """Why the contact-tight retry runs after ``failure``: "tight" (a way the goal object needs
+    is too narrow for the margins, wide enough for contact), "relocation" (phase II failed: its
+    carries of other objects may need such passages; the first failure stays the one reported
+    if the retry fails too), or None: it does not run."""
+    if _contact_tight(scene, options):
+        return "tight"
+    if failure.phase == "obstacle_removal" and max(options.rrt_clearance, options.collision_margin) > 0.0:
+        return "relocation"
+    return None
