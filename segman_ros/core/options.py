@@ -198,6 +198,17 @@ class OptimizerTuning(_OptionsMixin):
 
 
 @dataclasses.dataclass(frozen=True)
+class RefineTuning(_OptionsMixin):
+    """Internals of the refinement pass that runs after a plan is found (``refine``; core/refine.py)."""
+
+    deadline_reserve: float = _tune(0.1, "Refinement stops this long before the request's deadline and keeps the best plan so far, s.", 0.0, 60.0)
+    connect_tries: int = _tune(16, "Points of the next approach tried as the end of a straight reconnection after a changed release.", 1, 10000)
+    offsets_tried: int = _tune(3, "Grasp offsets tried per merged span: the first step's, then those of the span's later steps.", 1, 100)
+    shortcut_tries: int = _tune(8, "Farther path points tried per straight shortcut of a carry or an approach (halving the reach each time).", 1, 1000)
+    min_saving: float = _tune(0.005, "A shortcut is taken only when it shortens the path by at least this, m.", 0.0, 10.0)
+
+
+@dataclasses.dataclass(frozen=True)
 class CacheSizes(_OptionsMixin):
     """Entries each cache keeps (least recently used first out). A cache holds only what its key
     decides, so its size changes time, never a plan."""
@@ -276,6 +287,11 @@ class PlannerOptions(_OptionsMixin):
     reference_node_score: bool = _opt(
         True, "Node score of the authors' code (per-subset weight x gamma per expansion) instead of eq. 2 (which starves other trees: Wall Hard, Lock).")
 
+    # --- refinement after a plan is found (core/refine.py)
+    refine: bool = _opt(
+        True, "Refine a found plan: merge consecutive pick-and-places of one object that one grasp can carry, cut "
+        "loops, drop moves whose removal keeps the plan valid, straighten paths; every change passes the plan checker.")
+
     # --- plan checking
     check_resolution: float = _opt(0.005, "Step of the plan checker's walk along the trajectory, m.", 0.0005, 0.1)
     check_tolerance: float = _opt(0.001, "Penetration the plan checker tolerates, m.", 0.0, 0.05)
@@ -284,6 +300,7 @@ class PlannerOptions(_OptionsMixin):
     phase1: PhaseOneTuning = _group(PhaseOneTuning, "Phase I internals.")
     phase2: PhaseTwoTuning = _group(PhaseTwoTuning, "Phase II internals.")
     optimizer: OptimizerTuning = _group(OptimizerTuning, "Trajectory optimizer internals.")
+    refinement: RefineTuning = _group(RefineTuning, "Refinement pass internals.")
     caches: CacheSizes = _group(CacheSizes, "Cache sizes (time only, never a plan).")
 
     @property

@@ -63,6 +63,12 @@ class Statistics:
     outer_iterations: int = 0
     feasible_segments: int = 0
     relocations: int = 0
+    refine_merged: int = 0        # pick-and-places merged into the one before (refinement)
+    refine_dropped: int = 0       # pick-and-places dropped as not needed (refinement)
+    refine_straightened: int = 0  # carries replaced by straight rigid legs (refinement)
+    refine_rejected: int = 0      # refinement candidates the plan checker turned down
+    refine_stopped: bool = False  # refinement stopped early, at its deadline reserve
+    refine_seconds: float = 0.0
     phase_times: dict[str, float] = dataclasses.field(default_factory=dict)
 
     def add_rrt_call(self, seconds: float) -> None:

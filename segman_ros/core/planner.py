@@ -22,6 +22,7 @@ from .phase1 import PhaseOne
 from .phase2.obstacle_removal import remove_obstacles
 from .phases import ObstacleRemoval, Outcome, RelocationSegment
 from .plan import Plan, TrajectoryBuilder
+from .refine import refine_plan
 from .scene import Pose2D, Scene
 
 log = logging.getLogger(__name__)
@@ -110,17 +111,21 @@ class Planner:
                     ctx.reference_count += 1
                     ctx.pick_and_places = len(builder.steps)
                 current = new_scene.with_agent_pose(Pose2D(*builder.position))
+            times, agent, carried, offsets = builder.arrays()
+            plan = Plan(scene_name=scene.name, seed=seed, times=times, agent=agent, carried=carried,
+                        offsets=offsets, steps=list(builder.steps), statistics=ctx.stats,
+                        reference_pick_and_place_count=ctx.reference_count, goal_object=scene.goal_object)
+            if options.refine:
+                ctx.enter("refine")
+                plan = refine_plan(ctx, scene, plan)
             ctx.enter("done")
         except NoSolutionError as exc:
             exc.planning_time = ctx.elapsed()
             raise
         finally:
             ctx.close()
-        times, agent, carried, offsets = builder.arrays()
-        return Plan(scene_name=scene.name, seed=seed, times=times, agent=agent, carried=carried,
-                    offsets=offsets, steps=list(builder.steps), statistics=ctx.stats,
-                    reference_pick_and_place_count=ctx.reference_count, planning_time=ctx.elapsed(),
-                    goal_object=scene.goal_object)
+        plan.planning_time = ctx.elapsed()
+        return plan
 
 
 _DEFAULT_PLANNER: Optional[Planner] = None

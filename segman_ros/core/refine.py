@@ -1,0 +1,490 @@
+"""The refinement pass: a found plan with fewer and shorter pick-and-places.
+
+A plan is read as a list of cycles (approach, grasp, carry, release). Each change below builds a
+candidate list, checks what it adds with the planner's own exact checks (closed-form straight
+carries of ``SegmentOptimizer.straight_carry``, the agent's ``StateChecker.motion_free``), and is
+kept only when the changed stretch of the trajectory, walked from the configuration before it,
+passes the independent plan checker (``checker.check_plan``); the stretches it leaves alone are
+the planner's, in the configurations they were planned in. In this order:
+
+* merge consecutive pick-and-places of one object that one grasp can carry: the direct straight
+  carry from the first pick to the last place first, then along the object's own path; longest
+  spans first, with the first step's grasp offset, then those of the later steps (a new approach);
+  a loop (the object coming back near where it was) is such a span, its direct carry short;
+* an object moved twice with other steps in between: carry it to its second place the first time
+  and drop the second move, when the steps between stay valid with it there;
+* drop moves whose removal keeps the plan valid (an object not moved again, left where it was);
+* straighten carries (rigid straight legs along the object's path) where that is clearly shorter.
+
+No random numbers are drawn (same plan, same refinement). Refinement stops
+``refinement.deadline_reserve`` before the request's deadline and returns the best plan so far,
+which is valid, so a plan found in time is never lost to it.
+"""
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import time
+from typing import Optional
+
+import numpy as np
+
+from . import checker, geometry
+from .context import RunContext
+from .motion import rrt
+from .phase1.carries import segment_optimizer
+from .phase1.contacts import agent_checker, back_off_distance, back_off_point, normal_at
+from .plan import Plan, Statistics, TrajectoryBuilder
+from .scene import Pose2D, Scene
+
+log = logging.getLogger(__name__)
+
+
+class _OutOfTime(Exception):
+    pass
+
+
+@dataclasses.dataclass
+class Cycle:
+    """One pick-and-place: the agent's approach from where it is (the previous release or the
+    start) to the contact, then the carry (agent positions from the contact on, the object at
+    ``agent + delta``)."""
+
+    approach: np.ndarray
+    object_id: str
+    relocation: bool
+    delta: np.ndarray
+    carry: np.ndarray
+    yaw: float
+
+    @property
+    def pick(self) -> np.ndarray:
+        return self.carry[0] + self.delta
+
+    @property
+    def place(self) -> np.ndarray:
+        return self.carry[-1] + self.delta
+
+    @property
+    def release(self) -> np.ndarray:
+        return self.carry[-1]
+
+
+def plan_cycles(plan: Plan, scene: Scene) -> Optional[list[Cycle]]:
+    """The plan's cycles, or None when the trajectory is not a sequence of approach, grasp,
+    carry and release with nothing after the last release (then it is left alone)."""
+    cycles = []
+    start = 0
+    for step in plan.steps:
+        g = next((i for i in range(start, step.last_point + 1) if plan.carried[i]), None)
+        if g is None or g == start or plan.carried[g] != step.object_id:
+            return None
+        rel = step.last_point + 1
+        if rel >= len(plan) or plan.carried[rel]:
+            return None
+        cycles.append(Cycle(plan.agent[start:g].copy(), step.object_id, step.obstacle_relocation,
+                            plan.offsets[g].copy(), plan.agent[g:rel].copy(), scene.object(step.object_id).pose.yaw))
+        start = rel
+    if start != len(plan) - 1:
+        return None
+    return cycles
+
+
+def build_arrays(cycles: list[Cycle], start, last_approach: Optional[np.ndarray] = None) -> TrajectoryBuilder:
+    """The trajectory of ``cycles`` (and an approach without its grasp at the end)."""
+    builder = TrajectoryBuilder((float(start[0]), float(start[1])))
+    for c in cycles:
+        builder.move(c.approach)
+        builder.grasp(c.object_id, c.delta, c.relocation, Pose2D(*map(float, c.pick), c.yaw))
+        builder.move(c.carry)
+        builder.release(Pose2D(*map(float, c.place), c.yaw))
+    if last_approach is not None:
+        builder.move(last_approach)
+    return builder
+
+
+def refine_plan(ctx: RunContext, scene: Scene, plan: Plan) -> Plan:
+    """The refined plan (``plan`` itself when nothing could be improved). Adds what it did to
+    ``plan.statistics`` either way."""
+    t0 = time.monotonic()
+    stats = plan.statistics
+    cycles = plan_cycles(plan, scene)
+    best = plan
+    if cycles and len(cycles) > 0:
+        refiner = _Refiner(ctx, scene, cycles)
+        try:
+            refiner.run()
+        except _OutOfTime:
+            stats.refine_stopped = True
+        if refiner.changed:
+            builder = build_arrays(refiner.cycles, (scene.agent.pose.x, scene.agent.pose.y))
+            times, agent, carried, offsets = builder.arrays()
+            removed = len(plan.steps) - len(builder.steps)
+            best = dataclasses.replace(
+                plan, times=times, agent=agent, carried=carried, offsets=offsets, steps=list(builder.steps),
+                reference_pick_and_place_count=max(len(builder.steps), plan.reference_pick_and_place_count - removed))
+        stats.refine_merged += refiner.merged
+        stats.refine_dropped += refiner.dropped
+        stats.refine_straightened += refiner.straightened
+        stats.refine_rejected += refiner.rejected
+    stats.refine_seconds += time.monotonic() - t0
+    return best
+
+
+class _Refiner:
+    def __init__(self, ctx: RunContext, scene: Scene, cycles: list[Cycle]):
+        self.ctx = ctx
+        self.opts = ctx.options
+        self.tuning = ctx.options.refinement
+        self.scene = scene
+        self.cycles = cycles
+        self.changed = False
+        self.merged = self.dropped = self.straightened = self.rejected = self.rrt_calls = 0
+        self.stop_at = None if ctx.deadline is None else ctx.deadline - self.tuning.deadline_reserve
+        self._configs = self._configurations(cycles)
+        self._optimizers: dict = {}
+
+    # ------------------------------------------------------------------ bookkeeping
+    def _time(self) -> None:
+        if self.ctx.cancel is not None and self.ctx.cancel():
+            self.ctx.check()  # raises PlanningCanceled: a canceled request stays canceled
+        if self.stop_at is not None and time.monotonic() > self.stop_at:
+            raise _OutOfTime()
+
+    def _configurations(self, cycles: list[Cycle]) -> list[Scene]:
+        """The scene before each cycle (and after the last), the agent where the cycle starts."""
+        out = []
+        cur = self.scene
+        for c in cycles:
+            out.append(cur.with_agent_pose(Pose2D(*map(float, c.approach[0]))))
+            cur = cur.with_object_pose(c.object_id, Pose2D(*map(float, c.place), c.yaw))
+        out.append(cur)
+        return out
+
+    def _accept(self, candidate: list[Cycle], lo: int, hi: int, full_last: bool = False) -> bool:
+        """Check cycles ``lo..hi`` of ``candidate`` with the plan checker from the configuration
+        before ``lo`` (unchanged by the candidate), the last one up to its contact unless
+        ``full_last``; keep the candidate when they pass."""
+        self._time()
+        bad: list = []
+        if lo < len(candidate):
+            cfg = self._configs[lo]
+            hi = min(hi, len(candidate) - 1)
+            whole, last = candidate[lo:hi + 1], None
+            if not full_last and hi > lo:
+                whole, last = candidate[lo:hi], candidate[hi].approach
+            builder = build_arrays(whole, candidate[lo].approach[0], last)
+            times, agent, carried, offsets = builder.arrays()
+            sub = Plan(scene_name=self.scene.name, seed=0, times=times, agent=agent, carried=carried,
+                       offsets=offsets, steps=list(builder.steps), statistics=Statistics(),
+                       reference_pick_and_place_count=0)
+            report = checker.check_plan(cfg, sub, self.opts)
+            bad = [v for v in report.violations if v.kind != "goal"] + ([None] if report.truncated else [])
+        final = self._configurations(candidate)[-1].object(self.scene.goal_object).pose
+        goal_ok = self.scene.goal.contains(final.x, final.y, tolerance=self.opts.check_tolerance)
+        if bad or not goal_ok:
+            self.rejected += 1
+            log.debug("refinement candidate rejected: %s", bad[0].message if bad and bad[0] else "goal")
+            return False
+        self.cycles = candidate
+        self._configs = self._configurations(candidate)
+        self.changed = True
+        return True
+
+    # ------------------------------------------------------------------ motions
+    def _optimizer(self, cfg: Scene, oid: str):
+        """The segment optimizer of ``oid`` in ``cfg`` (kept while ``cfg`` is one of the configurations)."""
+        key = (id(cfg), oid)
+        hit = self._optimizers.get(key)
+        if hit is None or hit[0] is not cfg:
+            hit = (cfg, segment_optimizer(cfg, oid, self.ctx))
+            self._optimizers[key] = hit
+        return hit[1]
+
+    def _rigid(self, cfg: Scene, oid: str, obj_path: np.ndarray, delta: np.ndarray) -> Optional[np.ndarray]:
+        """The agent's carry moving ``oid`` rigidly (offset ``delta``) along straight legs that
+        follow ``obj_path``: the farthest point clear by a straight carry first, halving the
+        reach; None when a leg between neighbouring points is not clear."""
+        opt = self._optimizer(cfg, oid)
+        pts = _dedupe(obj_path)
+        margin = self.opts.opt_margin
+
+        def clear(points: np.ndarray) -> np.ndarray:
+            return np.minimum(opt.agent_field.clearance_batch(points - delta), opt.object_field.clearance_batch(points))
+
+        if len(pts) > 2 and float(clear(pts).min()) < margin:
+            return None  # a point of the path itself is not clear with this grasp
+        spacing = self.opts.optimizer.straight_spacing
+        legs = [pts[0] - delta]
+        a = 0
+        while a < len(pts) - 1:
+            b, tries = len(pts) - 1, 0
+            while True:
+                # Sampled first (a necessary condition, ten times cheaper), then exactly.
+                if float(clear(geometry.densify(pts[[a, b]], spacing)).min()) >= margin:
+                    res = opt.straight_carry(pts[a], pts[b], delta)
+                    self.ctx.stats.straight_carries += 1
+                    if res is not None:
+                        break
+                tries += 1
+                if b == a + 1:
+                    return None
+                b = a + 1 if tries >= self.tuning.shortcut_tries else a + max(1, (b - a) // 2)
+            legs.extend(res.agent[1:])
+            a = b
+        return np.array(legs)
+
+    def _free_path(self, cfg: Scene, start: np.ndarray, targets: list[tuple[int, np.ndarray]]):
+        """A straight way for the agent in ``cfg`` from ``start`` (backed off the object first when
+        it touches one) to the first of ``targets`` (index, point) it reaches: (head, index) or None."""
+        chk = agent_checker(cfg, self.ctx)
+        head = [np.asarray(start, dtype=float)]
+        if not chk(*head[0]):
+            out = back_off_point(cfg, chk, head[0], self.opts)
+            if out is None:
+                return None
+            head.append(out)
+        p = head[-1]
+        for k, q in targets:
+            self._time()
+            if chk(*q) and chk.motion_free(p[0], p[1], q[0], q[1], self.opts.motion_step):
+                return np.array(head), k
+        return None
+
+    def _spread(self, indices: list[int]) -> list[int]:
+        """At most ``connect_tries`` of ``indices``, evenly spread, their order kept."""
+        n = self.tuning.connect_tries
+        if len(indices) <= n:
+            return indices
+        pick = np.linspace(0, len(indices) - 1, n).round().astype(int)
+        return [indices[i] for i in dict.fromkeys(pick.tolist())]
+
+    def _reconnect(self, cfg: Scene, start: np.ndarray, approach: np.ndarray) -> Optional[np.ndarray]:
+        """``approach`` (to a contact) made to start at ``start``: backed off, then straight to
+        one of its points (the latest first), then along it. Its last leg, to the contact, stays."""
+        idx = self._spread(list(range(len(approach) - 2, 0, -1)))
+        found = self._free_path(cfg, start, [(k, approach[k]) for k in idx])
+        if found is not None:
+            head, k = found
+            return np.vstack([head, approach[k:]])
+        chk = agent_checker(cfg, self.ctx)
+        head = [np.asarray(start, dtype=float)]
+        if not chk(*head[0]):
+            out = back_off_point(cfg, chk, head[0], self.opts)
+            if out is None:
+                return None
+            head.append(out)
+        if len(approach) < 3 or not chk(*approach[-2]):
+            return None
+        path = self._rrt(cfg, chk, head[-1], approach[-2])
+        if path is None:
+            return None
+        return np.vstack([np.array(head[:-1]).reshape(-1, 2), path, approach[-1:]])
+
+    def _approach_to(self, cfg: Scene, oid: str, contact: np.ndarray, old: np.ndarray) -> Optional[np.ndarray]:
+        """An approach to a new ``contact`` of ``oid`` (at its place in ``cfg``) from where ``old``
+        starts, ending as phase I's do (the backed-off point in front of the contact, then the
+        contact): along ``old`` as far as needed and straight on, else by Bi-RRT."""
+        pre = contact + back_off_distance(self.opts) * normal_at(cfg, oid, contact)
+        chk = agent_checker(cfg, self.ctx)
+        if not chk(*pre):
+            return None
+        for k in self._spread(list(range(len(old) - 2, -1, -1))):
+            self._time()
+            p = old[k]
+            if chk(*p) and chk.motion_free(p[0], p[1], pre[0], pre[1], self.opts.motion_step):
+                return np.vstack([old[:k + 1], pre, contact])
+        head = [old[0]]
+        if not chk(*old[0]):
+            out = back_off_point(cfg, chk, old[0], self.opts)
+            if out is None:
+                return None
+            head.append(out)
+        path = self._rrt(cfg, chk, head[-1], pre)
+        if path is None:
+            return None
+        return np.vstack([np.array(head[:-1]).reshape(-1, 2), path, contact[None, :]])
+
+    def _rrt(self, cfg: Scene, chk, start: np.ndarray, goal: np.ndarray) -> Optional[np.ndarray]:
+        """The agent's Bi-RRT path in ``cfg``, as phase I plans its approaches (the request's
+        generator gives its seeds)."""
+        self._time()
+        self.rrt_calls += 1
+        region = rrt.region_of(cfg, chk.footprint)
+        step = max(self.opts.rrt_step_sizes[0], self.opts.phase1.reach_step)
+        return rrt.plan_with_retries(chk, start, goal, region, step, self.opts, self.ctx.rng, self.ctx.stats,
+                                     self.stop_at, self._time)
+
+    # ------------------------------------------------------------------ changes
+    def run(self) -> None:
+        self.merge_spans()
+        self.move_once()
+        self.drop_moves()
+        self.merge_spans()
+        self.straighten()
+
+    def _with_next(self, cycles: list[Cycle], at: int, new: list[Cycle], resume: int) -> Optional[list[Cycle]]:
+        """``cycles[:at] + new + cycles[resume:]`` with the approach of ``cycles[resume]`` made to
+        start where ``new`` ends (None when that fails)."""
+        rest = cycles[resume:]
+        if rest:
+            start = new[-1].release if new else cycles[at].approach[0]
+            cfg = self._configurations(cycles[:at] + new)[-1]
+            approach = self._reconnect(cfg, start, rest[0].approach)
+            if approach is None:
+                return None
+            rest = [dataclasses.replace(rest[0], approach=approach)] + rest[1:]
+        return cycles[:at] + new + rest
+
+    def merge_spans(self) -> None:
+        i = 0
+        while i < len(self.cycles):
+            if not self._merge_at(i):
+                i += 1
+
+    def _merge_at(self, i: int) -> bool:
+        cycles = self.cycles
+        first = cycles[i]
+        end = i
+        while end + 1 < len(cycles) and cycles[end + 1].object_id == first.object_id:
+            end += 1
+        cfg = self._configs[i]
+        for j in range(end, i, -1):
+            span = cycles[i:j + 1]
+            deltas = [first.delta]
+            for c in span[1:]:
+                if len(deltas) < self.tuning.offsets_tried and all(np.hypot(*(c.delta - d)) > 1e-6 for d in deltas):
+                    deltas.append(c.delta)
+            object_path = np.vstack([c.carry + c.delta for c in span])
+            for d in deltas:
+                approach = None
+                for path in (np.array([first.pick, span[-1].place]), object_path):
+                    self._time()
+                    carry = self._rigid(cfg, first.object_id, path, d)
+                    if carry is None:
+                        continue
+                    if approach is None:
+                        approach = first.approach if d is first.delta else self._approach_to(
+                            cfg, first.object_id, first.pick - d, first.approach)
+                        if approach is None:
+                            break
+                    new = Cycle(approach, first.object_id, first.relocation, d.copy(), carry, first.yaw)
+                    cand = self._with_next(cycles, i, [new], j + 1)
+                    if cand is not None and self._accept(cand, i, i + 1):
+                        self.merged += j - i
+                        log.debug("refinement: steps %d..%d merged into one", i, j)
+                        return True
+        return False
+
+    def move_once(self) -> None:
+        """An object moved at cycles a and b (other objects' cycles between): carry it to its
+        second place at a, drop b."""
+        a = 0
+        while a < len(self.cycles):
+            done = False
+            oid = self.cycles[a].object_id
+            for b in range(a + 2, len(self.cycles)):
+                if self.cycles[b].object_id != oid:
+                    continue
+                if self._move_once(a, b):
+                    done = True
+                break
+            if not done:
+                a += 1
+
+    def _move_once(self, a: int, b: int) -> bool:
+        cycles = self.cycles
+        first, second = cycles[a], cycles[b]
+        cfg = self._configs[a]
+        target = second.place
+        if not self._others_clear(cycles[a + 1:b], first.object_id, target, first.yaw):
+            return False
+        for path in (np.array([first.pick, target]), np.vstack([first.carry + first.delta, target])):
+            self._time()
+            carry = self._rigid(cfg, first.object_id, path, first.delta)
+            if carry is None:
+                continue
+            new = Cycle(first.approach, first.object_id, first.relocation, first.delta, carry, first.yaw)
+            cand = self._with_next(cycles, a, [new], a + 1)
+            if cand is None:
+                continue
+            cand = self._with_next(cand, b, [], b + 1)
+            if cand is not None and self._accept(cand, a, len(cand) - 1, full_last=True):
+                self.merged += 1
+                log.debug("refinement: the second move of %s (step %d) folded into step %d", first.object_id, b, a)
+                return True
+        return False
+
+    def drop_moves(self) -> None:
+        k = len(self.cycles) - 1
+        while k >= 0:
+            c = self.cycles[k]
+            later = any(o.object_id == c.object_id for o in self.cycles[k + 1:])
+            if not later and self._drop(k):
+                k = min(k, len(self.cycles)) - 1
+                continue
+            k -= 1
+
+    def _drop(self, k: int) -> bool:
+        cycles = self.cycles
+        c = cycles[k]
+        if c.object_id == self.scene.goal_object and not self.scene.goal.contains(
+                *c.pick, tolerance=self.opts.check_tolerance):
+            return False
+        if not self._others_clear(cycles[k + 1:], c.object_id, c.pick, c.yaw):
+            return False
+        cand = self._with_next(cycles, k, [], k + 1)
+        if cand is None:
+            return False
+        if self._accept(cand, k, len(cand) - 1, full_last=True):
+            self.dropped += 1
+            log.debug("refinement: step %d (%s) dropped", k, c.object_id)
+            return True
+        return False
+
+    def _others_clear(self, cycles: list[Cycle], oid: str, where: np.ndarray, yaw: float) -> bool:
+        """Cheap necessary test that ``cycles`` keep clear of ``oid`` standing at ``where``: the
+        agent by the RRT margin, the carried objects by the optimizer's (sampled every
+        ``optimizer.straight_check_step``, less half of it)."""
+        body = self.scene.object(oid)
+        boxes = body.world_boxes(Pose2D(float(where[0]), float(where[1]), yaw))
+        step = self.opts.optimizer.straight_check_step
+        disc = geometry.ClearanceField.build(geometry.Footprint.disc(self.scene.agent.radius), boxes)
+        for c in cycles:
+            if c.object_id == oid:
+                return False
+            agent = geometry.densify(np.vstack([c.approach[1:], c.carry]), step)
+            if float(disc.clearance_batch(agent).min()) - 0.5 * step < min(self.opts.path_margin, self.opts.opt_margin):
+                return False
+            held = self.scene.object(c.object_id)
+            fp = geometry.Footprint.of_boxes(held.world_boxes(), held.pose.x, held.pose.y)
+            field = geometry.ClearanceField.build(fp, boxes)
+            if float(field.clearance_batch(geometry.densify(c.carry + c.delta, step)).min()) - 0.5 * step \
+                    < self.opts.opt_margin:
+                return False
+        return True
+
+    def straighten(self) -> None:
+        for k in range(len(self.cycles)):
+            c = self.cycles[k]
+            obj = c.carry + c.delta
+            if len(obj) < 3:
+                continue
+            carry = self._rigid(self._configs[k], c.object_id, obj, c.delta)
+            if carry is None or _length(c.carry) - _length(carry) < self.tuning.min_saving:
+                continue
+            cand = list(self.cycles)
+            cand[k] = dataclasses.replace(c, carry=carry)
+            if self._accept(cand, k, k, full_last=True):
+                self.straightened += 1
+
+
+def _length(path: np.ndarray) -> float:
+    return float(np.hypot(*np.diff(path, axis=0).T).sum()) if len(path) > 1 else 0.0
+
+
+def _dedupe(pts: np.ndarray) -> np.ndarray:
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    keep = [0] + [i for i in range(1, len(pts)) if math.hypot(*(pts[i] - pts[i - 1])) > 1e-9]
+    return pts[keep]
