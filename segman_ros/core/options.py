@@ -205,7 +205,7 @@ class RefineTuning(_OptionsMixin):
     connect_tries: int = _tune(16, "Points of the next approach tried as the end of a straight reconnection after a changed release.", 1, 10000)
     offsets_tried: int = _tune(3, "Grasp offsets tried per merged span: the first step's, then those of the span's later steps.", 1, 100)
     shortcut_tries: int = _tune(8, "Farther path points tried per straight shortcut of a carry or an approach (halving the reach each time).", 1, 1000)
-    min_saving: float = _tune(0.005, "A shortcut is taken only when it shortens the path by at least this, m.", 0.0, 10.0)
+    min_saving: float = _tune(0.05, "A carry is straightened only when that shortens it by at least this (checking it costs more than a small saving is worth), m.", 0.0, 10.0)
 
 
 @dataclasses.dataclass(frozen=True)

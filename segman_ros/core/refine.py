@@ -179,7 +179,7 @@ class _Refiner:
             sub = Plan(scene_name=self.scene.name, seed=0, times=times, agent=agent, carried=carried,
                        offsets=offsets, steps=list(builder.steps), statistics=Statistics(),
                        reference_pick_and_place_count=0)
-            report = checker.check_plan(cfg, sub, self.opts)
+            report = checker.check_plan(self._near(cfg, sub), sub, self.opts)
             bad = [v for v in report.violations if v.kind != "goal"] + ([None] if report.truncated else [])
         final = self._configurations(candidate)[-1].object(self.scene.goal_object).pose
         goal_ok = self.scene.goal.contains(final.x, final.y, tolerance=self.opts.check_tolerance)
@@ -191,6 +191,28 @@ class _Refiner:
         self._configs = self._configurations(candidate)
         self.changed = True
         return True
+
+    def _near(self, cfg: Scene, sub: Plan) -> Scene:
+        """``cfg`` with only the bodies the checker could find touched by ``sub``: those within
+        reach of its densified agent path (the agent's radius) or of a carried object's path
+        (that object's radius); the rest are farther than any sample it takes could touch."""
+        slack = 0.05 + self.opts.check_tolerance
+        pts = geometry.densify(sub.agent, slack)
+        carried = [i for i in range(len(sub)) if sub.carried[i]]
+        held = {sub.carried[i] for i in carried}
+        reach = max([self.scene.object(o).bounding_radius for o in held], default=0.0)
+        held_pts = geometry.densify(sub.agent[carried] + sub.offsets[carried], slack) if carried else pts[:0]
+        r = self.scene.agent.radius
+
+        def near(body) -> bool:
+            c = np.array([body.pose.x, body.pose.y])
+            if float(np.hypot(*(pts - c).T).min()) - body.bounding_radius - r <= slack:
+                return True
+            return bool(len(held_pts)) and float(np.hypot(*(held_pts - c).T).min()) - body.bounding_radius - reach <= slack
+
+        walls = tuple(w for w in cfg.walls if near(w))
+        objects = tuple(o for o in cfg.objects if o.id in held or near(o))
+        return dataclasses.replace(cfg, walls=walls, objects=objects)
 
     # ------------------------------------------------------------------ motions
     def _optimizer(self, cfg: Scene, oid: str):
@@ -472,6 +494,8 @@ class _Refiner:
             if len(obj) < 3:
                 continue
             carry = self._rigid(self._configs[k], c.object_id, obj, c.delta)
+            if carry is not None:
+                log.debug("straighten %d: %.3f -> %.3f", k, _length(c.carry), _length(carry))
             if carry is None or _length(c.carry) - _length(carry) < self.tuning.min_saving:
                 continue
             cand = list(self.cycles)
