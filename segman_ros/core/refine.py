@@ -111,12 +111,22 @@ def refine_plan(ctx: RunContext, scene: Scene, plan: Plan) -> Plan:
     stats = plan.statistics
     cycles = plan_cycles(plan, scene)
     best = plan
-    if cycles and len(cycles) > 0:
-        refiner = _Refiner(ctx, scene, cycles)
-        try:
-            refiner.run()
-        except _OutOfTime:
-            stats.refine_stopped = True
+    if cycles:
+        refiner = None
+        # First every change checked by the planner's own checks, the plan checker once over
+        # all of them; should it turn them down, again with every change checked on its own.
+        for strict in (False, True):
+            refiner = _Refiner(ctx, scene, list(cycles), strict)
+            try:
+                refiner.run()
+                if not refiner.changed or strict or refiner.window_ok(
+                        refiner.cycles, refiner.first_changed, len(refiner.cycles) - 1, full_last=True):
+                    break
+            except _OutOfTime:
+                stats.refine_stopped = True
+                if not strict:
+                    refiner.changed = False  # not checked yet: keep the plan as found
+                break
         if refiner.changed:
             builder = build_arrays(refiner.cycles, (scene.agent.pose.x, scene.agent.pose.y))
             times, agent, carried, offsets = builder.arrays()
@@ -124,17 +134,19 @@ def refine_plan(ctx: RunContext, scene: Scene, plan: Plan) -> Plan:
             best = dataclasses.replace(
                 plan, times=times, agent=agent, carried=carried, offsets=offsets, steps=list(builder.steps),
                 reference_pick_and_place_count=max(len(builder.steps), plan.reference_pick_and_place_count - removed))
-        stats.refine_merged += refiner.merged
-        stats.refine_dropped += refiner.dropped
-        stats.refine_straightened += refiner.straightened
+            stats.refine_merged += refiner.merged
+            stats.refine_dropped += refiner.dropped
+            stats.refine_straightened += refiner.straightened
         stats.refine_rejected += refiner.rejected
     stats.refine_seconds += time.monotonic() - t0
     return best
 
 
 class _Refiner:
-    def __init__(self, ctx: RunContext, scene: Scene, cycles: list[Cycle]):
+    def __init__(self, ctx: RunContext, scene: Scene, cycles: list[Cycle], strict: bool):
         self.ctx = ctx
+        self.strict = strict           # check every change (else all of them once, at the end)
+        self.first_changed = len(cycles)
         self.opts = ctx.options
         self.tuning = ctx.options.refinement
         self.scene = scene
@@ -163,33 +175,46 @@ class _Refiner:
         return out
 
     def _accept(self, candidate: list[Cycle], lo: int, hi: int, full_last: bool = False) -> bool:
-        """Check cycles ``lo..hi`` of ``candidate`` with the plan checker from the configuration
-        before ``lo`` (unchanged by the candidate), the last one up to its contact unless
-        ``full_last``; keep the candidate when they pass."""
+        """Keep ``candidate`` (changed from cycle ``lo`` on; ``hi`` and ``full_last`` as for
+        ``window_ok``) when the goal object still ends in its goal region and, when strict, the
+        changed cycles pass the plan checker; else the checker sees them all at the end."""
         self._time()
-        bad: list = []
-        if lo < len(candidate):
-            cfg = self._configs[lo]
-            hi = min(hi, len(candidate) - 1)
-            whole, last = candidate[lo:hi + 1], None
-            if not full_last and hi > lo:
-                whole, last = candidate[lo:hi], candidate[hi].approach
-            builder = build_arrays(whole, candidate[lo].approach[0], last)
-            times, agent, carried, offsets = builder.arrays()
-            sub = Plan(scene_name=self.scene.name, seed=0, times=times, agent=agent, carried=carried,
-                       offsets=offsets, steps=list(builder.steps), statistics=Statistics(),
-                       reference_pick_and_place_count=0)
-            report = checker.check_plan(self._near(cfg, sub), sub, self.opts)
-            bad = [v for v in report.violations if v.kind != "goal"] + ([None] if report.truncated else [])
         final = self._configurations(candidate)[-1].object(self.scene.goal_object).pose
-        goal_ok = self.scene.goal.contains(final.x, final.y, tolerance=self.opts.check_tolerance)
-        if bad or not goal_ok:
+        ok = self.scene.goal.contains(final.x, final.y, tolerance=self.opts.check_tolerance)
+        if ok and self.strict:
+            ok = self.window_ok(candidate, lo, hi, full_last)
+        if not ok:
             self.rejected += 1
-            log.debug("refinement candidate rejected: %s", bad[0].message if bad and bad[0] else "goal")
             return False
+        self.first_changed = min(self.first_changed, lo)
         self.cycles = candidate
         self._configs = self._configurations(candidate)
         self.changed = True
+        return True
+
+    def window_ok(self, candidate: list[Cycle], lo: int, hi: int, full_last: bool = False) -> bool:
+        """Whether cycles ``lo..hi`` of ``candidate``, the last one up to its contact unless
+        ``full_last``, pass the plan checker from the configuration before ``lo`` (which the
+        candidate leaves as it was)."""
+        if lo >= len(candidate):
+            return True
+        cfg = self._configs[lo]
+        hi = min(hi, len(candidate) - 1)
+        whole, last = candidate[lo:hi + 1], None
+        if not full_last and hi > lo:
+            whole, last = candidate[lo:hi], candidate[hi].approach
+        builder = build_arrays(whole, candidate[lo].approach[0], last)
+        times, agent, carried, offsets = builder.arrays()
+        if self.stop_at is not None and time.monotonic() + _length(agent) / self.tuning.check_speed > self.stop_at:
+            raise _OutOfTime()
+        sub = Plan(scene_name=self.scene.name, seed=0, times=times, agent=agent, carried=carried,
+                   offsets=offsets, steps=list(builder.steps), statistics=Statistics(),
+                   reference_pick_and_place_count=0)
+        report = checker.check_plan(self._near(cfg, sub), sub, self.opts)
+        bad = [v for v in report.violations if v.kind != "goal"]
+        if bad or report.truncated:
+            log.debug("refinement: the plan checker turns down a change: %s", bad[0].message if bad else "")
+            return False
         return True
 
     def _near(self, cfg: Scene, sub: Plan) -> Scene:
@@ -208,7 +233,8 @@ class _Refiner:
             c = np.array([body.pose.x, body.pose.y])
             if float(np.hypot(*(pts - c).T).min()) - body.bounding_radius - r <= slack:
                 return True
-            return bool(len(held_pts)) and float(np.hypot(*(held_pts - c).T).min()) - body.bounding_radius - reach <= slack
+            far = float(np.hypot(*(held_pts - c).T).min()) if len(held_pts) else math.inf
+            return far - body.bounding_radius - reach <= slack
 
         walls = tuple(w for w in cfg.walls if near(w))
         objects = tuple(o for o in cfg.objects if o.id in held or near(o))
