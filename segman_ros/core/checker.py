@@ -179,6 +179,8 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
     walls = [_Body(w.id, _local_boxes(w), (w.pose.x, w.pose.y), Z_WALL) for w in scene.walls]
     objects = {o.id: _Body(o.id, _local_boxes(o), (o.pose.x, o.pose.y), Z_OBJECT) for o in scene.objects}
     b = scene.bounds
+    wall_xy = np.array([w.pos for w in walls], dtype=float).reshape(-1, 2)
+    wall_r = np.array([w.radius for w in walls], dtype=float)
 
     def dist(a_obj, body: _Body) -> float:
         d = min(fcl.distance(a_obj, part, req, fcl.DistanceResult()) for part, _ in body.parts)
@@ -240,16 +242,21 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
         length = math.hypot(*(a1 - a0))
         k = max(1, int(math.ceil(length / res)))
         first = 0 if i == 0 else 1  # the segment's start was the previous segment's end
-        for j in range(first, k + 1):
-            f = j / k
-            p = a0 + f * (a1 - a0)
+        # The walls near each sample of the segment, all at once (the same test, sample by sample).
+        pts = a0 + (np.arange(first, k + 1) / k)[:, None] * (a1 - a0)
+        near_agent = np.hypot(pts[:, :1] - wall_xy[:, 0], pts[:, 1:] - wall_xy[:, 1]) - wall_r - r <= tol
+        if moving:
+            held = pts + offsets[i]
+            near_held = (np.hypot(held[:, :1] - wall_xy[:, 0], held[:, 1:] - wall_xy[:, 1]) - wall_r
+                         - objects[moving].radius <= tol)
+        for jj, p in enumerate(pts):
             report.samples += 1
             sphere.setTranslation(np.array([p[0], p[1], 0.0]))
             if not (b.x_min + r - tol <= p[0] <= b.x_max - r + tol and b.y_min + r - tol <= p[1] <= b.y_max - r + tol):
                 once("bounds", i, f"the agent leaves the bounds at {tuple(np.round(p, 4))}")
-            for w in walls:
-                if math.hypot(*(p - w.pos)) - w.radius - r <= tol:
-                    overlap(dist(sphere, w), i, f"agent and wall '{w.id}'")
+            for w_index in np.flatnonzero(near_agent[jj]):
+                w = walls[w_index]
+                overlap(dist(sphere, w), i, f"agent and wall '{w.id}'")
             if moving:
                 objects[moving].place(p + offsets[i])
             for oid, body in objects.items():
@@ -265,9 +272,9 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
                 mb = objects[moving]
                 if not inside_bounds(mb.corners()):
                     once("bounds", i, f"'{moving}' leaves the bounds")
-                for w in walls:
-                    if math.hypot(*(mb.pos - w.pos)) - w.radius - mb.radius <= tol:
-                        overlap(body_dist(mb, w), i, f"'{moving}' and wall '{w.id}'")
+                for w_index in np.flatnonzero(near_held[jj]):
+                    w = walls[w_index]
+                    overlap(body_dist(mb, w), i, f"'{moving}' and wall '{w.id}'")
                 for oid, body in objects.items():
                     if oid == moving or math.hypot(*(mb.pos - body.pos)) - body.radius - mb.radius > tol:
                         continue

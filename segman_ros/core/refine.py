@@ -57,6 +57,7 @@ class Cycle:
     delta: np.ndarray
     carry: np.ndarray
     yaw: float
+    changed: str = ""   # by refinement: "" not, "approach" only its approach, "all"
 
     @property
     def pick(self) -> np.ndarray:
@@ -119,8 +120,7 @@ def refine_plan(ctx: RunContext, scene: Scene, plan: Plan) -> Plan:
             refiner = _Refiner(ctx, scene, list(cycles), strict)
             try:
                 refiner.run()
-                if not refiner.changed or strict or refiner.window_ok(
-                        refiner.cycles, refiner.first_changed, len(refiner.cycles) - 1, full_last=True):
+                if not refiner.changed or strict or refiner.changes_ok():
                     break
             except _OutOfTime:
                 stats.refine_stopped = True
@@ -146,7 +146,6 @@ class _Refiner:
     def __init__(self, ctx: RunContext, scene: Scene, cycles: list[Cycle], strict: bool):
         self.ctx = ctx
         self.strict = strict           # check every change (else all of them once, at the end)
-        self.first_changed = len(cycles)
         self.opts = ctx.options
         self.tuning = ctx.options.refinement
         self.scene = scene
@@ -186,10 +185,25 @@ class _Refiner:
         if not ok:
             self.rejected += 1
             return False
-        self.first_changed = min(self.first_changed, lo)
         self.cycles = candidate
         self._configs = self._configurations(candidate)
         self.changed = True
+        return True
+
+    def changes_ok(self) -> bool:
+        """Whether every run of changed cycles passes the plan checker (the unchanged ones run
+        as planned, in the configurations they were planned in)."""
+        k = 0
+        while k < len(self.cycles):
+            if not self.cycles[k].changed:
+                k += 1
+                continue
+            end = k
+            while end + 1 < len(self.cycles) and self.cycles[end + 1].changed:
+                end += 1
+            if not self.window_ok(self.cycles, k, end, full_last=self.cycles[end].changed == "all"):
+                return False
+            k = end + 1
         return True
 
     def window_ok(self, candidate: list[Cycle], lo: int, hi: int, full_last: bool = False) -> bool:
@@ -199,9 +213,10 @@ class _Refiner:
         if lo >= len(candidate):
             return True
         cfg = self._configs[lo]
-        hi = min(hi, len(candidate) - 1)
+        if hi >= len(candidate):  # the next cycle asked for does not exist: the last in full
+            hi, full_last = len(candidate) - 1, True
         whole, last = candidate[lo:hi + 1], None
-        if not full_last and hi > lo:
+        if not full_last:
             whole, last = candidate[lo:hi], candidate[hi].approach
         builder = build_arrays(whole, candidate[lo].approach[0], last)
         times, agent, carried, offsets = builder.arrays()
@@ -382,7 +397,7 @@ class _Refiner:
             approach = self._reconnect(cfg, start, rest[0].approach)
             if approach is None:
                 return None
-            rest = [dataclasses.replace(rest[0], approach=approach)] + rest[1:]
+            rest = [dataclasses.replace(rest[0], approach=approach, changed=rest[0].changed or "approach")] + rest[1:]
         return cycles[:at] + new + rest
 
     def merge_spans(self) -> None:
@@ -417,7 +432,7 @@ class _Refiner:
                             cfg, first.object_id, first.pick - d, first.approach)
                         if approach is None:
                             break
-                    new = Cycle(approach, first.object_id, first.relocation, d.copy(), carry, first.yaw)
+                    new = Cycle(approach, first.object_id, first.relocation, d.copy(), carry, first.yaw, "all")
                     cand = self._with_next(cycles, i, [new], j + 1)
                     if cand is not None and self._accept(cand, i, i + 1):
                         self.merged += j - i
@@ -453,11 +468,11 @@ class _Refiner:
             carry = self._rigid(cfg, first.object_id, path, first.delta)
             if carry is None:
                 continue
-            new = Cycle(first.approach, first.object_id, first.relocation, first.delta, carry, first.yaw)
+            new = Cycle(first.approach, first.object_id, first.relocation, first.delta, carry, first.yaw, "all")
             cand = self._with_next(cycles, a, [new], a + 1)
             if cand is None:
                 continue
-            cand = self._with_next(cand, b, [], b + 1)
+            cand = self._with_next(_marked(cand, a + 1, b), b, [], b + 1)
             if cand is not None and self._accept(cand, a, len(cand) - 1, full_last=True):
                 self.merged += 1
                 log.debug("refinement: the second move of %s (step %d) folded into step %d", first.object_id, b, a)
@@ -483,6 +498,8 @@ class _Refiner:
         if not self._others_clear(cycles[k + 1:], c.object_id, c.pick, c.yaw):
             return False
         cand = self._with_next(cycles, k, [], k + 1)
+        if cand is not None:
+            cand = _marked(cand, k, len(cand))
         if cand is None:
             return False
         if self._accept(cand, k, len(cand) - 1, full_last=True):
@@ -525,9 +542,14 @@ class _Refiner:
             if carry is None or _length(c.carry) - _length(carry) < self.tuning.min_saving:
                 continue
             cand = list(self.cycles)
-            cand[k] = dataclasses.replace(c, carry=carry)
+            cand[k] = dataclasses.replace(c, carry=carry, changed="all")
             if self._accept(cand, k, k, full_last=True):
                 self.straightened += 1
+
+
+def _marked(cycles: list[Cycle], lo: int, hi: int) -> list[Cycle]:
+    """``cycles`` with ``lo..hi - 1`` marked changed (they run in a changed configuration)."""
+    return cycles[:lo] + [dataclasses.replace(c, changed="all") for c in cycles[lo:hi]] + cycles[hi:]
 
 
 def _length(path: np.ndarray) -> float:
