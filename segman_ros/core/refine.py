@@ -151,10 +151,11 @@ class _Refiner:
         self.scene = scene
         self.cycles = cycles
         self.changed = False
-        self.merged = self.dropped = self.straightened = self.rejected = self.rrt_calls = 0
+        self.merged = self.dropped = self.straightened = self.rejected = 0
         self.stop_at = None if ctx.deadline is None else ctx.deadline - self.tuning.deadline_reserve
         self._configs = self._configurations(cycles)
         self._optimizers: dict = {}
+        self._held: dict = {}
 
     # ------------------------------------------------------------------ bookkeeping
     def _time(self) -> None:
@@ -298,6 +299,20 @@ class _Refiner:
             a = b
         return np.array(legs)
 
+    def _held_clear(self, cfg: Scene, cycle: Cycle, delta: np.ndarray) -> bool:
+        """Whether every point of ``cycle``'s object path is clear in ``cfg`` with the grasp
+        ``delta`` (a necessary condition of carrying it along that path; remembered)."""
+        key = (id(cfg), id(cycle), delta.tobytes())
+        hit = self._held.get(key)
+        if hit is None or hit[0] is not cfg or hit[1] is not cycle:
+            opt = self._optimizer(cfg, cycle.object_id)
+            pts = cycle.carry + cycle.delta
+            ok = float(np.minimum(opt.agent_field.clearance_batch(pts - delta),
+                                  opt.object_field.clearance_batch(pts)).min()) >= self.opts.opt_margin
+            hit = (cfg, cycle, ok)
+            self._held[key] = hit
+        return hit[2]
+
     def _free_path(self, cfg: Scene, start: np.ndarray, targets: list[tuple[int, np.ndarray]]):
         """A straight way for the agent in ``cfg`` from ``start`` (backed off the object first when
         it touches one) to the first of ``targets`` (index, point) it reaches: (head, index) or None."""
@@ -373,18 +388,22 @@ class _Refiner:
         """The agent's Bi-RRT path in ``cfg``, as phase I plans its approaches (the request's
         generator gives its seeds)."""
         self._time()
-        self.rrt_calls += 1
+        if not rrt.ReachMap(chk, cfg, start, near=[goal]).reachable([goal])[0]:
+            return None  # no way there on the grid: the Bi-RRT would search until its time is up
         region = rrt.region_of(cfg, chk.footprint)
         step = max(self.opts.rrt_step_sizes[0], self.opts.phase1.reach_step)
-        return rrt.plan_with_retries(chk, start, goal, region, step, self.opts, self.ctx.rng, self.ctx.stats,
+        opts = self.opts.replace(rrt_time_limit=min(self.opts.rrt_time_limit, self.tuning.rrt_time_limit))
+        return rrt.plan_with_retries(chk, start, goal, region, step, opts, self.ctx.rng, self.ctx.stats,
                                      self.stop_at, self._time)
 
     # ------------------------------------------------------------------ changes
     def run(self) -> None:
         self.merge_spans()
+        before = (self.merged, self.dropped)
         self.move_once()
         self.drop_moves()
-        self.merge_spans()
+        if (self.merged, self.dropped) != before:  # an object left elsewhere may open new merges
+            self.merge_spans()
         self.straighten()
 
     def _with_next(self, cycles: list[Cycle], at: int, new: list[Cycle], resume: int) -> Optional[list[Cycle]]:
@@ -422,7 +441,8 @@ class _Refiner:
             object_path = np.vstack([c.carry + c.delta for c in span])
             for d in deltas:
                 approach = None
-                for path in (np.array([first.pick, span[-1].place]), object_path):
+                along = all(self._held_clear(cfg, c, d) for c in span)
+                for path in (np.array([first.pick, span[-1].place]),) + ((object_path,) if along else ()):
                     self._time()
                     carry = self._rigid(cfg, first.object_id, path, d)
                     if carry is None:
@@ -558,5 +578,7 @@ def _length(path: np.ndarray) -> float:
 
 def _dedupe(pts: np.ndarray) -> np.ndarray:
     pts = np.asarray(pts, dtype=float).reshape(-1, 2)
-    keep = [0] + [i for i in range(1, len(pts)) if math.hypot(*(pts[i] - pts[i - 1])) > 1e-9]
+    if len(pts) < 2:
+        return pts
+    keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 1e-9])
     return pts[keep]
