@@ -52,6 +52,7 @@ segman_planner:
     log_cell: 0.1  # Cell size of the local occupancy grid, m.
     placement_samples: 8  # Candidate placements tried per object and expansion.
     reference_node_score: true  # Node score of the authors' code (per-subset weight x gamma per expansion) instead of eq. 2 (which starves other trees: Wall Hard, Lock).
+    refine: true  # Refine a found plan: merge consecutive pick-and-places of one object that one grasp can carry, cut loops, drop moves whose removal keeps the plan valid, straighten paths; every change passes the plan checker.
     check_resolution: 0.005  # Step of the plan checker's walk along the trajectory, m.
     check_tolerance: 0.001  # Penetration the plan checker tolerates, m.
     phase1:  # Phase I internals. Read-only.
@@ -104,6 +105,15 @@ segman_planner:
       verify_step: 0.005  # Spacing of the exact clearance checks of a solution, m.
       straight_spacing: 0.01  # Spacing of the points of a straight carry (re-timed later), m.
       straight_check_step: 0.001  # Spacing of the exact clearance checks of a straight carry, m.
+    refinement:  # Refinement pass internals. Read-only.
+      deadline_reserve: 0.1  # Refinement stops this long before the request's deadline and keeps the best plan so far, s.
+      connect_tries: 16  # Points of the next approach tried as the end of a straight reconnection after a changed release.
+      offsets_tried: 3  # Grasp offsets tried per merged span: the first step's, then those of the span's later steps.
+      shortcut_tries: 8  # Farther path points tried per straight shortcut of a carry or an approach (halving the reach each time).
+      rrt_time_limit: 0.25  # Time of one Bi-RRT call of a new approach or reconnection (after a grid says the goal is reachable), s.
+      goal_inset: 0.02  # A merged last carry of the goal object may end where its path is this far inside the goal region (at most a quarter of the region), m.
+      check_speed: 5.0  # Trajectory length the plan checker is taken to walk per second when refinement decides whether a check still fits before its deadline, m/s.
+      min_saving: 0.05  # A carry is straightened only when that shortens it by at least this (checking it costs more than a small saving is worth), m.
     caches:  # Cache sizes (time only, never a plan). Read-only.
       optimizer_structures: 32  # Optimizer problem structures (one per horizon; CasADi/IPOPT solvers, built once).
       optimizer_steps: 8  # Per-step constraint functions of the optimizer (one per obstacle slot count).

@@ -442,7 +442,8 @@ class _Refiner:
             for d in deltas:
                 approach = None
                 along = all(self._held_clear(cfg, c, d) for c in span)
-                for path in (np.array([first.pick, span[-1].place]),) + ((object_path,) if along else ()):
+                for path in self._span_paths(first.pick, object_path, along, j == len(cycles) - 1
+                                             and first.object_id == self.scene.goal_object):
                     self._time()
                     carry = self._rigid(cfg, first.object_id, path, d)
                     if carry is None:
@@ -459,6 +460,30 @@ class _Refiner:
                         log.debug("refinement: steps %d..%d merged into one", i, j)
                         return True
         return False
+
+    def _span_paths(self, pick: np.ndarray, object_path: np.ndarray, along: bool, to_goal: bool) -> list[np.ndarray]:
+        """Object paths tried for a merged span: straight from the pick, then along the span's
+        own path (when ``along``). The plan's last carry of the goal object may end anywhere in
+        the goal region: also where its path first is ``refinement.goal_inset`` inside the
+        region, and at the region's centre."""
+        place = object_path[-1]
+        ends = [place]
+        cut = len(object_path) - 1
+        if to_goal:
+            g = self.scene.goal
+            inside = [k for k, (x, y) in enumerate(object_path)
+                      if g.contains(x, y, tolerance=-min(self.tuning.goal_inset, g.size_x / 4, g.size_y / 4))]
+            if inside:
+                cut = inside[0]
+                ends.append(object_path[cut])
+            ends.append(np.array([g.x, g.y]))
+        paths = [np.array([pick, e]) for e in ends]
+        if along:
+            paths.append(object_path)
+            if to_goal:
+                paths.append(object_path[:cut + 1])
+                paths.append(np.vstack([object_path, ends[-1]]))
+        return paths
 
     def move_once(self) -> None:
         """An object moved at cycles a and b (other objects' cycles between): carry it to its

@@ -1,0 +1,135 @@
+"""The refinement pass: fewer pick-and-places, every refined plan valid, off by an option,
+within the deadline, deterministic."""
+import numpy as np
+
+from segman_ros.core.checker import check_plan
+from segman_ros.core.context import RunContext
+from segman_ros.core.options import PlannerOptions
+from segman_ros.core.plan import Plan, Statistics, TrajectoryBuilder
+from segman_ros.core.planner import Planner
+from segman_ros.core.refine import plan_cycles, refine_plan
+from segman_ros.core.scene import Pose2D, resolve_scene, scene_from_dict
+
+SCENE = scene_from_dict({
+    "name": "room", "bounds": {"x_min": -1, "x_max": 1, "y_min": -1, "y_max": 1},
+    "agent": {"x": -0.6, "y": 0.0, "radius": 0.1},
+    "goal_object": "obj", "goal": {"x": 0.6, "y": 0.0, "size": [0.2, 0.2]},
+    "walls": [{"id": "top", "x": 0.0, "y": 0.7, "size": [2.0, 0.1]}],
+    "objects": [{"id": "obj", "x": -0.2, "y": 0.0, "size": [0.2, 0.2]},
+                {"id": "box", "x": 0.0, "y": -0.6, "size": [0.2, 0.2]}],
+    "relocatable": ["box"],
+})
+PUSH = np.array([0.2, 0.0])   # obj minus agent: the agent pushes it from the left
+
+
+def _carry(b: TrajectoryBuilder, oid: str, offset, to, relocation: bool = False) -> None:
+    """Grasp ``oid`` where the agent is (at ``offset``), carry it straight to ``to``, release."""
+    offset = np.asarray(offset, dtype=float)
+    here = b.position
+    b.grasp(oid, offset, relocation, Pose2D(*(here + offset)))
+    b.move(np.linspace(here, np.asarray(to, dtype=float) - offset, 25))
+    b.release(Pose2D(*map(float, to)))
+
+
+def _plan(b: TrajectoryBuilder) -> Plan:
+    times, agent, carried, offsets = b.arrays()
+    return Plan("room", 0, times, agent, carried, offsets, list(b.steps), Statistics(), len(b.steps),
+                goal_object="obj")
+
+
+def _refined(plan: Plan, time_limit=None, options=None) -> Plan:
+    ctx = RunContext(options or PlannerOptions(), 0, time_limit)
+    return refine_plan(ctx, SCENE, plan)
+
+
+def test_back_and_forth_is_cut_to_one_carry():
+    b = TrajectoryBuilder((-0.6, 0.0))
+    b.move([(-0.6, 0.0), (-0.4, 0.0)])
+    _carry(b, "obj", PUSH, (0.1, 0.0))     # forward
+    _carry(b, "obj", PUSH, (-0.1, 0.0))    # back again
+    _carry(b, "obj", PUSH, (0.6, 0.0))     # and on to the goal
+    plan = _plan(b)
+    assert check_plan(SCENE, plan).ok and plan.pick_and_place_count == 3
+    refined = _refined(plan)
+    assert refined.pick_and_place_count == 1
+    report = check_plan(SCENE, refined)
+    assert report.ok, report.summary()
+    assert refined.statistics.refine_merged == 2
+    step = refined.steps[0]
+    assert np.allclose([step.pick_pose.x, step.place_pose.x], [-0.2, 0.6])
+    assert refined.reference_pick_and_place_count == 1
+
+
+def test_consecutive_moves_with_different_grasps_merge():
+    # Pushed from the left, then pulled from the right (the agent walks around the object).
+    b = TrajectoryBuilder((-0.6, 0.0))
+    b.move([(-0.6, 0.0), (-0.4, 0.0)])
+    _carry(b, "obj", PUSH, (0.2, 0.0))
+    b.move([(0.0, 0.0), (-0.05, 0.0), (-0.05, 0.3), (0.4, 0.3), (0.4, 0.0)])
+    _carry(b, "obj", (-0.2, 0.0), (0.6, 0.0))
+    plan = _plan(b)
+    assert check_plan(SCENE, plan).ok
+    refined = _refined(plan)
+    assert refined.pick_and_place_count == 1
+    assert check_plan(SCENE, refined).ok
+    # The steps' index ranges match the rebuilt trajectory.
+    cycles = plan_cycles(refined, SCENE)
+    assert cycles is not None and len(cycles) == 1
+    s = refined.steps[0]
+    assert s.first_point == 0 and s.last_point == len(refined) - 2
+    assert not refined.carried[-1]
+
+
+def test_a_needless_relocation_is_dropped():
+    b = TrajectoryBuilder((-0.6, 0.0))
+    b.move([(-0.6, 0.0), (-0.6, -0.6), (-0.2, -0.6)])   # to the box's left face
+    _carry(b, "box", PUSH, (0.3, -0.6), relocation=True)
+    b.move([(0.1, -0.6), (-0.5, -0.6), (-0.5, 0.0), (-0.4, 0.0)])
+    _carry(b, "obj", PUSH, (0.6, 0.0))
+    plan = _plan(b)
+    assert check_plan(SCENE, plan).ok
+    refined = _refined(plan)
+    assert [s.object_id for s in refined.steps] == ["obj"]
+    assert refined.statistics.refine_dropped == 1
+    assert check_plan(SCENE, refined).ok
+
+
+def test_a_move_the_goal_needs_is_kept():
+    # One carry straight to the goal: nothing to refine; the plan comes back as it was.
+    b = TrajectoryBuilder((-0.6, 0.0))
+    b.move([(-0.6, 0.0), (-0.4, 0.0)])
+    _carry(b, "obj", PUSH, (0.6, 0.0))
+    plan = _plan(b)
+    assert _refined(plan) is plan
+
+
+def test_past_the_deadline_the_plan_comes_back_unrefined():
+    b = TrajectoryBuilder((-0.6, 0.0))
+    b.move([(-0.6, 0.0), (-0.4, 0.0)])
+    _carry(b, "obj", PUSH, (0.1, 0.0))
+    _carry(b, "obj", PUSH, (0.6, 0.0))
+    plan = _plan(b)
+    refined = _refined(plan, time_limit=1e-9)   # the deadline has passed before refinement starts
+    assert refined is plan
+    assert refined.statistics.refine_stopped
+
+
+def test_refinement_off_and_on_in_the_planner():
+    scene = resolve_scene("maze_easy")
+    planner = Planner()
+    off = planner.plan(scene, PlannerOptions().replace(refine=False), seed=0)
+    on = planner.plan(scene, PlannerOptions(), seed=0)
+    stats = off.statistics
+    assert (stats.refine_merged, stats.refine_dropped, stats.refine_seconds) == (0, 0, 0.0)
+    assert "refine" not in stats.phase_times
+    assert on.pick_and_place_count <= off.pick_and_place_count
+    removed = on.statistics.refine_merged + on.statistics.refine_dropped
+    assert on.pick_and_place_count == off.pick_and_place_count - removed
+    assert check_plan(scene, on).ok and check_plan(scene, off).ok
+
+
+def test_same_seed_same_refined_plan():
+    scene = resolve_scene("maze_easy")
+    a = Planner().plan(scene, PlannerOptions(), seed=3)
+    b = Planner().plan(scene, PlannerOptions(), seed=3)
+    assert a.to_dict(timing=False) == b.to_dict(timing=False)
