@@ -112,8 +112,9 @@ segman_planner:
       shortcut_tries: 8  # Farther path points tried per straight shortcut of a carry or an approach (halving the reach each time).
       rrt_time_limit: 0.25  # Time of one Bi-RRT call of a new approach or reconnection (after a grid says the goal is reachable), s.
       goal_inset: 0.02  # A merged last carry of the goal object may end where its path is this far inside the goal region (at most a quarter of the region), m.
+      screen_step: 0.03  # Spacing of the samples that screen a straight leg before its exact check (a necessary condition), m.
       check_speed: 5.0  # Trajectory length the plan checker is taken to walk per second when refinement decides whether a check still fits before its deadline, m/s.
-      min_saving: 0.05  # A carry is straightened only when that shortens it by at least this (checking it costs more than a small saving is worth), m.
+      min_saving: 0.1  # A carry is straightened only when that shortens it by at least this (checking it costs more than a small saving is worth), m.
     caches:  # Cache sizes (time only, never a plan). Read-only.
       optimizer_structures: 32  # Optimizer problem structures (one per horizon; CasADi/IPOPT solvers, built once).
       optimizer_steps: 8  # Per-step constraint functions of the optimizer (one per obstacle slot count).

@@ -207,8 +207,9 @@ class RefineTuning(_OptionsMixin):
     shortcut_tries: int = _tune(8, "Farther path points tried per straight shortcut of a carry or an approach (halving the reach each time).", 1, 1000)
     rrt_time_limit: float = _tune(0.25, "Time of one Bi-RRT call of a new approach or reconnection (after a grid says the goal is reachable), s.", 0.01, 60.0)
     goal_inset: float = _tune(0.02, "A merged last carry of the goal object may end where its path is this far inside the goal region (at most a quarter of the region), m.", 0.0, 10.0)
+    screen_step: float = _tune(0.03, "Spacing of the samples that screen a straight leg before its exact check (a necessary condition), m.", 0.001, 1.0)
     check_speed: float = _tune(5.0, "Trajectory length the plan checker is taken to walk per second when refinement decides whether a check still fits before its deadline, m/s.", 0.01, 1000.0)
-    min_saving: float = _tune(0.05, "A carry is straightened only when that shortens it by at least this (checking it costs more than a small saving is worth), m.", 0.0, 10.0)
+    min_saving: float = _tune(0.1, "A carry is straightened only when that shortens it by at least this (checking it costs more than a small saving is worth), m.", 0.0, 10.0)
 
 
 @dataclasses.dataclass(frozen=True)

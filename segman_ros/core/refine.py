@@ -279,13 +279,13 @@ class _Refiner:
 
         if len(pts) > 2 and float(clear(pts).min()) < margin:
             return None  # a point of the path itself is not clear with this grasp
-        spacing = self.opts.optimizer.straight_spacing
+        spacing = self.tuning.screen_step
         legs = [pts[0] - delta]
         a = 0
         while a < len(pts) - 1:
             b, tries = len(pts) - 1, 0
             while True:
-                # Sampled first (a necessary condition, ten times cheaper), then exactly.
+                # Sampled first (a necessary condition, far cheaper), then exactly.
                 if float(clear(geometry.densify(pts[[a, b]], spacing)).min()) >= margin:
                     res = opt.straight_carry(pts[a], pts[b], delta)
                     self.ctx.stats.straight_carries += 1
@@ -439,11 +439,13 @@ class _Refiner:
                 if len(deltas) < self.tuning.offsets_tried and all(np.hypot(*(c.delta - d)) > 1e-6 for d in deltas):
                     deltas.append(c.delta)
             object_path = np.vstack([c.carry + c.delta for c in span])
+            to_goal = j == len(cycles) - 1 and first.object_id == self.scene.goal_object
             for d in deltas:
                 approach = None
-                along = all(self._held_clear(cfg, c, d) for c in span)
-                for path in self._span_paths(first.pick, object_path, along, j == len(cycles) - 1
-                                             and first.object_id == self.scene.goal_object):
+                # A run of one object: the other objects stand in every cycle's configuration as
+                # in the first's, so each cycle's own (remembered) answer holds here.
+                along = all(self._held_clear(self._configs[k], cycles[k], d) for k in range(i, j + 1))
+                for path in self._span_paths(cfg, first.object_id, d, first.pick, object_path, along, to_goal):
                     self._time()
                     carry = self._rigid(cfg, first.object_id, path, d)
                     if carry is None:
@@ -461,7 +463,8 @@ class _Refiner:
                         return True
         return False
 
-    def _span_paths(self, pick: np.ndarray, object_path: np.ndarray, along: bool, to_goal: bool) -> list[np.ndarray]:
+    def _span_paths(self, cfg: Scene, oid: str, delta: np.ndarray, pick: np.ndarray, object_path: np.ndarray,
+                    along: bool, to_goal: bool) -> list[np.ndarray]:
         """Object paths tried for a merged span: straight from the pick, then along the span's
         own path (when ``along``). The plan's last carry of the goal object may end anywhere in
         the goal region: also where its path first is ``refinement.goal_inset`` inside the
@@ -471,13 +474,17 @@ class _Refiner:
         cut = len(object_path) - 1
         if to_goal:
             g = self.scene.goal
-            inside = [k for k, (x, y) in enumerate(object_path)
-                      if g.contains(x, y, tolerance=-min(self.tuning.goal_inset, g.size_x / 4, g.size_y / 4))]
-            if inside:
-                cut = inside[0]
+            inset = min(self.tuning.goal_inset, g.size_x / 4, g.size_y / 4)
+            inside = np.flatnonzero((np.abs(object_path[:, 0] - g.x) <= g.size_x / 2 - inset)
+                                    & (np.abs(object_path[:, 1] - g.y) <= g.size_y / 2 - inset))
+            if len(inside):
+                cut = int(inside[0])
                 ends.append(object_path[cut])
             ends.append(np.array([g.x, g.y]))
-        paths = [np.array([pick, e]) for e in ends]
+        # Both ends of a straight carry must be clear for the agent: one point each, first.
+        opt = self._optimizer(cfg, oid)
+        paths = [np.array([pick, e]) for e in ends
+                 if opt.agent_field.clearance(*(e - delta)) >= self.opts.opt_margin]
         if along:
             paths.append(object_path)
             if to_goal:
