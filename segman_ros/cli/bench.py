@@ -132,7 +132,9 @@ def worker(task: str, seed: int, timeout: float, options_json: str = "{}") -> in
     report = checker.check_plan(scene, plan, options)
     out.update(time_s=round(plan.planning_time, 3), pnp=plan.pick_and_place_count,
                reference_pnp=plan.reference_pick_and_place_count, check=report.summary(),
-               optimizer_calls=plan.statistics.optimizer_calls, rrt_calls=plan.statistics.rrt_calls)
+               optimizer_calls=plan.statistics.optimizer_calls, rrt_calls=plan.statistics.rrt_calls,
+               refine_removed=plan.statistics.refine_merged + plan.statistics.refine_dropped,
+               refine_s=round(plan.statistics.refine_seconds, 3))
     if report.ok:
         out["success"] = True
     else:

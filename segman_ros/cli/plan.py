@@ -95,6 +95,10 @@ def _summary(plan, report) -> str:
         f"Bi-RRT: {s.rrt_calls} calls, {s.rrt_seconds:.2f} s; outer iterations {s.outer_iterations}",
         "  time per phase: " + ", ".join(f"{k} {v:.2f} s" for k, v in s.phase_times.items() if v >= 0.005),
     ]
+    if "refine" in s.phase_times:
+        lines.append(f"  refinement: {s.refine_merged} pick-and-places merged, {s.refine_dropped} dropped, "
+                     f"{s.refine_straightened} carries straightened, {s.refine_rejected} changes turned down, "
+                     f"{s.refine_seconds:.2f} s" + (" (stopped before the deadline)" if s.refine_stopped else ""))
     for k, step in enumerate(plan.steps, start=1):
         what = "relocate" if step.obstacle_relocation else "move"
         lines.append(f"  {k:2d}. {what} {step.object_id}: ({step.pick_pose.x:+.3f}, {step.pick_pose.y:+.3f}) -> "

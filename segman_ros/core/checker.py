@@ -106,6 +106,18 @@ def _disc_box(px: float, py: float, r: float, box) -> float:
     return math.hypot(max(ex, 0.0), max(ey, 0.0)) + min(max(ex, ey), 0.0) - r
 
 
+def _discs_walls(pts: np.ndarray, r: float, parts: np.ndarray, wall_of_part: np.ndarray, n_walls: int) -> np.ndarray:
+    """``_disc_box`` of discs at ``pts`` (M, 2) against every part (K, 5), the least per wall: (M, n_walls)."""
+    c, s = np.cos(parts[:, 2]), np.sin(parts[:, 2])
+    dx, dy = pts[:, :1] - parts[:, 0], pts[:, 1:] - parts[:, 1]
+    ex = np.abs(c * dx + s * dy) - parts[:, 3] / 2
+    ey = np.abs(-s * dx + c * dy) - parts[:, 4] / 2
+    d = np.hypot(np.maximum(ex, 0.0), np.maximum(ey, 0.0)) + np.minimum(np.maximum(ex, ey), 0.0) - r
+    out = np.full((len(pts), n_walls), np.inf)
+    np.minimum.at(out, (slice(None), wall_of_part), d)
+    return out
+
+
 def _corners(box) -> np.ndarray:
     cx, cy, yaw, sx, sy = box
     c, s = math.cos(yaw), math.sin(yaw)
@@ -180,6 +192,8 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
     objects = {o.id: _Body(o.id, _local_boxes(o), (o.pose.x, o.pose.y), Z_OBJECT) for o in scene.objects}
     b = scene.bounds
     wall_xy = np.array([w.pos for w in walls], dtype=float).reshape(-1, 2)
+    wall_parts = np.array([box for w in walls for box in w.world_shapes()], dtype=float).reshape(-1, 5)
+    wall_of_part = np.array([k for k, w in enumerate(walls) for _ in w.shapes], dtype=int)
     wall_r = np.array([w.radius for w in walls], dtype=float)
 
     def dist(a_obj, body: _Body) -> float:
@@ -245,16 +259,27 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
         # The walls near each sample of the segment, all at once (the same test, sample by sample).
         pts = a0 + (np.arange(first, k + 1) / k)[:, None] * (a1 - a0)
         near_agent = np.hypot(pts[:, :1] - wall_xy[:, 0], pts[:, 1:] - wall_xy[:, 1]) - wall_r - r <= tol
+        if near_agent.any():
+            # Of those, the walls the disc comes within the tolerance of by the exact planar
+            # formula: farther, nothing could be reported (fcl's distance would exceed it too).
+            near_agent &= _discs_walls(pts, r, wall_parts, wall_of_part, len(walls)) <= tol
+        agent_walls = [np.flatnonzero(row) if row.any() else () for row in near_agent]
         if moving:
             held = pts + offsets[i]
             near_held = (np.hypot(held[:, :1] - wall_xy[:, 0], held[:, 1:] - wall_xy[:, 1]) - wall_r
                          - objects[moving].radius <= tol)
+            held_walls = [np.flatnonzero(row) if row.any() else () for row in near_held]
+            # The carried body inside the bounds at each sample (its corners, all at once).
+            corners = held[:, None, :] + objects[moving]._corner_offsets[None, :, :]
+            lo, hi = corners.min(axis=1), corners.max(axis=1)
+            held_inside = ((lo[:, 0] >= b.x_min - tol) & (hi[:, 0] <= b.x_max + tol)
+                           & (lo[:, 1] >= b.y_min - tol) & (hi[:, 1] <= b.y_max + tol))
         for jj, p in enumerate(pts):
             report.samples += 1
             sphere.setTranslation(np.array([p[0], p[1], 0.0]))
             if not (b.x_min + r - tol <= p[0] <= b.x_max - r + tol and b.y_min + r - tol <= p[1] <= b.y_max - r + tol):
                 once("bounds", i, f"the agent leaves the bounds at {tuple(np.round(p, 4))}")
-            for w_index in np.flatnonzero(near_agent[jj]):
+            for w_index in agent_walls[jj]:
                 w = walls[w_index]
                 overlap(dist(sphere, w), i, f"agent and wall '{w.id}'")
             if moving:
@@ -270,9 +295,9 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
                 overlap(d, i, f"agent and {'carried ' if oid == moving else ''}'{oid}'")
             if moving:
                 mb = objects[moving]
-                if not inside_bounds(mb.corners()):
+                if not held_inside[jj]:
                     once("bounds", i, f"'{moving}' leaves the bounds")
-                for w_index in np.flatnonzero(near_held[jj]):
+                for w_index in held_walls[jj]:
                     w = walls[w_index]
                     overlap(body_dist(mb, w), i, f"'{moving}' and wall '{w.id}'")
                 for oid, body in objects.items():

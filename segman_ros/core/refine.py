@@ -288,8 +288,8 @@ class _Refiner:
                 # Sampled first (a necessary condition, far cheaper), then exactly.
                 if float(clear(geometry.densify(pts[[a, b]], spacing)).min()) >= margin:
                     res = opt.straight_carry(pts[a], pts[b], delta)
-                    self.ctx.stats.straight_carries += 1
                     if res is not None:
+                        self.ctx.stats.straight_carries += 1
                         break
                 tries += 1
                 if b == a + 1:
