@@ -13,7 +13,8 @@ Semantics (shared with the checker and the ROS layer):
   approach through the release point.
 * ``pick_and_place_count`` counts real grasp-and-release cycles (``len(steps)``);
   ``reference_pick_and_place_count`` counts the way the authors' code does (one per outer
-  iteration, one per relocation, one per feasible subgoal segment), for comparison with the paper.
+  iteration, one per relocation, one per feasible subgoal segment), for comparison with the paper;
+  the refinement pass (``refine.py``) takes off it the steps it removes (never below the real count).
 """
 from __future__ import annotations
 
