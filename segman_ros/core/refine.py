@@ -16,7 +16,8 @@ the planner's, in the configurations they were planned in. In this order:
 * drop moves whose removal keeps the plan valid (an object not moved again, left where it was);
 * straighten carries (rigid straight legs along the object's path) where that is clearly shorter.
 
-No random numbers are drawn (same plan, same refinement). Refinement stops
+Random numbers come only from the request's generator (the seeds of the Bi-RRT calls of new
+approaches), so the same seed gives the same refinement. Refinement stops
 ``refinement.deadline_reserve`` before the request's deadline and returns the best plan so far,
 which is valid, so a plan found in time is never lost to it.
 """
@@ -448,7 +449,7 @@ class _Refiner:
                 for path in self._span_paths(cfg, first.object_id, d, first.pick, object_path, along, to_goal):
                     self._time()
                     carry = self._rigid(cfg, first.object_id, path, d)
-                    if carry is None:
+                    if carry is None or len(carry) < 2:  # (a span back to its start is no carry)
                         continue
                     if approach is None:
                         approach = first.approach if d is first.delta else self._approach_to(
