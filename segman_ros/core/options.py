@@ -198,6 +198,21 @@ class OptimizerTuning(_OptionsMixin):
 
 
 @dataclasses.dataclass(frozen=True)
+class RefineTuning(_OptionsMixin):
+    """Internals of the refinement pass that runs after a plan is found (``refine``; core/refine.py)."""
+
+    deadline_reserve: float = _tune(0.1, "Refinement stops this long before the request's deadline and keeps the best plan so far, s.", 0.0, 60.0)
+    connect_tries: int = _tune(16, "Points of the next approach tried as the end of a straight reconnection after a changed release.", 1, 10000)
+    offsets_tried: int = _tune(3, "Grasp offsets tried per merged span: the first step's, then those of the span's later steps.", 1, 100)
+    shortcut_tries: int = _tune(8, "Farther path points tried per straight shortcut of a carry or an approach (halving the reach each time).", 1, 1000)
+    rrt_time_limit: float = _tune(0.25, "Time of one Bi-RRT call of a new approach or reconnection (after a grid says the goal is reachable), s.", 0.01, 60.0)
+    goal_inset: float = _tune(0.02, "A merged last carry of the goal object may end where its path is this far inside the goal region (at most a quarter of the region), m.", 0.0, 10.0)
+    screen_step: float = _tune(0.03, "Spacing of the samples that screen a straight leg before its exact check (a necessary condition), m.", 0.001, 1.0)
+    check_speed: float = _tune(5.0, "Trajectory length the plan checker is taken to walk per second when refinement decides whether a check still fits before its deadline, m/s.", 0.01, 1000.0)
+    min_saving: float = _tune(0.1, "A carry is straightened only when that shortens it by at least this (checking it costs more than a small saving is worth), m.", 0.0, 10.0)
+
+
+@dataclasses.dataclass(frozen=True)
 class CacheSizes(_OptionsMixin):
     """Entries each cache keeps (least recently used first out). A cache holds only what its key
     decides, so its size changes time, never a plan."""
@@ -280,6 +295,11 @@ class PlannerOptions(_OptionsMixin):
     reference_node_score: bool = _opt(
         True, "Node score of the authors' code (per-subset weight x gamma per expansion) instead of eq. 2 (which starves other trees: Wall Hard, Lock).")
 
+    # --- refinement after a plan is found (core/refine.py)
+    refine: bool = _opt(
+        True, "Refine a found plan: merge consecutive pick-and-places of one object that one grasp can carry, cut "
+        "loops, drop moves whose removal keeps the plan valid, straighten paths; every change passes the plan checker.")
+
     # --- plan checking
     check_resolution: float = _opt(0.005, "Step of the plan checker's walk along the trajectory, m.", 0.0005, 0.1)
     check_tolerance: float = _opt(0.001, "Penetration the plan checker tolerates, m.", 0.0, 0.05)
@@ -288,6 +308,7 @@ class PlannerOptions(_OptionsMixin):
     phase1: PhaseOneTuning = _group(PhaseOneTuning, "Phase I internals.")
     phase2: PhaseTwoTuning = _group(PhaseTwoTuning, "Phase II internals.")
     optimizer: OptimizerTuning = _group(OptimizerTuning, "Trajectory optimizer internals.")
+    refinement: RefineTuning = _group(RefineTuning, "Refinement pass internals.")
     caches: CacheSizes = _group(CacheSizes, "Cache sizes (time only, never a plan).")
 
     @property

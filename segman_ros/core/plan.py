@@ -13,7 +13,8 @@ Semantics (shared with the checker and the ROS layer):
   approach through the release point.
 * ``pick_and_place_count`` counts real grasp-and-release cycles (``len(steps)``);
   ``reference_pick_and_place_count`` counts the way the authors' code does (one per outer
-  iteration, one per relocation, one per feasible subgoal segment), for comparison with the paper.
+  iteration, one per relocation, one per feasible subgoal segment), for comparison with the paper;
+  the refinement pass (``refine.py``) takes off it the steps it removes (never below the real count).
 """
 from __future__ import annotations
 
@@ -63,6 +64,12 @@ class Statistics:
     outer_iterations: int = 0
     feasible_segments: int = 0
     relocations: int = 0
+    refine_merged: int = 0        # pick-and-places merged into the one before (refinement)
+    refine_dropped: int = 0       # pick-and-places dropped as not needed (refinement)
+    refine_straightened: int = 0  # carries replaced by straight rigid legs (refinement)
+    refine_rejected: int = 0      # refinement candidates the plan checker turned down
+    refine_stopped: bool = False  # refinement stopped early, at its deadline reserve
+    refine_seconds: float = 0.0
     phase_times: dict[str, float] = dataclasses.field(default_factory=dict)
 
     def add_rrt_call(self, seconds: float) -> None:
