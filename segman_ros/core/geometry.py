@@ -276,16 +276,22 @@ class ClearanceField:
         self.radii = np.asarray(radii, dtype=float).reshape(-1)
         self.region = region
         # Plain-Python tuples for the scalar query: axis-aligned ones skip the rotation.
-        self._aligned, self._rotated = [], []
+        shapes, aligned_flags = [], []
         for (cx, cy, yaw, sx, sy), r in zip(self.rects.tolist(), self.radii.tolist()):
             if abs(math.sin(yaw)) < 1e-12 or abs(math.cos(yaw)) < 1e-12:
                 hx, hy = (sx / 2, sy / 2) if abs(math.sin(yaw)) < 1e-12 else (sy / 2, sx / 2)
-                self._aligned.append((cx, cy, hx, hy, r))
+                shapes.append((cx, cy, hx, hy, r))
+                aligned_flags.append(True)
             else:
-                self._rotated.append((cx, cy, math.cos(yaw), math.sin(yaw), sx / 2, sy / 2, r))
+                shapes.append((cx, cy, math.cos(yaw), math.sin(yaw), sx / 2, sy / 2, r))
+                aligned_flags.append(False)
+        self._aligned = [t for t, a in zip(shapes, aligned_flags) if a]
+        self._rotated = [t for t, a in zip(shapes, aligned_flags) if not a]
         # Many boxes (a warehouse): each query looks only at the boxes within INDEX_FAR of it,
         # found in buckets of INDEX_BUCKET m; the value is then exact below INDEX_FAR and a lower
         # bound of at least INDEX_FAR beyond (every user compares with thresholds far below it).
+        # The buckets share the tuples above (fields are built per configuration: hundreds of
+        # boxes each time, so nothing is converted twice).
         self._buckets: Optional[dict] = None
         self._bucket_rows: dict = {}
         if len(self.rects) > INDEX_MIN:
@@ -301,16 +307,8 @@ class ClearanceField:
                     for bj in range(bj0, bj1 + 1):
                         rows.setdefault((bi, bj), []).append(k)
             for key, ks in rows.items():
-                aligned, rotated = [], []
-                for k in ks:
-                    cx, cy, yaw, sx, sy = self.rects[k].tolist()
-                    r = float(self.radii[k])
-                    if abs(math.sin(yaw)) < 1e-12 or abs(math.cos(yaw)) < 1e-12:
-                        hx, hy = (sx / 2, sy / 2) if abs(math.sin(yaw)) < 1e-12 else (sy / 2, sx / 2)
-                        aligned.append((cx, cy, hx, hy, r))
-                    else:
-                        rotated.append((cx, cy, math.cos(yaw), math.sin(yaw), sx / 2, sy / 2, r))
-                self._buckets[key] = (aligned, rotated)
+                self._buckets[key] = ([shapes[k] for k in ks if aligned_flags[k]],
+                                      [shapes[k] for k in ks if not aligned_flags[k]])
                 self._bucket_rows[key] = np.array(ks, dtype=np.int64)
 
     @classmethod
