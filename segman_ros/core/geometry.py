@@ -260,7 +260,6 @@ def c_space_rects(footprint: Footprint, obstacles) -> tuple[np.ndarray, np.ndarr
 INDEX_MIN = 64       # boxes beyond which a field's scalar query uses its bucket index
 INDEX_BUCKET = 1.0   # m: bucket side of that index
 INDEX_FAR = 1.0      # m: queries are then exact below this clearance (a lower bound beyond)
-_EMPTY_BUCKET: tuple = ((), ())
 
 
 class ClearanceField:
@@ -290,26 +289,35 @@ class ClearanceField:
         # Many boxes (a warehouse): each query looks only at the boxes within INDEX_FAR of it,
         # found in buckets of INDEX_BUCKET m; the value is then exact below INDEX_FAR and a lower
         # bound of at least INDEX_FAR beyond (every user compares with thresholds far below it).
-        # The buckets share the tuples above (fields are built per configuration: hundreds of
-        # boxes each time, so nothing is converted twice).
+        # A bucket's boxes are listed the first time a query falls in it: fields are built per
+        # configuration, with hundreds of boxes, and most are asked about a few places only.
         self._buckets: Optional[dict] = None
         self._bucket_rows: dict = {}
         if len(self.rects) > INDEX_MIN:
             self._buckets = {}
-            rows: dict = {}
-            for k, ((cx, cy, yaw, sx, sy), r) in enumerate(zip(self.rects.tolist(), self.radii.tolist())):
+            self._shapes, self._shape_aligned = shapes, aligned_flags
+            spans = []
+            for (cx, cy, yaw, sx, sy), r in zip(self.rects.tolist(), self.radii.tolist()):
                 c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
                 hx, hy = (c * sx + s * sy) / 2, (s * sx + c * sy) / 2
                 g = INDEX_FAR + r
-                bi0, bi1 = math.floor((cx - hx - g) / INDEX_BUCKET), math.floor((cx + hx + g) / INDEX_BUCKET)
-                bj0, bj1 = math.floor((cy - hy - g) / INDEX_BUCKET), math.floor((cy + hy + g) / INDEX_BUCKET)
-                for bi in range(bi0, bi1 + 1):
-                    for bj in range(bj0, bj1 + 1):
-                        rows.setdefault((bi, bj), []).append(k)
-            for key, ks in rows.items():
-                self._buckets[key] = ([shapes[k] for k in ks if aligned_flags[k]],
-                                      [shapes[k] for k in ks if not aligned_flags[k]])
-                self._bucket_rows[key] = np.array(ks, dtype=np.int64)
+                spans.append((math.floor((cx - hx - g) / INDEX_BUCKET), math.floor((cx + hx + g) / INDEX_BUCKET),
+                              math.floor((cy - hy - g) / INDEX_BUCKET), math.floor((cy + hy + g) / INDEX_BUCKET)))
+            self._spans = np.array(spans, dtype=np.int64)
+
+    def _bucket(self, key: tuple[int, int]) -> tuple:
+        """The (aligned, rotated) shape tuples of bucket ``key`` (listed on first use)."""
+        found = self._buckets.get(key)
+        if found is None:
+            bi, bj = key
+            sp = self._spans
+            ks = np.flatnonzero((sp[:, 0] <= bi) & (sp[:, 1] >= bi) & (sp[:, 2] <= bj) & (sp[:, 3] >= bj))
+            self._bucket_rows[key] = ks
+            shapes, aligned = self._shapes, self._shape_aligned
+            found = ([shapes[k] for k in ks.tolist() if aligned[k]],
+                     [shapes[k] for k in ks.tolist() if not aligned[k]])
+            self._buckets[key] = found
+        return found
 
     @classmethod
     def build(cls, footprint: Footprint, obstacles, bounds=None) -> "ClearanceField":
@@ -335,8 +343,8 @@ class ClearanceField:
         aligned, rotated = self._aligned, self._rotated
         if self._buckets is not None:
             best = min(best, INDEX_FAR)
-            aligned, rotated = self._buckets.get(
-                (math.floor(x / INDEX_BUCKET), math.floor(y / INDEX_BUCKET)), _EMPTY_BUCKET)
+            key = (math.floor(x / INDEX_BUCKET), math.floor(y / INDEX_BUCKET))
+            aligned, rotated = self._buckets.get(key) or self._bucket(key)
         for cx, cy, hx, hy, r in aligned:
             qx = abs(x - cx) - hx
             qy = abs(y - cy) - hy
@@ -373,8 +381,10 @@ class ClearanceField:
             order = np.argsort(inverse, kind="stable")
             cuts = np.searchsorted(inverse[order], np.arange(len(uniq) + 1))
             for u, (bi, bj) in enumerate(uniq.tolist()):
-                ks = self._bucket_rows.get((bi, bj))
-                if ks is None:
+                if (bi, bj) not in self._bucket_rows:
+                    self._bucket((bi, bj))
+                ks = self._bucket_rows[(bi, bj)]
+                if not len(ks):
                     continue
                 idx = order[cuts[u]:cuts[u + 1]]
                 d = (points_boxes_signed_distance(p[idx], self.rects[ks]) - self.radii[ks]).min(axis=1)

@@ -161,9 +161,11 @@ class FreeGrid:
         length). Returns (node positions ``(N, 2)``, index of the goal reached) or None.
 
         A component of more than ``BAND_MIN`` nodes (a hall, not a room of the 15 tasks) is
-        searched in a band around the shortest path on nodes ``BAND_FACTOR`` times coarser
-        (``BAND_WIDTH`` coarse nodes each side, then four times that), and whole only when
-        neither band holds a path. The path is then a real grid path, not always the shortest."""
+        searched in a band around the shortest walk over its block pieces (``_piece_walk``:
+        blocks of ``BAND_FACTOR`` nodes a side, split into their own connected pieces, so the
+        walk's pieces hold a grid path and the band always does), ``BAND_WIDTH`` blocks each side;
+        the whole component only when that finds nothing. The path is then a real grid path, not
+        always the shortest."""
         lab = self.labels[start]
         keep = [k for k, g in enumerate(goals) if lab != 0 and self.labels[g] == lab]
         if not keep:
@@ -171,13 +173,12 @@ class FreeGrid:
         comp = self.labels == lab
         found = None
         if int(comp.sum()) > BAND_MIN:
-            for width in (BAND_WIDTH, 4 * BAND_WIDTH):
-                band = _band(comp, start, [goals[k] for k in keep], width)
-                inside = [k for k in keep if band is not None and band[goals[k]]]
-                if inside:
-                    found = _shortest(band, start, [goals[k] for k in inside])
-                    if found is not None:
-                        return self.point(*found[0]), inside[found[1]]
+            band = _band(comp, start, [goals[k] for k in keep], BAND_WIDTH)
+            inside = [k for k in keep if band is not None and band[goals[k]]]
+            if inside:
+                found = _shortest_cropped(band, start, [goals[k] for k in inside])
+                if found is not None:
+                    return self.point(*found[0]), inside[found[1]]
         found = _shortest(comp, start, [goals[k] for k in keep])
         if found is None:
             return None
@@ -243,24 +244,100 @@ def _shortest(mask: np.ndarray, start, goals) -> Optional[tuple[tuple[np.ndarray
     return np.unravel_index(flat, mask.shape), best
 
 
+def _shortest_cropped(mask: np.ndarray, start, goals):
+    """``_shortest`` on the bounding box of ``mask``'s nodes (a band is a sliver of its grid; the
+    nodes keep their raster order, so the answer is the same)."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if not len(rows):
+        return None
+    i0, i1, j0, j1 = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+    found = _shortest(mask[i0:i1, j0:j1], (start[0] - i0, start[1] - j0),
+                      [(g[0] - i0, g[1] - j0) for g in goals])
+    if found is None:
+        return None
+    (ii, jj), best = found
+    return (ii + i0, jj + j0), best
+
+
 def _band(comp: np.ndarray, start, goals, width: int = 3) -> Optional[np.ndarray]:
-    """The nodes of ``comp`` within ``width`` coarse nodes of the shortest path on the
-    coarse nodes (``BAND_FACTOR`` fine ones a side; a coarse node is in when any of its fine
-    nodes is), or None when the coarse nodes hold no path."""
+    """The nodes of ``comp`` in the blocks within ``width`` blocks of ``_piece_walk``'s walk, or
+    None when it finds none. The walk's own pieces are in the band and connect start to a goal,
+    so the band holds a grid path."""
+    f = BAND_FACTOR
+    nx, ny = comp.shape
+    on = _piece_walk(comp, start, goals)
+    if on is None:
+        return None
+    on = ndimage.binary_dilation(on, structure=_EIGHT, iterations=width)
+    return np.repeat(np.repeat(on, f, axis=0), f, axis=1)[:nx, :ny] & comp
+
+
+# Connectivity inside one block only: axes (block row, row in block, block column, column in block).
+_IN_BLOCK = np.zeros((3, 3, 3, 3), dtype=bool)
+_IN_BLOCK[1, :, 1, :] = True
+
+
+def _piece_walk(comp: np.ndarray, start, goals) -> Optional[np.ndarray]:
+    """Blocks (``(cx, cy)`` bool, ``BAND_FACTOR`` nodes a side) of the shortest walk from
+    ``start``'s block piece to a goal's, or None when there is none.
+
+    A piece is a connected part of ``comp`` inside one block; two pieces are adjacent when two of
+    their nodes are 8-neighbours across a block side. Unlike blocks that are passable when any of
+    their nodes is, a walk of pieces is a grid path's: each piece is connected, and so is each
+    step between two of them (two boxes a hair too close cannot be walked through).
+    """
     f = BAND_FACTOR
     nx, ny = comp.shape
     cx, cy = -(-nx // f), -(-ny // f)
     padded = np.zeros((cx * f, cy * f), dtype=bool)
     padded[:nx, :ny] = comp
-    coarse = padded.reshape(cx, f, cy, f).any(axis=(1, 3))
-    found = _shortest(coarse, (start[0] // f, start[1] // f), [(g[0] // f, g[1] // f) for g in goals])
-    if found is None:
+    pieces, count = ndimage.label(padded.reshape(cx, f, cy, f), structure=_IN_BLOCK)
+    pieces = pieces.reshape(cx * f, cy * f)
+    n = count + 1
+    keys, blocks_a, blocks_b = [], [], []
+    # Across block rows (fine rows k*f - 1 and k*f), then across block columns (transposed).
+    for lab, swap in ((pieces, False), (pieces.T, True)):
+        n_rows, n_cols = lab.shape
+        lo, hi = lab[f - 1:n_rows - 1:f], lab[f::f]
+        for dj in (-1, 0, 1):
+            p = lo[:, max(0, -dj):n_cols - max(0, dj)].astype(np.int64)
+            q = hi[:, max(0, dj):n_cols - max(0, -dj)].astype(np.int64)
+            key = np.where((p > 0) & (q > 0), p * n + q, 0).ravel()
+            # Neighbouring nodes of one side mostly repeat a pair: keep the first of each run.
+            keep = np.flatnonzero(key)
+            keep = keep[np.r_[True, key[keep[1:]] != key[keep[:-1]]]] if len(keep) else keep
+            ki, jj = np.divmod(keep, p.shape[1])
+            ja, jb = (jj + max(0, -dj)) // f, (jj + max(0, dj)) // f
+            keys.append(key[keep])
+            blocks_a.append(ja * cy + ki if swap else ki * cy + ja)
+            blocks_b.append(jb * cy + ki + 1 if swap else (ki + 1) * cy + jb)
+    key = np.concatenate(keys)
+    a, b = key // n, key % n
+    block_of = np.zeros(n, dtype=np.int64)   # each piece lies in one block: bi * cy + bj
+    block_of[a] = np.concatenate(blocks_a)
+    block_of[b] = np.concatenate(blocks_b)
+    # One edge per pair of pieces (a sparse matrix would add up repeated entries).
+    pairs = np.unique(np.minimum(a, b) * n + np.maximum(a, b))
+    a, b = pairs // n, pairs % n
+    s = int(pieces[start])
+    targets = np.array([int(pieces[g]) for g in goals])
+    for g, t in zip(goals, targets):
+        block_of[t] = (g[0] // f) * cy + g[1] // f
+    block_of[s] = (start[0] // f) * cy + start[1] // f
+    da, ma = np.divmod(block_of[a], cy)
+    db, mb = np.divmod(block_of[b], cy)
+    w = np.hypot(da - db, ma - mb)
+    graph = coo_matrix((w, (a, b)), shape=(n, n)).tocsr()
+    dist, pred = csgraph.dijkstra(graph, directed=False, indices=s, return_predecessors=True)
+    best = int(np.argmin(dist[targets]))
+    if not math.isfinite(dist[targets[best]]):
         return None
+    chain = [int(targets[best])]
+    while chain[-1] != s:
+        chain.append(int(pred[chain[-1]]))
     on = np.zeros((cx, cy), dtype=bool)
-    on[found[0]] = True
-    on = ndimage.binary_dilation(on, structure=_EIGHT, iterations=width)
-    band = np.repeat(np.repeat(on, f, axis=0), f, axis=1)[:nx, :ny] & comp
-    return band
+    on.ravel()[block_of[chain]] = True
+    return on
 
 
 def _seeds(scene: Scene, ids: Optional[Sequence[str]] = None) -> np.ndarray:
