@@ -91,6 +91,12 @@ segman_planner:
       candidate_limit: 8  # With more relocatable obstacles than this, the search considers only this many, those nearest the blocked path (phase2/candidates.py).
       coarse_cell: 0.1  # Cell of the coarse grid that orders the candidate obstacles, m.
       grid_max_margin: 6.0  # A free-space grid's window grows at most this far beyond the agent, the goal, the goal object and the candidates, m.
+      grid_seed_margin: 1.0  # A free-space grid's first window reaches this far beyond the agent, the goal and the movable objects it starts from (it doubles until their components are closed), m.
+      grid_seed_reach: 0.3  # Components with a node this near one of those starts must be closed in a free-space grid's window, m.
+      band_min_nodes: 1000000  # A grid path in a component of more nodes than this (a hall, not a room) is searched in a band around a walk over blocks of nodes first.
+      band_block: 8  # Nodes per side of a block of that walk.
+      band_width: 3  # Blocks each side of the walk that the band keeps.
+      walk_margin: 3.0  # The candidates' coarse walk's window reaches at least this far beyond the blocked path's start and goal, m.
     optimizer:  # Trajectory optimizer internals. Read-only.
       horizons: [12, 24, 48]  # Problem structure sizes (time steps) tried before optimizer_max_steps.
       agent_slots: 4  # Obstacles per time step in the agent's collision constraints (the nearest to the warm start).

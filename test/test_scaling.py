@@ -180,3 +180,73 @@ def test_windows_copied_from_tiles_equal_blocks():
     grid = GridClearance(field, -2, 2, -1.5, 1.5, 0.01)
     for i0, i1, j0, j1 in ((0, 401, 0, 301), (37, 211, 5, 300), (63, 65, 127, 129)):
         assert np.array_equal(grid.window(i0, i1, j0, j1), grid.block(i0, i1, j0, j1))
+
+
+def _is_grid_path(free: np.ndarray, ii: np.ndarray, jj: np.ndarray) -> bool:
+    """Every node free and every step to one of the 8 neighbours."""
+    steps = np.maximum(np.abs(np.diff(ii)), np.abs(np.diff(jj)))
+    return bool(free[ii, jj].all() and (steps == 1).all())
+
+
+def test_a_walk_over_block_pieces_always_leaves_a_path_in_its_band():
+    """Blocks passable when any node is would walk through a wall thinner than a block; pieces
+    (connected parts of a block) cannot, so even a band of width 0 holds a grid path."""
+    free = np.ones((80, 80), dtype=bool)
+    free[36:39, :72] = False           # a wall three nodes thick: the way round is at its far end
+    s, t = (20, 10), (60, 10)
+    on = freegrid._piece_walk(free, s, [t], 8)
+    blocks_of_wall_end = on[:, 72 // 8:].any()
+    assert blocks_of_wall_end          # the walk goes round, not through the wall's blocks
+    band = freegrid._band(free, s, [t], 8, 0)
+    found = freegrid._shortest_cropped(band, s, [t])
+    assert found is not None
+    (ii, jj), _ = found
+    assert (ii[0], jj[0]) == s and (ii[-1], jj[-1]) == t and _is_grid_path(free, ii, jj)
+    # Separated by a closed wall: no walk at all.
+    free[36:39, :] = False
+    assert freegrid._piece_walk(free, s, [t], 8) is None
+
+
+def test_band_paths_are_grid_paths_on_random_floors():
+    from scipy import ndimage
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        free = ndimage.binary_opening(rng.random((90, 131)) > 0.42)
+        labels, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
+        sizes = np.bincount(labels.ravel())
+        sizes[0] = 0
+        comp = labels == int(np.argmax(sizes))
+        ii, jj = np.nonzero(comp)
+        pick = rng.choice(len(ii), 3, replace=False)
+        s, goals = (int(ii[pick[0]]), int(jj[pick[0]])), [(int(ii[k]), int(jj[k])) for k in pick[1:]]
+        grid = FreeGrid(0.0, 0.0, 0.01, labels * comp, band=(1, 8, 0))   # every component banded
+        pts, k = grid.path(s, goals)
+        idx = np.round(pts / 0.01).astype(int)
+        assert tuple(idx[0]) == s and tuple(idx[-1]) == goals[k]
+        assert _is_grid_path(comp, idx[:, 0], idx[:, 1])
+
+
+def test_hall_grids_keep_their_labels_in_two_bytes():
+    scene = _room_in_hall(8.0)
+    grid = FreeGrid.for_clearance(scene, Footprint.disc(scene.agent.radius), scene.object_boxes(), 0.002,
+                                  cache_static=False)
+    assert grid.labels.dtype == np.uint16
+    assert np.array_equal(grid.free, grid.labels > 0)
+
+
+def test_bucketed_fields_list_a_bucket_on_first_use_and_agree_with_plain_ones():
+    rng = np.random.default_rng(5)
+    boxes = [(float(x), float(y), float(a), 0.3, 0.2) for x, y, a in
+             zip(rng.uniform(0, 20, 150), rng.uniform(0, 20, 150), rng.choice([0.0, 0.4], 150))]
+    fp = Footprint.disc(0.2)
+    field = ClearanceField.build(fp, boxes)
+    assert field._buckets == {}          # nothing listed before a query
+    plain = ClearanceField.build(fp, boxes[:1])
+    pts = rng.uniform(0, 20, (400, 2))
+    exact = np.array([min(plain.clearance(x, y), *(ClearanceField.build(fp, [b]).clearance(x, y)
+                                                   for b in boxes)) for x, y in pts[:40]])
+    got = np.array([field.clearance(x, y) for x, y in pts[:40]])
+    near = exact < g.INDEX_FAR
+    assert np.allclose(got[near], exact[near]) and (got[~near] >= g.INDEX_FAR - 1e-12).all()
+    assert np.allclose(field.clearance_batch(pts[:40])[near], exact[near])
+    assert 0 < len(field._buckets) <= 40

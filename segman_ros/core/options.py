@@ -177,6 +177,12 @@ class PhaseTwoTuning(_OptionsMixin):
     candidate_limit: int = _tune(8, "With more relocatable obstacles than this, the search considers only this many, those nearest the blocked path (phase2/candidates.py).", 1, 10000)
     coarse_cell: float = _tune(0.1, "Cell of the coarse grid that orders the candidate obstacles, m.", 0.01, 2.0)
     grid_max_margin: float = _tune(6.0, "A free-space grid's window grows at most this far beyond the agent, the goal, the goal object and the candidates, m.", 0.5, 1000.0)
+    grid_seed_margin: float = _tune(1.0, "A free-space grid's first window reaches this far beyond the agent, the goal and the movable objects it starts from (it doubles until their components are closed), m.", 0.05, 1000.0)
+    grid_seed_reach: float = _tune(0.3, "Components with a node this near one of those starts must be closed in a free-space grid's window, m.", 0.0, 10.0)
+    band_min_nodes: int = _tune(1000000, "A grid path in a component of more nodes than this (a hall, not a room) is searched in a band around a walk over blocks of nodes first.", 1, 2**40)
+    band_block: int = _tune(8, "Nodes per side of a block of that walk.", 2, 256)
+    band_width: int = _tune(3, "Blocks each side of the walk that the band keeps.", 0, 1000)
+    walk_margin: float = _tune(3.0, "The candidates' coarse walk's window reaches at least this far beyond the blocked path's start and goal, m.", 0.0, 1000.0)
 
 
 @dataclasses.dataclass(frozen=True)

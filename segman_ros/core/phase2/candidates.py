@@ -23,27 +23,29 @@ from scipy.sparse import coo_matrix, csgraph
 
 from .. import geometry
 from ..geometry import Footprint
+from ..options import PhaseTwoTuning
 from ..scene import Scene
 
 _LENGTH = 1e-3       # cost of one cell of walk length, next to 1 per obstacle entered
-WINDOW_MARGIN = 3.0  # m: the walk's window reaches at least this far beyond start and goal
 
 
 def near_path_obstacles(scene: Scene, start, goal, radius: float, cell: float,
                         obstacles: Optional[Sequence[str]] = None,
-                        ignore: Sequence[str] = ()) -> tuple[list[str], list[str], Optional[np.ndarray]]:
+                        ignore: Sequence[str] = (), margin: float = PhaseTwoTuning.walk_margin
+                        ) -> tuple[list[str], list[str], Optional[np.ndarray]]:
     """(obstacles ordered by the first pass, those the cheapest walk crosses, the walk (N, 2)).
 
     ``radius``: the passing disc; ``obstacles``: the movable bodies to order (default
     ``scene.relocatable``); ``ignore``: movable bodies that are neither obstacles nor walls (the
     goal object). Bodies not in either list are walls for the walk. The walk is None when walls
     alone separate start and goal (then the order is by distance to the straight line).
+    ``margin``: the walk's window reaches at least this far beyond start and goal (m).
     """
     ids = list(scene.relocatable if obstacles is None else obstacles)
     b = scene.bounds
     start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
     # A window around start and goal (a detour of more than this is not looked for).
-    m = max(WINDOW_MARGIN, 0.5 * float(np.hypot(*(goal - start))))
+    m = max(margin, 0.5 * float(np.hypot(*(goal - start))))
     x0, x1 = max(b.x_min, min(start[0], goal[0]) - m), min(b.x_max, max(start[0], goal[0]) + m)
     y0, y1 = max(b.y_min, min(start[1], goal[1]) - m), min(b.y_max, max(start[1], goal[1]) + m)
     nx = int(math.ceil((x1 - x0) / cell)) + 1

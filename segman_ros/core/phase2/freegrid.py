@@ -25,14 +25,14 @@ from scipy.sparse import coo_matrix, csgraph
 from .. import geometry
 from ..caches import PlannerCaches, default_caches
 from ..geometry import Footprint
+from ..options import PhaseTwoTuning
 from ..scene import Scene
 
 CELL = 0.01              # m; as phase I's wall grids (rrt.GRID_CELL)
-SEED_MARGIN = 1.0        # m: a grid's first window reaches this far beyond the scene's seeds
-BAND_MIN = 1_000_000     # nodes: larger components are searched in a band first (FreeGrid.path)
-BAND_FACTOR = 8          # fine nodes per side of a coarse node of that band
-BAND_WIDTH = 3           # coarse nodes each side of the coarse path
-SEED_REACH = 0.3         # m: components with a node this near a seed must be closed in the window
+# Defaults of the window and band settings (the search passes its options' values, phase2.*).
+SEED_MARGIN = PhaseTwoTuning.grid_seed_margin
+SEED_REACH = PhaseTwoTuning.grid_seed_reach
+BAND = (PhaseTwoTuning.band_min_nodes, PhaseTwoTuning.band_block, PhaseTwoTuning.band_width)
 _EIGHT = np.ones((3, 3), dtype=bool)
 
 
@@ -41,9 +41,10 @@ class FreeGrid:
     """Free nodes of one footprint in one configuration.
 
     x0, y0: position of the bounds' node (0, 0); cell: node spacing; ia, ja: the bounds' node of
-    this grid's node (0, 0) (the grid is a window of the bounds' nodes); free: ``(nx, ny)`` bool,
-    indexed [i, j] with x = x0 + (ia + i) * cell; labels: 8-connected components of ``free``
-    (0 = not free).
+    this grid's node (0, 0) (the grid is a window of the bounds' nodes); labels: ``(nx, ny)``,
+    indexed [i, j] with x = x0 + (ia + i) * cell, the 8-connected components of the free nodes
+    (0 = not free; uint16 when they fit, since a hall's grids are millions of nodes and the
+    search keeps many); free: ``labels > 0``.
 
     ``build`` labels a window around the scene's agent, movable objects and goal (``SEED_MARGIN``
     m beyond them at first) that doubles until no component near one of them touches a side of
@@ -55,22 +56,25 @@ class FreeGrid:
     x0: float
     y0: float
     cell: float
-    free: np.ndarray
     labels: np.ndarray
     ia: int = 0
     ja: int = 0
+    band: tuple[int, int, int] = BAND   # (least component nodes, block side, width): ``path``
 
     # ------------------------------------------------------------------ construction
     @classmethod
     def build(cls, scene: Scene, footprint: Footprint, obstacles: Sequence, threshold: float,
               cell: float = CELL, cache_static: bool = True,
               caches: Optional[PlannerCaches] = None, seed_ids: Optional[Sequence[str]] = None,
-              max_margin: Optional[float] = None) -> "FreeGrid":
+              max_margin: Optional[float] = None, seed_margin: float = SEED_MARGIN,
+              seed_reach: float = SEED_REACH, band: tuple[int, int, int] = BAND) -> "FreeGrid":
         """Walls and bounds of ``scene`` plus the world boxes ``obstacles`` (movable bodies).
         The walls' part is kept in ``caches.static_free_grids`` unless ``cache_static`` is False.
         ``seed_ids``: the movable objects questions start from besides the goal object (default
         all); ``max_margin``: the window grows no further beyond the seeds (m; then a path that
-        leaves it is missed, as a grid "no" may miss a narrow passage)."""
+        leaves it is missed, as a grid "no" may miss a narrow passage); ``seed_margin``,
+        ``seed_reach``: the first window and the reach of the closed components (module
+        docstring of ``build``); ``band``: see ``path``."""
         b = scene.bounds
         cache = None
         if cache_static:
@@ -79,8 +83,8 @@ class FreeGrid:
         ny = int(math.ceil((b.y_max - b.y_min) / cell)) + 1
         seeds = _seeds(scene, seed_ids)
         lo, hi = seeds.min(axis=0), seeds.max(axis=0)
-        margin = SEED_MARGIN
-        reach = int(math.ceil(SEED_REACH / cell)) + 2
+        margin = seed_margin
+        reach = int(math.ceil(seed_reach / cell)) + 2
         while True:
             ia = max(0, int(math.floor((lo[0] - margin - b.x_min) / cell)))
             ja = max(0, int(math.floor((lo[1] - margin - b.y_min) / cell)))
@@ -90,26 +94,32 @@ class FreeGrid:
             static = _static_free(scene, footprint, threshold, cell, cache, window)
             free = static.copy()
             _carve(free, b.x_min, b.y_min, cell, footprint, obstacles, threshold, (ia, ja))
-            labels, _ = ndimage.label(free, structure=_EIGHT)
+            labels, count = ndimage.label(free, structure=_EIGHT)
+            if count < np.iinfo(np.uint16).max:
+                labels = labels.astype(np.uint16)
             if (window == (0, nx, 0, ny) or (max_margin is not None and margin >= max_margin)
                     or not _open_near(labels, window, nx, ny, seeds, b, cell, reach)):
-                return cls(b.x_min, b.y_min, cell, free, labels, ia, ja)
+                return cls(b.x_min, b.y_min, cell, labels, ia, ja, tuple(band))
             # With a limit: straight to it (an open component in a hall stays open).
             margin = max_margin if max_margin is not None else 2.0 * margin
 
     @classmethod
     def for_clearance(cls, scene: Scene, footprint: Footprint, obstacles: Sequence,
                       clearance: float, cell: float = CELL, cache_static: bool = True,
-                      caches: Optional[PlannerCaches] = None, seed_ids: Optional[Sequence[str]] = None,
-                      max_margin: Optional[float] = None) -> "FreeGrid":
-        """A grid whose paths keep ``clearance`` (see the module docstring)."""
+                      caches: Optional[PlannerCaches] = None, **window) -> "FreeGrid":
+        """A grid whose paths keep ``clearance`` (see the module docstring); ``window``: the
+        window and band arguments of ``build``."""
         return cls.build(scene, footprint, obstacles, clearance + cell, cell, cache_static, caches,
-                         seed_ids, max_margin)
+                         **window)
 
     # ------------------------------------------------------------------ lookups
     @property
     def shape(self) -> tuple[int, int]:
-        return self.free.shape
+        return self.labels.shape
+
+    @property
+    def free(self) -> np.ndarray:
+        return self.labels > 0
 
     def index(self, points) -> tuple[np.ndarray, np.ndarray]:
         """Nearest node of each point (may lie outside the grid)."""
@@ -137,7 +147,7 @@ class FreeGrid:
         best, best_d = None, math.inf
         for a in range(max(0, i - max_cells), min(nx, i + max_cells + 1)):
             for c in range(max(0, j - max_cells), min(ny, j + max_cells + 1)):
-                if self.free[a, c]:
+                if self.labels[a, c]:
                     d = ((self.x0 + (self.ia + a) * self.cell - p[0]) ** 2
                          + (self.y0 + (self.ja + c) * self.cell - p[1]) ** 2)
                     if d < best_d:
@@ -153,17 +163,17 @@ class FreeGrid:
         nx, ny = self.shape
         if i.min() < 0 or j.min() < 0 or i.max() >= nx or j.max() >= ny:
             return False
-        return bool(self.free[i, j].all())
+        return bool(self.labels[i, j].all())
 
     # ------------------------------------------------------------------ paths
     def path(self, start: tuple[int, int], goals: Sequence[tuple[int, int]]) -> Optional[tuple[np.ndarray, int]]:
         """Shortest 8-connected path from node ``start`` to the nearest of ``goals`` (by path
         length). Returns (node positions ``(N, 2)``, index of the goal reached) or None.
 
-        A component of more than ``BAND_MIN`` nodes (a hall, not a room of the 15 tasks) is
+        A component of more than ``band[0]`` nodes (a hall, not a room of the 15 tasks) is
         searched in a band around the shortest walk over its block pieces (``_piece_walk``:
-        blocks of ``BAND_FACTOR`` nodes a side, split into their own connected pieces, so the
-        walk's pieces hold a grid path and the band always does), ``BAND_WIDTH`` blocks each side;
+        blocks of ``band[1]`` nodes a side, split into their own connected pieces, so the
+        walk's pieces hold a grid path and the band always does), ``band[2]`` blocks each side;
         the whole component only when that finds nothing. The path is then a real grid path, not
         always the shortest."""
         lab = self.labels[start]
@@ -172,8 +182,9 @@ class FreeGrid:
             return None
         comp = self.labels == lab
         found = None
-        if int(comp.sum()) > BAND_MIN:
-            band = _band(comp, start, [goals[k] for k in keep], BAND_WIDTH)
+        least, block, width = self.band
+        if int(comp.sum()) > least:
+            band = _band(comp, start, [goals[k] for k in keep], block, width)
             inside = [k for k in keep if band is not None and band[goals[k]]]
             if inside:
                 found = _shortest_cropped(band, start, [goals[k] for k in inside])
@@ -259,26 +270,20 @@ def _shortest_cropped(mask: np.ndarray, start, goals):
     return (ii + i0, jj + j0), best
 
 
-def _band(comp: np.ndarray, start, goals, width: int = 3) -> Optional[np.ndarray]:
-    """The nodes of ``comp`` in the blocks within ``width`` blocks of ``_piece_walk``'s walk, or
-    None when it finds none. The walk's own pieces are in the band and connect start to a goal,
-    so the band holds a grid path."""
-    f = BAND_FACTOR
+def _band(comp: np.ndarray, start, goals, f: int, width: int) -> Optional[np.ndarray]:
+    """The nodes of ``comp`` in the blocks (``f`` nodes a side) within ``width`` blocks of
+    ``_piece_walk``'s walk, or None when it finds none. The walk's own pieces are in the band and
+    connect start to a goal, so the band holds a grid path."""
     nx, ny = comp.shape
-    on = _piece_walk(comp, start, goals)
+    on = _piece_walk(comp, start, goals, f)
     if on is None:
         return None
     on = ndimage.binary_dilation(on, structure=_EIGHT, iterations=width)
     return np.repeat(np.repeat(on, f, axis=0), f, axis=1)[:nx, :ny] & comp
 
 
-# Connectivity inside one block only: axes (block row, row in block, block column, column in block).
-_IN_BLOCK = np.zeros((3, 3, 3, 3), dtype=bool)
-_IN_BLOCK[1, :, 1, :] = True
-
-
-def _piece_walk(comp: np.ndarray, start, goals) -> Optional[np.ndarray]:
-    """Blocks (``(cx, cy)`` bool, ``BAND_FACTOR`` nodes a side) of the shortest walk from
+def _piece_walk(comp: np.ndarray, start, goals, f: int) -> Optional[np.ndarray]:
+    """Blocks (``(cx, cy)`` bool, ``f`` nodes a side) of the shortest walk from
     ``start``'s block piece to a goal's, or None when there is none.
 
     A piece is a connected part of ``comp`` inside one block; two pieces are adjacent when two of
@@ -286,13 +291,16 @@ def _piece_walk(comp: np.ndarray, start, goals) -> Optional[np.ndarray]:
     their nodes is, a walk of pieces is a grid path's: each piece is connected, and so is each
     step between two of them (two boxes a hair too close cannot be walked through).
     """
-    f = BAND_FACTOR
     nx, ny = comp.shape
     cx, cy = -(-nx // f), -(-ny // f)
     padded = np.zeros((cx * f, cy * f), dtype=bool)
     padded[:nx, :ny] = comp
-    pieces, count = ndimage.label(padded.reshape(cx, f, cy, f), structure=_IN_BLOCK)
-    pieces = pieces.reshape(cx * f, cy * f)
+    # Blocks set one empty node apart: 8-connected components cannot cross a gap of one node,
+    # so each block is labelled on its own (one 2-D pass, much faster than a 4-D structure).
+    spaced = np.zeros((cx, f + 1, cy, f + 1), dtype=bool)
+    spaced[:, :f, :, :f] = padded.reshape(cx, f, cy, f)
+    labels, count = ndimage.label(spaced.reshape(cx * (f + 1), cy * (f + 1)), structure=_EIGHT)
+    pieces = labels.reshape(cx, f + 1, cy, f + 1)[:, :f, :, :f].reshape(cx * f, cy * f)
     n = count + 1
     keys, blocks_a, blocks_b = [], [], []
     # Across block rows (fine rows k*f - 1 and k*f), then across block columns (transposed).
@@ -317,7 +325,8 @@ def _piece_walk(comp: np.ndarray, start, goals) -> Optional[np.ndarray]:
     block_of[a] = np.concatenate(blocks_a)
     block_of[b] = np.concatenate(blocks_b)
     # One edge per pair of pieces (a sparse matrix would add up repeated entries).
-    pairs = np.unique(np.minimum(a, b) * n + np.maximum(a, b))
+    pairs = np.sort(np.minimum(a, b) * n + np.maximum(a, b))
+    pairs = pairs[np.r_[True, pairs[1:] != pairs[:-1]]]
     a, b = pairs // n, pairs % n
     s = int(pieces[start])
     targets = np.array([int(pieces[g]) for g in goals])

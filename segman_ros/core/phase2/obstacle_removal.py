@@ -171,11 +171,13 @@ class RemovalProblem:
         # The obstacles the search may move (all, unless there are more than
         # phase2.candidate_limit: then those nearest the blocked path, ``candidates``).
         self.candidates: Optional[tuple[str, ...]] = None
-        self.grid_args: dict = {}
-        self.candidate_limit = self.tuning.candidate_limit if candidate_limit is None else candidate_limit
+        t = self.tuning
+        self.grid_args: dict = {"seed_margin": t.grid_seed_margin, "seed_reach": t.grid_seed_reach,
+                                "band": (t.band_min_nodes, t.band_block, t.band_width)}
+        self.candidate_limit = t.candidate_limit if candidate_limit is None else candidate_limit
         if len(scene.relocatable) > self.candidate_limit:
             self.candidates = self._near_path_candidates()
-            self.grid_args = {"seed_ids": self.candidates, "max_margin": self.tuning.grid_max_margin}
+            self.grid_args.update(seed_ids=self.candidates, max_margin=t.grid_max_margin)
         self._warm_starts.grid_args = self.grid_args
 
     def _near_path_candidates(self) -> tuple[str, ...]:
@@ -189,7 +191,8 @@ class RemovalProblem:
             start, goal = o, (scene.goal.x, scene.goal.y)
             radius = max(scene.agent.radius, min(-x0, x1, -y0, y1))
         ordered, _, _ = near_path_obstacles(scene, start, goal, radius, self.tuning.coarse_cell,
-                                            scene.relocatable, ignore=(self.goal,))
+                                            scene.relocatable, ignore=(self.goal,),
+                                            margin=self.tuning.walk_margin)
         return tuple(ordered[:self.candidate_limit])
 
 
