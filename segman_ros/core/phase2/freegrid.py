@@ -308,15 +308,16 @@ def _piece_walk(comp: np.ndarray, start, goals, f: int) -> Optional[np.ndarray]:
         n_rows, n_cols = lab.shape
         lo, hi = lab[f - 1:n_rows - 1:f], lab[f::f]
         for dj in (-1, 0, 1):
-            p = lo[:, max(0, -dj):n_cols - max(0, dj)].astype(np.int64)
-            q = hi[:, max(0, dj):n_cols - max(0, -dj)].astype(np.int64)
-            key = np.where((p > 0) & (q > 0), p * n + q, 0).ravel()
+            p = lo[:, max(0, -dj):n_cols - max(0, dj)]
+            q = hi[:, max(0, dj):n_cols - max(0, -dj)]
+            both = np.flatnonzero(((p > 0) & (q > 0)).ravel())
+            pa, qa = p.ravel()[both], q.ravel()[both]
             # Neighbouring nodes of one side mostly repeat a pair: keep the first of each run.
-            keep = np.flatnonzero(key)
-            keep = keep[np.r_[True, key[keep[1:]] != key[keep[:-1]]]] if len(keep) else keep
+            first = np.r_[True, (pa[1:] != pa[:-1]) | (qa[1:] != qa[:-1])] if len(both) else both > 0
+            keep = both[first]
             ki, jj = np.divmod(keep, p.shape[1])
             ja, jb = (jj + max(0, -dj)) // f, (jj + max(0, dj)) // f
-            keys.append(key[keep])
+            keys.append(pa[first].astype(np.int64) * n + qa[first])
             blocks_a.append(ja * cy + ki if swap else ki * cy + ja)
             blocks_b.append(jb * cy + ki + 1 if swap else (ki + 1) * cy + jb)
     key = np.concatenate(keys)
