@@ -96,6 +96,7 @@ segman_planner:
       band_min_nodes: 1000000  # A grid path in a component of more nodes than this (a hall, not a room) is searched in a band around a walk over blocks of nodes first.
       band_block: 8  # Nodes per side of a block of that walk.
       band_width: 3  # Blocks each side of the walk that the band keeps.
+      coarse_test_cell: 0.04  # With more relocatable obstacles than candidate_limit, the goal object's route is looked for on a grid of this cell first (the 1 cm grid only when it finds none; 0.01: never), m.
       walk_margin: 3.0  # The candidates' coarse walk's window reaches at least this far beyond the blocked path's start and goal, m.
     optimizer:  # Trajectory optimizer internals. Read-only.
       horizons: [12, 24, 48]  # Problem structure sizes (time steps) tried before optimizer_max_steps.

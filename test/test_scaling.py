@@ -250,3 +250,41 @@ def test_bucketed_fields_list_a_bucket_on_first_use_and_agree_with_plain_ones():
     assert np.allclose(got[near], exact[near]) and (got[~near] >= g.INDEX_FAR - 1e-12).all()
     assert np.allclose(field.clearance_batch(pts[:40])[near], exact[near])
     assert 0 < len(field._buckets) <= 40
+
+
+def _plugged_scene():
+    objects = [{"id": "obj", "x": -3.0, "y": 0.0, "size": [0.3, 0.3]}]
+    objects += [{"id": f"b{k}", "x": -3.5 + 0.35 * (k % 8), "y": 2.0 + 0.6 * (k // 8), "size": [0.3, 0.3]}
+                for k in range(30)]
+    objects.append({"id": "plug", "x": 0.0, "y": 0.0, "size": [0.3, 0.6]})
+    return scene_from_dict({
+        "name": "plugged", "bounds": {"x_min": -4, "x_max": 4, "y_min": -5, "y_max": 5},
+        "agent": {"x": 3.0, "y": 0.0, "radius": 0.2},
+        "goal_object": "obj", "goal": {"x": -3.5, "y": -4.0, "size": [0.2, 0.2]},
+        "walls": [{"id": "low", "x": 0.0, "y": -2.65, "size": [0.3, 4.7]},
+                  {"id": "high", "x": 0.0, "y": 2.65, "size": [0.3, 4.7]}],
+        "objects": objects,
+    })
+
+
+@pytest.mark.parametrize("coarse", [0.04, 0.01])
+def test_many_obstacle_routes_try_a_coarse_grid_first_and_keep_the_clearance(coarse):
+    from segman_ros.core.context import RunContext
+    from segman_ros.core.options import PlannerOptions
+    from segman_ros.core.phase2.obstacle_removal import RemovalProblem
+    from segman_ros.core.phases import Outcome
+
+    scene = _plugged_scene()
+    base = PlannerOptions()
+    opts = base.replace(phase2=dataclasses.replace(base.phase2, coarse_test_cell=coarse))
+    problem = RemovalProblem(RunContext(opts, 0, 30.0), scene, Outcome.AGENT_BLOCKED)
+    assert problem.candidates is not None          # 31 obstacles: more than candidate_limit
+    route = problem._object_path(scene)
+    assert route is not None
+    cells = {key[2] for key in problem._object_grids._entries}
+    assert cells == ({0.04} if coarse > 0.01 else {freegrid.CELL})
+    fp = rrt.object_footprint(scene, "obj", True)
+    field = ClearanceField.build(fp, scene.wall_boxes() + scene.object_boxes(excluding=("obj",)),
+                                 scene.bounds)
+    inner = g.densify(route[1:-1], 0.005)
+    assert field.clearance_batch(inner).min() >= problem.clearance - 1e-9

@@ -182,6 +182,7 @@ class PhaseTwoTuning(_OptionsMixin):
     band_min_nodes: int = _tune(1000000, "A grid path in a component of more nodes than this (a hall, not a room) is searched in a band around a walk over blocks of nodes first.", 1, 2**40)
     band_block: int = _tune(8, "Nodes per side of a block of that walk.", 2, 256)
     band_width: int = _tune(3, "Blocks each side of the walk that the band keeps.", 0, 1000)
+    coarse_test_cell: float = _tune(0.04, "With more relocatable obstacles than candidate_limit, the goal object's route is looked for on a grid of this cell first (the 1 cm grid only when it finds none; 0.01: never), m.", 0.01, 1.0)
     walk_margin: float = _tune(3.0, "The candidates' coarse walk's window reaches at least this far beyond the blocked path's start and goal, m.", 0.0, 1000.0)
 
 

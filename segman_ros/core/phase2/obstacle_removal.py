@@ -298,18 +298,29 @@ class RemovalProblem:
         pts, k = found
         return np.vstack([reach.head, grid.shortcut(pts), c.outside[k], c.contacts[k]])
 
-    def _object_grid(self, scene: Scene, inflate: bool) -> FreeGrid:
+    def _object_grid(self, scene: Scene, inflate: bool, cell: float = GRID_CELL) -> FreeGrid:
         def make():
             fp = rrt.object_footprint(scene, self.goal, inflate)
             others = scene.object_boxes(excluding=(self.goal,))
-            return FreeGrid.for_clearance(scene, fp, others, self.clearance, caches=self.ctx.caches,
-                                          **self.grid_args)
-        return self._object_grids.get_or_make((scene, inflate), make)
+            return FreeGrid.for_clearance(scene, fp, others, self.clearance, cell=cell,
+                                          caches=self.ctx.caches, **self.grid_args)
+        return self._object_grids.get_or_make((scene, inflate, cell), make)
 
     def _object_path(self, scene: Scene) -> Optional[np.ndarray]:
         body = scene.object(self.goal)
         o = np.array([body.pose.x, body.pose.y])
         g = np.array([scene.goal.x, scene.goal.y])
+        coarse = self.tuning.coarse_test_cell
+        if self.candidates is not None and coarse > GRID_CELL:
+            # Many obstacles (a hall): a coarse grid first. Its "yes" is a real path too (its
+            # threshold grows with its cell), at a fraction of the nodes; its "no" is checked
+            # on the fine grid.
+            grid = self._object_grid(scene, True, coarse)
+            s, t = grid.free_node_near(o, 1), grid.free_node_near(g, 1)
+            if s is not None and t is not None and grid.labels[s] == grid.labels[t]:
+                found = grid.path(s, [t])
+                if found is not None:
+                    return np.vstack([o, grid.shortcut(found[0]), g])
         for inflate in (True, False):
             grid = self._object_grid(scene, inflate)
             s, t = grid.free_node_near(o, 2), grid.free_node_near(g, 2)
