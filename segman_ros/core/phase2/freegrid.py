@@ -256,18 +256,38 @@ def _shortest(mask: np.ndarray, start, goals) -> Optional[tuple[tuple[np.ndarray
 
 
 def _shortest_cropped(mask: np.ndarray, start, goals):
-    """``_shortest`` on the bounding box of ``mask``'s nodes (a band is a sliver of its grid; the
-    nodes keep their raster order, so the answer is the same)."""
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    if not len(rows):
+    """``_shortest`` for a band, a sliver of its grid: the graph is built from the band's own
+    nodes (each with its 8 neighbours looked up by index), so the cost follows the band, not
+    the grid. Same answer up to ties between paths of equal length."""
+    nx, ny = mask.shape
+    flat = np.flatnonzero(mask.ravel())
+    n = len(flat)
+    s, gids = start[0] * ny + start[1], [g[0] * ny + g[1] for g in goals]
+    ii, jj = np.divmod(flat, ny)
+    rows, cols, w = [], [], []
+    for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        ok = (ii + di < nx) & (jj + dj >= 0) & (jj + dj < ny)
+        src = np.flatnonzero(ok)
+        nb = flat[src] + di * ny + dj
+        pos = np.searchsorted(flat, nb)
+        pos = np.minimum(pos, n - 1)
+        hit = flat[pos] == nb
+        rows.append(src[hit])
+        cols.append(pos[hit])
+        w.append(np.full(int(hit.sum()), math.hypot(di, dj)))
+    graph = coo_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))),
+                       shape=(n, n)).tocsr()
+    at = np.searchsorted(flat, [s] + gids)
+    if (at >= n).any() or (flat[at] != np.array([s] + gids)).any():
         return None
-    i0, i1, j0, j1 = int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
-    found = _shortest(mask[i0:i1, j0:j1], (start[0] - i0, start[1] - j0),
-                      [(g[0] - i0, g[1] - j0) for g in goals])
-    if found is None:
+    dist, pred = csgraph.dijkstra(graph, directed=False, indices=int(at[0]), return_predecessors=True)
+    best = int(np.argmin(dist[at[1:]]))
+    if not math.isfinite(dist[at[1 + best]]):
         return None
-    (ii, jj), best = found
-    return (ii + i0, jj + j0), best
+    chain = [int(at[1 + best])]
+    while chain[-1] != at[0]:
+        chain.append(int(pred[chain[-1]]))
+    return np.divmod(flat[np.array(chain[::-1])], ny), best
 
 
 def _band(comp: np.ndarray, start, goals, f: int, width: int) -> Optional[np.ndarray]:
