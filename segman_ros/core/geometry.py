@@ -257,7 +257,7 @@ def c_space_rects(footprint: Footprint, obstacles) -> tuple[np.ndarray, np.ndarr
     return np.asarray(rects, dtype=float).reshape(-1, 5), np.asarray(radii, dtype=float)
 
 
-INDEX_MIN = 64       # boxes beyond which a field's scalar query uses its bucket index
+INDEX_MIN = 40       # boxes beyond which a field's scalar query uses its bucket index (the 15 tasks' fields stay below)
 INDEX_BUCKET = 1.0   # m: bucket side of that index
 INDEX_FAR = 1.0      # m: queries are then exact below this clearance (a lower bound beyond)
 
