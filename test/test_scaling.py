@@ -288,3 +288,23 @@ def test_many_obstacle_routes_try_a_coarse_grid_first_and_keep_the_clearance(coa
                                  scene.bounds)
     inner = g.densify(route[1:-1], 0.005)
     assert field.clearance_batch(inner).min() >= problem.clearance - 1e-9
+
+
+def test_the_fifteen_tasks_fields_stay_below_the_bucket_index():
+    """Their answers are exact at every distance only without the index (plans stay the same):
+    the largest field is a carried pair (the object's boxes and the agent's disc) against all
+    other boxes."""
+    names = ["corner", "four_blocks", "lock", "maze_easy", "maze_hard", "multi_block", "o_room", "pcg_1",
+             "pcg_1_hard", "pcg_2", "slot", "two_blocks", "wall", "wall_easy", "wall_hard"]
+    for name in names:
+        scene = resolve_scene(name)
+        boxes = scene.wall_boxes() + scene.object_boxes()
+        for body in scene.objects:
+            own = body.world_boxes()
+            fp = Footprint.of_boxes(own, body.pose.x, body.pose.y)
+            pair = Footprint(fp.boxes, ((0.0, 0.0, scene.agent.radius),))
+            others = scene.wall_boxes() + scene.object_boxes(excluding=(body.id,))
+            rects, _ = g.c_space_rects(pair, others)
+            assert len(rects) <= g.INDEX_MIN, name
+        rects, _ = g.c_space_rects(Footprint.disc(scene.agent.radius), boxes)
+        assert len(rects) <= g.INDEX_MIN, name
