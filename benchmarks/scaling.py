@@ -21,6 +21,15 @@ of imports). Corner, seeds 0-2, before (main 51f7185, seed 0) -> after: side 4 m
 -> 0.42 s / 125 MB; 20 m 3.1 s / 389 MB -> 0.61 s / 126 MB; 60 m 30 s / 2.5 GB -> 0.45 s / 126 MB;
 200 m MemoryError at a 4 GB cap -> 0.33 s / 127 MB (exponents before 1.2 time, 0.9 memory; after
 -0.07 and 0.00). Warehouse 40 m, 200 boxes, 30 s: 3/10 solved (6.3, 21, 27 s), peak 0.3-1.6 GB.
+
+Figures of 2026-12-15, later (branch wip-warehouse, the picture now in docs/scaling.png; seeds 0-1
+for the halls, 30 s limit). Corner in halls of 4, 20, 60, 200 m: 0.10, 0.21, 0.22, 0.16 s, 127-135
+MB (exponents 0.12 time, 0.01 memory). Warehouses of 20 m with 50, 100 and 199 boxes (the scene
+limit is 200 objects, the goal object included), seeds 0-2: 1/3, 1/3 and 0/3 solved within 30 s,
+peak 0.8-1.1 GB; the other runs hit the limit, so their medians are the limit and the box-count
+exponent cannot be read off yet. 40 m warehouses with 199 boxes, interleaved with main a8da0f4
+(one run each): main 6/10, this branch 5/10; on the five both solved 0.66-1.3x main's time
+(geometric mean 0.87) and 0.79-0.84x its peak RSS.
 """
 from __future__ import annotations
 
