@@ -219,9 +219,24 @@ class PhaseOne:
 
     # -------------------------------------------------------------- path and pick
     def _object_path(self, step: float, blocker) -> Optional[np.ndarray]:
+        """The auxiliary path to the target aimed at. When the region's centre has none (the
+        object cannot stand there: a goal region against a wall or in a corner), the region's
+        other targets are tried, best first (``phase1.region_targets`` of them), and the first
+        with a path becomes the one aimed at."""
         box = None if blocker is None else blocker_box(self.ctx, self.scene, blocker)
         target = None if self.targets is None else self.targets[self.target_index]
         path = auxiliary_path(self.ctx, self.scene, step, box, target)
+        if path is None and self.targets is not None and len(self.targets) == 1:
+            self.targets = goal_targets(self.ctx, self.scene, self.contacts.ring)
+            self.target_index = 0
+            for k in range(min(len(self.targets), self.tuning.region_targets)):
+                self.ctx.check()
+                if k == 0 and np.allclose(self.targets[0], target):
+                    continue
+                path = auxiliary_path(self.ctx, self.scene, step, box, self.targets[k])
+                if path is not None:
+                    self.target_index = k
+                    break
         if path is not None:
             self.last_path = path
         return path

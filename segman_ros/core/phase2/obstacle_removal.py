@@ -228,6 +228,14 @@ class RemovalProblem:
                 pts = np.vstack([geometry.densify(np.array([p, q]), 0.002), grid.point(*node)])
                 if field.clearance_batch(pts).min() >= min(here, self.clearance) - 1e-6:
                     return _Reach(grid, np.array([p, q]), node)
+        # In a passage little wider than the agent, clear by less than a cell (and with no
+        # clearance gradient across its centre line): the nearest free node, if the straight
+        # step to it keeps the clearance exactly.
+        node = grid.free_node_near(p, 1)
+        if node is not None:
+            step = geometry.densify(np.array([p, grid.point(*node)[0]]), 0.002)
+            if field.clearance_batch(step).min() >= min(here, self.clearance) - 1e-6:
+                return _Reach(grid, p[None, :], node)
         return _Reach(grid, p[None, :], None)
 
     # ------------------------------------------------------------------ contacts

@@ -80,11 +80,24 @@ class CarryWarmStarts:
         to it; None when that point is less than ``phase2.min_move`` away, or where an earlier
         relocation from this configuration already ended (the optimizer would end there again)."""
         t = self.tuning
-        key = (scene, object_id, round(float(delta[0]), 6), round(float(delta[1]), 6))
-        grid = self._pair_grids.get_or_make(key, lambda: self._make_pair_grid(scene, object_id, delta))
+        # The coarse grid first; the fine one where the coarse one leaves the pair no room to move
+        # (a passage a few centimetres wider than the pair needs is closed at the coarse cell).
+        for cell in (t.pair_cell, t.pair_fine_cell):
+            path = self._pair_path_on(scene, object_id, delta, o, tgt, earlier_ends, blue, cell)
+            if path is not False:
+                return path
+        return None
+
+    def _pair_path_on(self, scene: Scene, object_id: str, delta: np.ndarray, o: np.ndarray,
+                      tgt: np.ndarray, earlier_ends: Sequence[np.ndarray], blue, cell: float):
+        """``_pair_path`` on the pair grid of ``cell``; False when the pair has no room to move
+        on it (no free node at the start, or none of its component ``phase2.min_move`` away)."""
+        t = self.tuning
+        key = (scene, object_id, round(float(delta[0]), 6), round(float(delta[1]), 6), cell)
+        grid = self._pair_grids.get_or_make(key, lambda: self._make_pair_grid(scene, object_id, delta, cell))
         s = grid.free_node_near(o, 2)
         if s is None:
-            return None
+            return False
         lab = grid.labels[s]
         target = grid.free_node_near(tgt, 1)
         if target is None or grid.labels[target] != lab:
@@ -97,6 +110,8 @@ class CarryWarmStarts:
                 green = near[~blue.mask(pts[near])]
                 near = green if len(green) else near
             target = (int(ii[near[0]]), int(jj[near[0]]))
+            if float(np.hypot(*(pts - o).T).max()) < t.min_move:
+                return False
         end = grid.point(*target)[0]
         if float(np.hypot(*(end - o))) < t.min_move:
             return None
@@ -107,10 +122,10 @@ class CarryWarmStarts:
             return None
         return np.vstack([o, grid.shortcut(found[0])])
 
-    def _make_pair_grid(self, scene: Scene, object_id: str, delta: np.ndarray) -> FreeGrid:
+    def _make_pair_grid(self, scene: Scene, object_id: str, delta: np.ndarray, cell: float) -> FreeGrid:
         body = scene.object(object_id)
         fp = Footprint.of_boxes(body.world_boxes(), body.pose.x, body.pose.y)
         pair = Footprint(fp.boxes, ((-float(delta[0]), -float(delta[1]), scene.agent.radius),))
         others = scene.object_boxes(excluding=(object_id,))
-        return FreeGrid.for_clearance(scene, pair, others, self.margin, cell=self.tuning.pair_cell,
+        return FreeGrid.for_clearance(scene, pair, others, self.margin, cell=cell,
                                       cache_static=False, **self.grid_args)
