@@ -74,6 +74,7 @@ segman_planner:
       escape_tries: 4  # Targets tried when an outer iteration ends stuck (at most four times as many are drawn).
       escape_min: 0.05  # Least distance of an escape target from the object, m.
       escape_max: 0.25  # Largest distance of an escape target from the object, m.
+      lift_extra: 0.003  # A goal object that starts touching something is first carried this far beyond the optimizer's margin off it, m.
       region_targets: 6  # Targets inside the goal region tried for an object path when the region's centre has none.
     phase2:  # Phase II internals. Read-only.
       min_move: 0.03  # A relocation that moves its object less than this is dropped, m.
@@ -81,6 +82,7 @@ segman_planner:
       same_place: 0.02  # Relocations of one object from one configuration ending this close are one configuration, m.
       carry_tries: 2  # Contacts (warm starts) tried per placement target.
       pair_cell: 0.02  # Cell of the grid of the carried agent+object pair (warm starts, carry room), m.
+      fine_grid_cell: 0.005  # Cell of the agent's and the goal object's free grids when the blocked path does not exist on the 1 cm ones even without the movable obstacles, m.
       pair_fine_cell: 0.005  # Cell of the finer pair grid, asked where the pair has no room to move on the coarse one, m.
       pair_contacts: 3  # Contacts whose pair grid is tried per placement target.
       pair_spread: 0.15  # Least distance between the grasp offsets of those contacts, m.

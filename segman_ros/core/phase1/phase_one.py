@@ -44,6 +44,9 @@ from .subgoals import adaptive_subgoals
 
 log = logging.getLogger(__name__)
 
+LIFT_TURNS = 16   # directions tried for lifting a touching object off (see PhaseOne._lift_off)
+LIFT_TRIES = 4    # ... the clearest of them
+
 
 @dataclasses.dataclass
 class PhaseOneResult:
@@ -89,6 +92,9 @@ class PhaseOne:
         self.contacts = ContactChooser(ctx, scene)
         self.targets = goal_targets(ctx, scene, self.contacts.ring, quick=True)
         self.target_index = 0
+        if not self._at_goal():
+            ctx.enter("pick")
+            self._lift_off()
         while ctx.stats.outer_iterations < opts.max_outer_iterations:
             ctx.check()
             ctx.stats.outer_iterations += 1
@@ -215,6 +221,48 @@ class PhaseOne:
             if self._try_subgoal(seg, 0, len(seg) - 1, {}):
                 log.debug("escaped to %s", np.round(target, 3))
                 return True
+        return False
+
+    def _lift_off(self) -> bool:
+        """When the goal object starts touching a wall or another object (closer than the
+        optimizer's margin, which every carry keeps, so no carry could start), a short straight
+        carry off it: ``phase1.lift_extra`` beyond the margin, in the direction of ``LIFT_TURNS``
+        that leaves the object clearest, the agent at a reachable contact clear at both ends.
+        The object touches nothing more on the way (its clearance is checked exactly). Returns
+        whether it was made; the grasp is kept for the carries that follow."""
+        ctx, opts, scene = self.ctx, self.opts, self.scene
+        if self._holding() or self.pending is not None:
+            return False
+        o = self._object_pos()
+        opt = segment_optimizer(scene, scene.goal_object, ctx)
+        margin = optimizer.clear_margin(opts)
+        here = float(opt.object_field.clearance_batch(o[None, :])[0])
+        if here >= margin or here < -0.5 * opts.check_tolerance:
+            return False
+        dist = margin - here + self.tuning.lift_extra
+        turns = np.linspace(0.0, 2 * math.pi, LIFT_TURNS, endpoint=False)
+        ends = o + dist * np.column_stack([np.cos(turns), np.sin(turns)])
+        clear = opt.object_field.clearance_batch(ends)
+        step = opts.optimizer.straight_check_step
+        for k in np.argsort(-clear, kind="stable")[:LIFT_TRIES]:
+            if clear[k] < margin:
+                break
+            line = geometry.densify(np.array([o, ends[k]]), step)
+            if opt.object_field.clearance_batch(line).min() < min(here, 0.0) - 0.5 * step:
+                continue
+            if not self._plan_pick(line):
+                continue
+            delta = self.pending[1]
+            agent_clr = float(opt.agent_field.clearance_batch(line - delta).min()) - 0.5 * step
+            if agent_clr < opts.opt_margin:
+                self.pending = None
+                continue
+            res = optimizer.OptResult(True, optimizer.STRAIGHT, agent=line - delta, obj=line,
+                                      grasp_index=0, delta=np.asarray(delta, dtype=float).copy(),
+                                      min_clearance=min(agent_clr, here))
+            self._execute_carry(res)
+            log.debug("lifted the object off by %.4f m to %s", dist, np.round(ends[k], 4))
+            return True
         return False
 
     # -------------------------------------------------------------- path and pick

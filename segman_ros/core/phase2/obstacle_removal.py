@@ -75,6 +75,7 @@ from .freegrid import CELL as GRID_CELL
 from .freegrid import FreeGrid
 from .search import forest
 from .search.occupancy import placement_mask
+from .search.subsets import without_objects
 from .warm_starts import CarryWarmStarts
 
 PHASE = forest.PHASE
@@ -177,6 +178,16 @@ class RemovalProblem:
             self.candidates = self._near_path_candidates()
             self.grid_args = {"seed_ids": self.candidates, "max_margin": self.tuning.grid_max_margin}
         self._warm_starts.grid_args = self.grid_args
+        # The grids' cell: the coarse one, unless the blocked path does not exist on it even with
+        # every movable obstacle taken away (a door or corridor a little wider than the agent,
+        # whose centre line falls between the coarse nodes): then no subset could clear it there,
+        # and the whole search runs on the finer cell.
+        self.cell = GRID_CELL
+        if self.path_exists(without_objects(scene, scene.relocatable)) is None:
+            self.cell = self.tuning.fine_grid_cell
+            self._reach = BoundedCache(size, budget, array_bytes)
+            self._contacts = BoundedCache(size)
+            self._object_grids = BoundedCache(size, budget, array_bytes)
 
     def _near_path_candidates(self) -> tuple[str, ...]:
         scene = self.scene
@@ -209,8 +220,8 @@ class RemovalProblem:
 
     def _make_reach(self, scene: Scene) -> _Reach:
         boxes = scene.object_boxes()
-        grid = FreeGrid.for_clearance(scene, self.agent_fp, boxes, self.clearance, caches=self.ctx.caches,
-                                      **self.grid_args)
+        grid = FreeGrid.for_clearance(scene, self.agent_fp, boxes, self.clearance, cell=self.cell,
+                                      caches=self.ctx.caches, **self.grid_args)
         p = np.array([scene.agent.pose.x, scene.agent.pose.y])
         field = ClearanceField.build(self.agent_fp, scene.wall_boxes() + boxes, scene.bounds)
         here = field.clearance(*p)
@@ -307,8 +318,8 @@ class RemovalProblem:
         def make():
             fp = rrt.object_footprint(scene, self.goal, inflate)
             others = scene.object_boxes(excluding=(self.goal,))
-            return FreeGrid.for_clearance(scene, fp, others, self.clearance, caches=self.ctx.caches,
-                                          **self.grid_args)
+            return FreeGrid.for_clearance(scene, fp, others, self.clearance, cell=self.cell,
+                                          caches=self.ctx.caches, **self.grid_args)
         return self._object_grids.get_or_make((scene, inflate), make)
 
     def _object_path(self, scene: Scene) -> Optional[np.ndarray]:
