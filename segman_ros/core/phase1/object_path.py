@@ -59,7 +59,9 @@ def goal_targets(ctx: RunContext, scene: Scene, ring: np.ndarray, quick: bool = 
     obj = rrt.scene_checker(scene, oid, [], opts.path_margin, inflate_to_agent=False, caches=ctx.caches)
     ok = np.array([obj(*c) for c in cand])
     if ok.any():
-        reach = rrt.ReachMap(obj, scene, start)
+        # The window must hold the region too (a map grown around the start alone stops short
+        # of a goal more than REACH_MAX away).
+        reach = rrt.ReachMap(obj, scene, start, near=cand[ok])
         ok[ok] = reach.reachable(cand[ok])
     counts = np.zeros(len(cand))
     for k in np.flatnonzero(ok):
