@@ -93,7 +93,6 @@ class PhaseOne:
         self.targets = goal_targets(ctx, scene, self.contacts.ring, quick=True)
         self.target_index = 0
         if not self._at_goal():
-            ctx.enter("pick")
             self._lift_off()
         while ctx.stats.outer_iterations < opts.max_outer_iterations:
             ctx.check()
@@ -239,6 +238,7 @@ class PhaseOne:
         here = float(opt.object_field.clearance_batch(o[None, :])[0])
         if here >= margin or here < -0.5 * opts.check_tolerance:
             return False
+        ctx.enter("pick")
         dist = margin - here + self.tuning.lift_extra
         turns = np.linspace(0.0, 2 * math.pi, LIFT_TURNS, endpoint=False)
         ends = o + dist * np.column_stack([np.cos(turns), np.sin(turns)])
