@@ -83,7 +83,7 @@ segman_planner:
       carry_tries: 2  # Contacts (warm starts) tried per placement target.
       pair_cell: 0.02  # Cell of the grid of the carried agent+object pair (warm starts, carry room), m.
       fine_grid_cell: 0.005  # Cell of the agent's and the goal object's free grids when the blocked path does not exist on the 1 cm ones even without the movable obstacles, m.
-      pair_fine_cell: 0.005  # Cell of the finer pair grid, asked where the pair has no room to move on the coarse one, m.
+      pair_fine_cell: 0.004  # Cell of the finer pair grid, asked where the pair has no room to move on the coarse one, m.
       pair_contacts: 3  # Contacts whose pair grid is tried per placement target.
       pair_spread: 0.15  # Least distance between the grasp offsets of those contacts, m.
       room_search: 8  # Cells (of pair_cell) searched for a free node of the carried pair's disc.

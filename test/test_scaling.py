@@ -108,9 +108,8 @@ def test_free_grid_window_equals_the_whole_grid_on_its_nodes():
     nx = int(math.ceil((b.x_max - b.x_min) / grid.cell)) + 1
     ny = int(math.ceil((b.y_max - b.y_min) / grid.cell)) + 1
     assert grid.shape[0] * grid.shape[1] < nx * ny / 4
-    threshold = 0.002 + freegrid.NODE_SLACK * grid.cell   # for_clearance's node threshold
-    full = freegrid._static_free(scene, fp, threshold, grid.cell, None, (0, nx, 0, ny)).copy()
-    freegrid._carve(full, b.x_min, b.y_min, grid.cell, fp, boxes, threshold)
+    full = freegrid._static_free(scene, fp, 0.002 + grid.cell, grid.cell, None, (0, nx, 0, ny)).copy()
+    freegrid._carve(full, b.x_min, b.y_min, grid.cell, fp, boxes, 0.002 + grid.cell)
     ia, ja = grid.ia, grid.ja
     assert np.array_equal(grid.free, full[ia:ia + grid.shape[0], ja:ja + grid.shape[1]])
     # Node positions are the whole grid's, bit for bit.

@@ -7,13 +7,10 @@ point is sampled on a regular grid, a node is free when the footprint's clearanc
 least ``threshold``, and paths run between 8-neighbouring free nodes.
 
 Soundness: clearance is 1-Lipschitz in the reference point, and every point of a segment between
-8-neighbours lies within ``cell / sqrt(2)`` of one of its two nodes. A straight shortcut accepted
-by ``segment_free`` is sampled every eighth of a cell, each sample within ``cell / sqrt(2)`` of a
-free node, so every point of it within ``cell / sqrt(2) + cell / 16`` of one. With ``threshold`` =
-``clearance + NODE_SLACK * cell`` (``FreeGrid.for_clearance``, NODE_SLACK that sum) every grid path
-and every accepted shortcut keeps at least ``clearance``: a grid "yes" is a real path. A grid "no"
-may miss passages less than about 1.5 cells wider than needed (a corridor 2 cm wider than the
-agent, 1 cm clear on each side, is seen with the 2 mm RRT clearance).
+8-neighbours lies within ``cell / sqrt(2)`` of one of its two nodes. With ``threshold`` =
+``clearance + cell`` (``FreeGrid.for_clearance``) every grid path, and every straight shortcut
+accepted by ``segment_free`` (sampled every quarter cell), keeps at least ``clearance``: a grid
+"yes" is a real path. A grid "no" may miss passages less than about two cells wider than needed.
 """
 from __future__ import annotations
 
@@ -31,8 +28,6 @@ from ..geometry import Footprint
 from ..scene import Scene
 
 CELL = 0.01              # m; as phase I's wall grids (rrt.GRID_CELL)
-NODE_SLACK = math.sqrt(0.5) + 1.0 / 16.0   # cells beyond the clearance a free node keeps (see above)
-SEGMENT_SAMPLES = 8      # samples of segment_free per cell of length
 SEED_MARGIN = 1.0        # m: a grid's first window reaches this far beyond the scene's seeds
 BAND_MIN = 1_000_000     # nodes: larger components are searched in a band first (FreeGrid.path)
 BAND_FACTOR = 8          # fine nodes per side of a coarse node of that band
@@ -108,7 +103,7 @@ class FreeGrid:
                       caches: Optional[PlannerCaches] = None, seed_ids: Optional[Sequence[str]] = None,
                       max_margin: Optional[float] = None) -> "FreeGrid":
         """A grid whose paths keep ``clearance`` (see the module docstring)."""
-        return cls.build(scene, footprint, obstacles, clearance + NODE_SLACK * cell, cell, cache_static, caches,
+        return cls.build(scene, footprint, obstacles, clearance + cell, cell, cache_static, caches,
                          seed_ids, max_margin)
 
     # ------------------------------------------------------------------ lookups
@@ -150,10 +145,9 @@ class FreeGrid:
         return best
 
     def segment_free(self, a, b) -> bool:
-        """Whether every point of the straight segment a-b maps to a free node (samples
-        ``cell / SEGMENT_SAMPLES`` apart)."""
+        """Whether every point of the straight segment a-b maps to a free node (quarter-cell samples)."""
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        n = max(1, int(math.ceil(float(np.hypot(*(b - a))) * SEGMENT_SAMPLES / self.cell)))
+        n = max(1, int(math.ceil(float(np.hypot(*(b - a))) / (0.25 * self.cell))))
         pts = a + (np.arange(n + 1)[:, None] / n) * (b - a)
         i, j = self.index(pts)
         nx, ny = self.shape

@@ -185,6 +185,7 @@ class RemovalProblem:
         self.cell = GRID_CELL
         if self.path_exists(without_objects(scene, scene.relocatable)) is None:
             self.cell = self.tuning.fine_grid_cell
+            self._warm_starts.fine_pairs = True
             self._reach = BoundedCache(size, budget, array_bytes)
             self._contacts = BoundedCache(size)
             self._object_grids = BoundedCache(size, budget, array_bytes)

@@ -25,6 +25,10 @@ class CarryWarmStarts:
         self._pair_grids = BoundedCache(options.caches.search_entries, options.caches.search_grid_bytes,
                                         array_bytes)
         self.grid_args: dict = {}   # FreeGrid window arguments (seeds, growth limit) of the search
+        # Whether the pair may be asked on the fine grid too (the search sets it when its own
+        # grids needed the fine cell: passages barely wider than the agent; elsewhere the fine
+        # pair grid costs much and finds nothing the coarse one misses).
+        self.fine_pairs = False
 
     def for_target(self, scene: Scene, object_id: str, contacts, o: np.ndarray, tgt: np.ndarray,
                    earlier_ends: Sequence[np.ndarray], blue) -> Iterator[tuple[int, np.ndarray]]:
@@ -80,9 +84,9 @@ class CarryWarmStarts:
         to it; None when that point is less than ``phase2.min_move`` away, or where an earlier
         relocation from this configuration already ended (the optimizer would end there again)."""
         t = self.tuning
-        # The coarse grid first; the fine one where the coarse one leaves the pair no room to move
-        # (a passage a few centimetres wider than the pair needs is closed at the coarse cell).
-        for cell in (t.pair_cell, t.pair_fine_cell):
+        # The coarse grid first; the fine one where the coarse one has no node for the pair's start
+        # (in a passage a few centimetres wider than the pair needs, closed at the coarse cell).
+        for cell in (t.pair_cell, t.pair_fine_cell) if self.fine_pairs else (t.pair_cell,):
             path = self._pair_path_on(scene, object_id, delta, o, tgt, earlier_ends, blue, cell)
             if path is not False:
                 return path
@@ -90,8 +94,9 @@ class CarryWarmStarts:
 
     def _pair_path_on(self, scene: Scene, object_id: str, delta: np.ndarray, o: np.ndarray,
                       tgt: np.ndarray, earlier_ends: Sequence[np.ndarray], blue, cell: float):
-        """``_pair_path`` on the pair grid of ``cell``; False when the pair has no room to move
-        on it (no free node at the start, or none of its component ``phase2.min_move`` away)."""
+        """``_pair_path`` on the pair grid of ``cell``; False when the pair has no free node near
+        its start there (then a finer grid may have one; asking it only then keeps its cost to
+        the passages that need it)."""
         t = self.tuning
         key = (scene, object_id, round(float(delta[0]), 6), round(float(delta[1]), 6), cell)
         grid = self._pair_grids.get_or_make(key, lambda: self._make_pair_grid(scene, object_id, delta, cell))
@@ -110,8 +115,6 @@ class CarryWarmStarts:
                 green = near[~blue.mask(pts[near])]
                 near = green if len(green) else near
             target = (int(ii[near[0]]), int(jj[near[0]]))
-            if float(np.hypot(*(pts - o).T).max()) < t.min_move:
-                return False
         end = grid.point(*target)[0]
         if float(np.hypot(*(end - o))) < t.min_move:
             return None
