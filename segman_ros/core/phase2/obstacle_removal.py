@@ -75,6 +75,7 @@ from .freegrid import CELL as GRID_CELL
 from .freegrid import FreeGrid
 from .search import forest
 from .search.occupancy import placement_mask
+from .search.subsets import without_objects
 from .warm_starts import CarryWarmStarts
 
 PHASE = forest.PHASE
@@ -179,6 +180,17 @@ class RemovalProblem:
             self.candidates = self._near_path_candidates()
             self.grid_args.update(seed_ids=self.candidates, max_margin=t.grid_max_margin)
         self._warm_starts.grid_args = self.grid_args
+        # The grids' cell: the coarse one, unless the blocked path does not exist on it even with
+        # every movable obstacle taken away (a door or corridor a little wider than the agent,
+        # whose centre line falls between the coarse nodes): then no subset could clear it there,
+        # and the whole search runs on the finer cell.
+        self.cell = GRID_CELL
+        if self.path_exists(without_objects(scene, scene.relocatable)) is None:
+            self.cell = self.tuning.fine_grid_cell
+            self._warm_starts.fine_pairs = True
+            self._reach = BoundedCache(size, budget, array_bytes)
+            self._contacts = BoundedCache(size)
+            self._object_grids = BoundedCache(size, budget, array_bytes)
 
     def _near_path_candidates(self) -> tuple[str, ...]:
         scene = self.scene
@@ -212,8 +224,8 @@ class RemovalProblem:
 
     def _make_reach(self, scene: Scene) -> _Reach:
         boxes = scene.object_boxes()
-        grid = FreeGrid.for_clearance(scene, self.agent_fp, boxes, self.clearance, caches=self.ctx.caches,
-                                      **self.grid_args)
+        grid = FreeGrid.for_clearance(scene, self.agent_fp, boxes, self.clearance, cell=self.cell,
+                                      caches=self.ctx.caches, **self.grid_args)
         p = np.array([scene.agent.pose.x, scene.agent.pose.y])
         field = ClearanceField.build(self.agent_fp, scene.wall_boxes() + boxes, scene.bounds)
         here = field.clearance(*p)
@@ -231,6 +243,14 @@ class RemovalProblem:
                 pts = np.vstack([geometry.densify(np.array([p, q]), 0.002), grid.point(*node)])
                 if field.clearance_batch(pts).min() >= min(here, self.clearance) - 1e-6:
                     return _Reach(grid, np.array([p, q]), node)
+        # In a passage little wider than the agent, clear by less than a cell (and with no
+        # clearance gradient across its centre line): the nearest free node, if the straight
+        # step to it keeps the clearance exactly.
+        node = grid.free_node_near(p, 1)
+        if node is not None:
+            step = geometry.densify(np.array([p, grid.point(*node)[0]]), 0.002)
+            if field.clearance_batch(step).min() >= min(here, self.clearance) - 1e-6:
+                return _Reach(grid, p[None, :], node)
         return _Reach(grid, p[None, :], None)
 
     # ------------------------------------------------------------------ contacts
@@ -298,7 +318,10 @@ class RemovalProblem:
         pts, k = found
         return np.vstack([reach.head, grid.shortcut(pts), c.outside[k], c.contacts[k]])
 
-    def _object_grid(self, scene: Scene, inflate: bool, cell: float = GRID_CELL) -> FreeGrid:
+    def _object_grid(self, scene: Scene, inflate: bool, cell: Optional[float] = None) -> FreeGrid:
+        """The goal object's free grid (``cell``: the problem's own grid cell unless given)."""
+        cell = self.cell if cell is None else cell
+
         def make():
             fp = rrt.object_footprint(scene, self.goal, inflate)
             others = scene.object_boxes(excluding=(self.goal,))
@@ -311,7 +334,7 @@ class RemovalProblem:
         o = np.array([body.pose.x, body.pose.y])
         g = np.array([scene.goal.x, scene.goal.y])
         coarse = self.tuning.coarse_test_cell
-        if self.candidates is not None and coarse > GRID_CELL:
+        if self.candidates is not None and coarse > self.cell:
             # Many obstacles (a hall): a coarse grid first. Its "yes" is a real path too (its
             # threshold grows with its cell), at a fraction of the nodes; its "no" is checked
             # on the fine grid.

@@ -25,6 +25,10 @@ class CarryWarmStarts:
         self._pair_grids = BoundedCache(options.caches.search_entries, options.caches.search_grid_bytes,
                                         array_bytes)
         self.grid_args: dict = {}   # FreeGrid window arguments (seeds, growth limit) of the search
+        # Whether the pair may be asked on the fine grid too (the search sets it when its own
+        # grids needed the fine cell: passages barely wider than the agent; elsewhere the fine
+        # pair grid costs much and finds nothing the coarse one misses).
+        self.fine_pairs = False
 
     def for_target(self, scene: Scene, object_id: str, contacts, o: np.ndarray, tgt: np.ndarray,
                    earlier_ends: Sequence[np.ndarray], blue) -> Iterator[tuple[int, np.ndarray]]:
@@ -80,11 +84,25 @@ class CarryWarmStarts:
         to it; None when that point is less than ``phase2.min_move`` away, or where an earlier
         relocation from this configuration already ended (the optimizer would end there again)."""
         t = self.tuning
-        key = (scene, object_id, round(float(delta[0]), 6), round(float(delta[1]), 6))
-        grid = self._pair_grids.get_or_make(key, lambda: self._make_pair_grid(scene, object_id, delta))
+        # The coarse grid first; the fine one where the coarse one has no node for the pair's start
+        # (in a passage a few centimetres wider than the pair needs, closed at the coarse cell).
+        for cell in (t.pair_cell, t.pair_fine_cell) if self.fine_pairs else (t.pair_cell,):
+            path = self._pair_path_on(scene, object_id, delta, o, tgt, earlier_ends, blue, cell)
+            if path is not False:
+                return path
+        return None
+
+    def _pair_path_on(self, scene: Scene, object_id: str, delta: np.ndarray, o: np.ndarray,
+                      tgt: np.ndarray, earlier_ends: Sequence[np.ndarray], blue, cell: float):
+        """``_pair_path`` on the pair grid of ``cell``; False when the pair has no free node near
+        its start there (then a finer grid may have one; asking it only then keeps its cost to
+        the passages that need it)."""
+        t = self.tuning
+        key = (scene, object_id, round(float(delta[0]), 6), round(float(delta[1]), 6), cell)
+        grid = self._pair_grids.get_or_make(key, lambda: self._make_pair_grid(scene, object_id, delta, cell))
         s = grid.free_node_near(o, 2)
         if s is None:
-            return None
+            return False
         lab = grid.labels[s]
         target = grid.free_node_near(tgt, 1)
         if target is None or grid.labels[target] != lab:
@@ -107,10 +125,10 @@ class CarryWarmStarts:
             return None
         return np.vstack([o, grid.shortcut(found[0])])
 
-    def _make_pair_grid(self, scene: Scene, object_id: str, delta: np.ndarray) -> FreeGrid:
+    def _make_pair_grid(self, scene: Scene, object_id: str, delta: np.ndarray, cell: float) -> FreeGrid:
         body = scene.object(object_id)
         fp = Footprint.of_boxes(body.world_boxes(), body.pose.x, body.pose.y)
         pair = Footprint(fp.boxes, ((-float(delta[0]), -float(delta[1]), scene.agent.radius),))
         others = scene.object_boxes(excluding=(object_id,))
-        return FreeGrid.for_clearance(scene, pair, others, self.margin, cell=self.tuning.pair_cell,
+        return FreeGrid.for_clearance(scene, pair, others, self.margin, cell=cell,
                                       cache_static=False, **self.grid_args)
