@@ -5,8 +5,8 @@
 Each tree is a checkout of this repository (e.g. ``git archive main | tar -x -C /tmp/a``); it is
 put first on ``PYTHONPATH`` of its child processes. Per task the two trees run alternately (A then
 B, then B then A for the next task), one process per tree and task planning the seeds in order,
-as a warm worker would; every plan goes through ``core/checker.py``. Prints solved counts and
-median planning times, and B's median against A's.
+as a warm worker would; every plan goes through ``core/checker.py``. Prints solved counts, median
+planning times, B's median against A's, the pick-and-place means and B's moves under 5 cm.
 """
 from __future__ import annotations
 
@@ -31,7 +31,10 @@ for seed in seeds:
     try:
         plan = planner.plan(scene, PlannerOptions(), seed=seed, time_limit=120.0)
         ok = check_plan(scene, plan).ok
-        print(json.dumps({"seed": seed, "ok": ok, "time": plan.planning_time, "pnp": len(plan.steps)}))
+        moves = [((s.place_pose.x - s.pick_pose.x) ** 2 + (s.place_pose.y - s.pick_pose.y) ** 2) ** 0.5
+                 for s in plan.steps]
+        print(json.dumps({"seed": seed, "ok": ok, "time": plan.planning_time, "pnp": len(plan.steps),
+                          "short_moves": sum(m < 0.05 for m in moves)}))
     except PlanningError as exc:
         print(json.dumps({"seed": seed, "ok": False, "time": None, "error": type(exc).__name__}))
 '''
@@ -63,8 +66,8 @@ def main() -> int:
 
     tasks = builtin_scene_names() if args.tasks == "all" else args.tasks.split(",")
     seeds = _seeds(args.seeds)
-    print("| task | A solved | B solved | A median s | B median s | B / A |")
-    print("|---|---|---|---|---|---|")
+    print("| task | A solved | B solved | A median s | B median s | B / A | A PnP mean | B PnP mean | B moves < 5 cm |")
+    print("|---|---|---|---|---|---|---|---|---|")
     ratios = []
     for n, task in enumerate(tasks):
         order = [("a", args.a), ("b", args.b)] if n % 2 == 0 else [("b", args.b), ("a", args.a)]
@@ -73,8 +76,10 @@ def main() -> int:
         solved = {k: sum(r["ok"] for r in v) for k, v in res.items()}
         ratio = med["b"] / med["a"]
         ratios.append(ratio)
+        pnp = {k: statistics.mean([r["pnp"] for r in v if r["ok"]] or [float("nan")]) for k, v in res.items()}
+        short = sum(r.get("short_moves", 0) for r in res["b"] if r["ok"])
         print(f"| {task} | {solved['a']}/{len(seeds)} | {solved['b']}/{len(seeds)} | {med['a']:.2f} | "
-              f"{med['b']:.2f} | {ratio:.2f} |", flush=True)
+              f"{med['b']:.2f} | {ratio:.2f} | {pnp['a']:.1f} | {pnp['b']:.1f} | {short} |", flush=True)
     print(f"B / A: median {statistics.median(ratios):.2f}, worst {max(ratios):.2f}")
     return 0
 
