@@ -1,6 +1,6 @@
 """Same seed, same plan: the oracle for changes that must not change behaviour.
 
-    python benchmarks/same_seed_oracle.py record OUT [--tasks a,b] [--seeds 0-9]
+    python benchmarks/same_seed_oracle.py record OUT [--tasks a,b] [--seeds 0-9] [--set KEY=VALUE ...]
     python benchmarks/same_seed_oracle.py compare OUT_BEFORE OUT_AFTER
 
 ``record`` plans every task for every seed (one process per task, its seeds in order, as a warm
@@ -30,7 +30,7 @@ def _seeds(text: str) -> list[int]:
     return [int(s) for s in text.split(",")]
 
 
-def _plan_task(task: str, seeds: list[int], out: Path) -> None:
+def _plan_task(task: str, seeds: list[int], out: Path, values: dict | None = None) -> None:
     """Child process: plan ``task`` for each seed and write one JSON per seed."""
     from segman_ros.core import planner
     from segman_ros.core.errors import PlanningError
@@ -40,18 +40,19 @@ def _plan_task(task: str, seeds: list[int], out: Path) -> None:
     scene = resolve_scene(task)
     for seed in seeds:
         try:
-            data = planner.plan(scene, PlannerOptions(), seed=seed, time_limit=120.0).to_dict(timing=False)
+            options = PlannerOptions().with_values(values or {})
+            data = planner.plan(scene, options, seed=seed, time_limit=120.0).to_dict(timing=False)
         except PlanningError as exc:
             data = {"error": type(exc).__name__, "code": exc.code.name, "phase": exc.phase,
                     "message": exc.message}
         (out / f"{task}_{seed}.json").write_text(json.dumps(data, sort_keys=True))
 
 
-def record(out: Path, tasks: list[str], seeds: list[int]) -> int:
+def record(out: Path, tasks: list[str], seeds: list[int], values: dict | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for task in tasks:
-        subprocess.run([sys.executable, __file__, "_child", str(out), task, ",".join(map(str, seeds))],
-                       check=True, cwd=ROOT)
+        subprocess.run([sys.executable, __file__, "_child", str(out), task, ",".join(map(str, seeds)),
+                        json.dumps(values or {})], check=True, cwd=ROOT)
         print(f"recorded {task}: seeds {seeds[0]}-{seeds[-1]}", flush=True)
     return 0
 
@@ -66,6 +67,7 @@ def compare(before: Path, after: Path) -> int:
             diffs += 1
             continue
         da, db = json.loads(a.read_text()), json.loads(b.read_text())
+        _drop_new_counters(da, db)
         if da != db:
             keys = sorted(k for k in set(da) | set(db) if da.get(k) != db.get(k))
             print(f"{name}: differs in {', '.join(keys)}")
@@ -74,9 +76,19 @@ def compare(before: Path, after: Path) -> int:
     return 1 if diffs else 0
 
 
+def _drop_new_counters(a: dict, b: dict) -> None:
+    """A statistics counter that only one side has (added since the other was recorded, such as
+    the refinement's) is no difference of the plan: leave it out of the comparison."""
+    sa, sb = a.get("statistics"), b.get("statistics")
+    if isinstance(sa, dict) and isinstance(sb, dict):
+        for key in set(sa) ^ set(sb):
+            sa.pop(key, None)
+            sb.pop(key, None)
+
+
 def main() -> int:
     if len(sys.argv) > 1 and sys.argv[1] == "_child":
-        _plan_task(sys.argv[3], _seeds(sys.argv[4]), Path(sys.argv[2]))
+        _plan_task(sys.argv[3], _seeds(sys.argv[4]), Path(sys.argv[2]), json.loads(sys.argv[5]))
         return 0
     from segman_ros.core.scene import builtin_scene_names
 
@@ -86,13 +98,18 @@ def main() -> int:
     rec.add_argument("out")
     rec.add_argument("--tasks", default=None, help="comma-separated task names (default: all 15)")
     rec.add_argument("--seeds", default="0-9")
+    rec.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                     help="a planner option for every plan (repeatable), e.g. --set refine=false")
     cmp_ = sub.add_parser("compare")
     cmp_.add_argument("before")
     cmp_.add_argument("after")
     args = parser.parse_args()
     if args.cmd == "record":
         tasks = args.tasks.split(",") if args.tasks else builtin_scene_names()
-        return record(Path(args.out), tasks, _seeds(args.seeds))
+        sys.path.insert(0, str(ROOT))
+        from segman_ros.cli._options import option_values
+        args.params = None
+        return record(Path(args.out), tasks, _seeds(args.seeds), option_values(args))
     return compare(Path(args.before), Path(args.after))
 
 
