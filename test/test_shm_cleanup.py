@@ -11,16 +11,23 @@ from segman_ros import ros_env
 
 pytestmark = pytest.mark.ros  # starts rclpy participants; never skipped (conftest.py)
 
-# One participant that prints "up" once it exists and leaves cleanly on SIGINT.
+# One participant that prints "up" once it exists and leaves cleanly on SIGINT. It handles SIGINT
+# itself: with rclpy's handler the context may be shut down while spin is inside a wait, which
+# raises RCLError instead of ending the loop.
 PROBE = """
+import signal
 import rclpy
-rclpy.init()
+from rclpy.signals import SignalHandlerOptions
+stop = []
+rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+signal.signal(signal.SIGINT, lambda *_: stop.append(1))
 node = rclpy.create_node("shm_probe")
-try:
-    print("up", flush=True)
-    rclpy.spin(node)
-except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-    pass
+executor = rclpy.executors.SingleThreadedExecutor()
+executor.add_node(node)
+print("up", flush=True)
+while not stop:
+    executor.spin_once(timeout_sec=0.05)
+executor.shutdown()
 node.destroy_node()
 rclpy.try_shutdown()
 """
