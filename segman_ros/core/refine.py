@@ -314,9 +314,9 @@ class _Refiner:
             self._held[key] = hit
         return hit[2]
 
-    def _free_path(self, cfg: Scene, start: np.ndarray, targets: list[tuple[int, np.ndarray]]):
-        """A straight way for the agent in ``cfg`` from ``start`` (backed off the object first when
-        it touches one) to the first of ``targets`` (index, point) it reaches: (head, index) or None."""
+    def _out_of_contact(self, cfg: Scene, start: np.ndarray):
+        """The agent's checker in ``cfg`` and its way out of contact from ``start``: ``[start]``, or
+        ``[start, backed off]`` when it touches something; None when it cannot back off."""
         chk = agent_checker(cfg, self.ctx)
         head = [np.asarray(start, dtype=float)]
         if not chk(*head[0]):
@@ -324,6 +324,15 @@ class _Refiner:
             if out is None:
                 return None
             head.append(out)
+        return chk, head
+
+    def _free_path(self, cfg: Scene, start: np.ndarray, targets: list[tuple[int, np.ndarray]]):
+        """A straight way for the agent in ``cfg`` from ``start`` (backed off the object first when
+        it touches one) to the first of ``targets`` (index, point) it reaches: (head, index) or None."""
+        out = self._out_of_contact(cfg, start)
+        if out is None:
+            return None
+        chk, head = out
         p = head[-1]
         for k, q in targets:
             self._time()
@@ -347,13 +356,10 @@ class _Refiner:
         if found is not None:
             head, k = found
             return np.vstack([head, approach[k:]])
-        chk = agent_checker(cfg, self.ctx)
-        head = [np.asarray(start, dtype=float)]
-        if not chk(*head[0]):
-            out = back_off_point(cfg, chk, head[0], self.opts)
-            if out is None:
-                return None
-            head.append(out)
+        out = self._out_of_contact(cfg, start)
+        if out is None:
+            return None
+        chk, head = out
         if len(approach) < 3 or not chk(*approach[-2]):
             return None
         path = self._rrt(cfg, chk, head[-1], approach[-2])
