@@ -131,20 +131,7 @@ def test_the_fifteen_tasks_grids_cover_their_bounds():
 
 
 def test_candidates_put_the_obstacles_across_the_path_first():
-    objects = [{"id": "obj", "x": -3.0, "y": 0.0, "size": [0.3, 0.3]}]
-    # 30 boxes off the path, clear of the walls (scenes may not have objects inside walls).
-    objects += [{"id": f"b{k}", "x": -3.5 + 0.35 * (k % 8), "y": 2.0 + 0.6 * (k // 8), "size": [0.3, 0.3]}
-                for k in range(30)]
-    # A wall across the hall with one gap at y = 0, plugged by "plug".
-    objects.append({"id": "plug", "x": 0.0, "y": 0.0, "size": [0.3, 0.6]})
-    scene = scene_from_dict({
-        "name": "plugged", "bounds": {"x_min": -4, "x_max": 4, "y_min": -5, "y_max": 5},
-        "agent": {"x": 3.0, "y": 0.0, "radius": 0.2},
-        "goal_object": "obj", "goal": {"x": -3.5, "y": -4.0, "size": [0.2, 0.2]},
-        "walls": [{"id": "low", "x": 0.0, "y": -2.65, "size": [0.3, 4.7]},
-                  {"id": "high", "x": 0.0, "y": 2.65, "size": [0.3, 4.7]}],
-        "objects": objects,
-    })
+    scene = _plugged_scene()
     order, crossed, walk = near_path_obstacles(scene, (3.0, 0.0), (-3.0, 0.0), 0.2, 0.1,
                                                ignore=("obj",))
     assert crossed == ["plug"] and order[0] == "plug" and walk is not None
@@ -253,6 +240,8 @@ def test_bucketed_fields_list_a_bucket_on_first_use_and_agree_with_plain_ones():
 
 
 def _plugged_scene():
+    """A wall across the hall with one gap at y = 0, plugged by "plug"; 30 boxes off the path,
+    clear of the walls (scenes may not have objects inside walls)."""
     objects = [{"id": "obj", "x": -3.0, "y": 0.0, "size": [0.3, 0.3]}]
     objects += [{"id": f"b{k}", "x": -3.5 + 0.35 * (k % 8), "y": 2.0 + 0.6 * (k // 8), "size": [0.3, 0.3]}
                 for k in range(30)]
