@@ -65,6 +65,23 @@ def dataclasses_equal(a: sc.Scene, b: sc.Scene) -> bool:
     return a == sc.dataclasses.replace(b, title="")
 
 
+def test_goal_heading_round_trip_and_errors():
+    scene = sc.load_builtin_scene("corner")
+    headed = sc.dataclasses.replace(scene, goal=sc.dataclasses.replace(scene.goal, yaw=0.05, yaw_tolerance=0.1))
+    m = conv.scene_to_msg(headed)
+    assert m.goal_yaw == 0.05 and m.goal_yaw_tolerance == 0.1
+    assert dataclasses_equal(conv.scene_from_msg(m), headed)
+    assert conv.scene_to_msg(scene).goal_yaw_tolerance == -1.0   # no heading asked
+    m.goal_yaw_tolerance = math.nan
+    with pytest.raises(SceneError) as info:
+        conv.scene_from_msg(m)
+    assert info.value.field == "goal_yaw_tolerance"
+    m.goal_yaw, m.goal_yaw_tolerance = 1.0, 0.2
+    with pytest.raises(sc.GoalInvalidError) as info:
+        conv.scene_from_msg(m)
+    assert info.value.field == "goal_yaw" and info.value.code == ErrorCode.GOAL_INVALID
+
+
 def test_rotated_composite_round_trip():
     scene = sc.load_builtin_scene("lock")
     obj1 = scene.object("obj1")

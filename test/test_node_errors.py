@@ -85,6 +85,13 @@ def test_goal_outside_bounds(live):
     assert r.error_code == ErrorCode.GOAL_INVALID and "bounds" in r.error_msg
 
 
+def test_goal_heading_no_plan_can_reach(live):
+    msg = conversions.scene_to_msg(load_builtin_scene("corner"))
+    msg.goal_yaw, msg.goal_yaw_tolerance = math.pi / 2, 0.1   # the goal object stands at 0 rad
+    r = live[0].plan(use_inline_scene=True, scene=msg)
+    assert r.error_code == ErrorCode.GOAL_INVALID and "goal_yaw" in r.error_msg and "turning" in r.error_msg
+
+
 def test_non_finite_inline_number(live):
     msg = conversions.scene_to_msg(load_builtin_scene("corner"))
     msg.objects[0].pose.x = math.nan

@@ -10,7 +10,8 @@ centred at z = 0, so the 3-D distances equal the planar ones). It walks the traj
   object vs walls and the other objects; agent and objects inside the bounds;
 * an object moves only while carried: its offset to the agent stays the same, the agent touches it,
   and a grasp or release happens without the agent moving and without the object jumping;
-* the goal object ends in the goal region; the pick-and-place steps match the trajectory.
+* the goal object ends in the goal region (with the required heading, if the goal has one); the
+  pick-and-place steps match the trajectory.
 """
 from __future__ import annotations
 
@@ -312,6 +313,12 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
     if goal_body is None or not scene.goal.contains(*goal_body.pos, tolerance=tol):
         pos = None if goal_body is None else tuple(np.round(goal_body.pos, 4))
         add("goal", -1, f"goal object '{scene.goal_object}' ends at {pos}, outside the goal region")
+    # Carries translate (offsets are 2-D), so the goal object ends with the heading it started with.
+    start_yaw = next((o.pose.yaw for o in scene.objects if o.id == scene.goal_object), None)
+    if start_yaw is not None and not scene.goal.accepts_yaw(start_yaw):
+        add("goal", -1, f"goal object '{scene.goal_object}' ends with heading {math.degrees(start_yaw):.1f} deg, "
+                        f"{math.degrees(scene.goal.heading_error(start_yaw)):.1f} deg from the required "
+                        f"{math.degrees(scene.goal.yaw):.1f} +- {math.degrees(scene.goal.yaw_tolerance):.1f}")
     _check_steps(plan, add, tol)
     return report
 

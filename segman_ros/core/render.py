@@ -56,6 +56,10 @@ def draw_fixed(ax, scene: Scene, goal_zorder: float = 1) -> None:
     g = scene.goal
     ax.add_patch(Rectangle((g.x - g.size_x / 2, g.y - g.size_y / 2), g.size_x, g.size_y,
                            fill=False, edgecolor="red", linewidth=1.5, zorder=goal_zorder))
+    if g.yaw is not None:  # the required heading, as an arrow from the region's centre
+        reach = 0.4 * max(min(g.size_x, g.size_y), 0.1)
+        ax.annotate("", xy=(g.x + reach * math.cos(g.yaw), g.y + reach * math.sin(g.yaw)), xytext=(g.x, g.y),
+                    arrowprops=dict(arrowstyle="->", color="red", linewidth=1.2), zorder=goal_zorder)
 
 
 def set_view(ax, scene: Scene) -> None:

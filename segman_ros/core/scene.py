@@ -11,7 +11,7 @@ import dataclasses
 import math
 import os
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
 
 import numpy as np
 import yaml
@@ -91,16 +91,27 @@ class Bounds:
 
 @dataclasses.dataclass(frozen=True)
 class GoalRegion:
-    """Where the goal object's centre must end: an axis-aligned rectangle around (x, y)."""
+    """Where the goal object's centre must end: an axis-aligned rectangle around (x, y), and
+    optionally the heading it must end with (``yaw`` within ``yaw_tolerance``, radians)."""
 
     x: float
     y: float
     size_x: float
     size_y: float
+    yaw: Optional[float] = None   # None: any heading
+    yaw_tolerance: float = 0.0    # how far the final heading may differ from ``yaw``
 
     def contains(self, x: float, y: float, tolerance: float = 1e-6) -> bool:
         return (abs(x - self.x) <= self.size_x / 2 + tolerance
                 and abs(y - self.y) <= self.size_y / 2 + tolerance)
+
+    def heading_error(self, yaw: float) -> float:
+        """How far ``yaw`` is from the required heading, in [0, pi] radians (0 without one).
+        A heading is a heading: a box turned by half a turn does not count as unturned."""
+        return 0.0 if self.yaw is None else abs(math.remainder(yaw - self.yaw, 2 * math.pi))
+
+    def accepts_yaw(self, yaw: float, tolerance: float = 1e-9) -> bool:
+        return self.heading_error(yaw) <= self.yaw_tolerance + tolerance
 
 
 @dataclasses.dataclass(frozen=True)
@@ -279,6 +290,7 @@ def validate_scene(scene: Scene) -> None:
     _positive("goal.size[1]", scene.goal.size_y)
     if not b.contains(scene.goal.x, scene.goal.y):
         raise GoalInvalidError("goal", f"({scene.goal.x}, {scene.goal.y}) lies outside the bounds")
+    _check_goal_heading(scene)
 
     agent = scene.agent
     if not b.contains(agent.pose.x, agent.pose.y, agent.radius):
@@ -393,6 +405,25 @@ def _positive(field: str, value: Any) -> float:
     return v
 
 
+def _check_goal_heading(scene: Scene) -> None:
+    """A required heading must be a number and the goal object must already have it: carries
+    translate objects and never turn them, so a turn is a goal no plan can reach."""
+    goal = scene.goal
+    if goal.yaw is None:
+        return
+    check_yaw("goal.yaw_deg", goal.yaw)
+    tol = _finite("goal.yaw_tolerance_deg", goal.yaw_tolerance)
+    if not 0.0 <= tol <= math.pi:
+        raise SceneError("goal.yaw_tolerance_deg", f"must be within 0-180 degrees (got {math.degrees(tol):g})")
+    body = next((o for o in scene.objects if o.id == scene.goal_object), None)
+    if body is not None and not goal.accepts_yaw(body.pose.yaw):
+        raise GoalInvalidError(
+            "goal.yaw_deg",
+            f"the goal object '{scene.goal_object}' has heading {math.degrees(body.pose.yaw):.1f} degrees, "
+            f"{math.degrees(goal.heading_error(body.pose.yaw)):.1f} from the required "
+            f"{math.degrees(goal.yaw):.1f} +- {math.degrees(tol):.1f}; plans carry objects without turning them")
+
+
 def _pose(field: str, pose: Pose2D) -> None:
     _finite(f"{field}.x", pose.x)
     _finite(f"{field}.y", pose.y)
@@ -487,11 +518,21 @@ def scene_from_dict(data: Any, default_name: str = "scene") -> Scene:
         walls=tuple(_body(r) for r in walls),
         objects=objects,
         goal_object=goal_object,
-        goal=GoalRegion(goal.num("x"), goal.num("y"), goal_size[0], goal_size[1]),
+        goal=GoalRegion(goal.num("x"), goal.num("y"), goal_size[0], goal_size[1], *_goal_heading(goal)),
         relocatable=tuple(relocatable),
     )
     validate_scene(scene)
     return scene
+
+
+def _goal_heading(goal: "_Reader") -> tuple[Optional[float], float]:
+    """The goal's ``yaw_deg`` and ``yaw_tolerance_deg`` (default 0) in radians; no ``yaw_deg``:
+    any heading (then a tolerance alone is an error: it would silently mean nothing)."""
+    if goal.get("yaw_deg") is None:
+        if goal.get("yaw_tolerance_deg") is not None:
+            raise SceneError("goal.yaw_tolerance_deg", "needs goal.yaw_deg (the heading it is a tolerance of)")
+        return None, 0.0
+    return math.radians(goal.yaw("yaw_deg")), math.radians(goal.num("yaw_tolerance_deg", 0.0))
 
 
 def _body(r: "_Reader") -> Body:
@@ -588,12 +629,19 @@ def scene_to_dict(scene: Scene) -> dict:
         "bounds": dataclasses.asdict(scene.bounds),
         "agent": {"x": scene.agent.pose.x, "y": scene.agent.pose.y, "radius": scene.agent.radius},
         "goal_object": scene.goal_object,
-        "goal": {"x": scene.goal.x, "y": scene.goal.y, "size": [scene.goal.size_x, scene.goal.size_y]},
+        "goal": _goal_dict(scene.goal),
         "relocatable": list(scene.relocatable),
         "walls": [body(w) for w in scene.walls],
         "objects": [body(o) for o in scene.objects],
     })
     return data
+
+
+def _goal_dict(goal: GoalRegion) -> dict:
+    out: dict[str, Any] = {"x": goal.x, "y": goal.y, "size": [goal.size_x, goal.size_y]}
+    if goal.yaw is not None:
+        out.update(yaw_deg=math.degrees(goal.yaw), yaw_tolerance_deg=math.degrees(goal.yaw_tolerance))
+    return out
 
 
 class _FlowMap(dict):

@@ -1,6 +1,7 @@
 """Every conversion between segman_msgs/ROS messages and core objects, in one place."""
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from pathlib import Path
@@ -22,7 +23,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core import scene as core_scene
-from ..core.errors import PlanningError
+from ..core.errors import GoalInvalidError, PlanningError, SceneError
 from ..core.options import NodeOptions
 from ..core.plan import PickPlaceStep as CorePickPlaceStep
 from ..core.plan import Plan, Statistics
@@ -64,6 +65,8 @@ def scene_to_msg(scene: Scene, stamp=None, frame_id: str = "map") -> SceneMsg:
     msg.objects = [body_to_msg(b) for b in scene.objects]
     msg.goal_object_id = scene.goal_object
     msg.goal = goal_to_msg(scene.goal)
+    msg.goal_yaw = float(scene.goal.yaw or 0.0)
+    msg.goal_yaw_tolerance = -1.0 if scene.goal.yaw is None else float(scene.goal.yaw_tolerance)
     msg.relocatable_ids = list(scene.relocatable)
     return msg
 
@@ -198,6 +201,23 @@ def check_scene_msg(msg: SceneMsg) -> None:
             core_scene.check_yaw(f"{group}[{i}].pose.theta", body.pose.theta)
             for j, box in enumerate(body.boxes):
                 core_scene.check_yaw(f"{group}[{i}].boxes[{j}].pose.theta", box.pose.theta)
+    _check_goal_heading_msg(msg)
+
+
+def _check_goal_heading_msg(msg: SceneMsg) -> None:
+    """The required heading in the message's terms (``goal_yaw``, ``goal_yaw_tolerance``, rad)."""
+    tol = msg.goal_yaw_tolerance
+    if math.isnan(tol) or tol > math.pi:
+        raise SceneError("goal_yaw_tolerance", f"must be within 0-pi rad, or negative for any heading (got {tol})")
+    if tol < 0:
+        return
+    goal = GoalRegion(0.0, 0.0, 1.0, 1.0, core_scene.check_yaw("goal_yaw", msg.goal_yaw), tol)
+    body = next((b for b in msg.objects if b.id == msg.goal_object_id), None)
+    if body is not None and not goal.accepts_yaw(body.pose.theta):
+        raise GoalInvalidError(
+            "goal_yaw", f"the goal object '{public_text(msg.goal_object_id)}' has theta {body.pose.theta:.4f} rad, "
+                        f"{goal.heading_error(body.pose.theta):.4f} from the required {msg.goal_yaw:.4f} +- {tol:.4f}; "
+                        "plans carry objects without turning them")
 
 
 def scene_from_msg(msg: SceneMsg) -> Scene:
@@ -212,11 +232,17 @@ def scene_from_msg(msg: SceneMsg) -> Scene:
         walls=tuple(body_from_msg(b) for b in msg.walls),
         objects=objects,
         goal_object=msg.goal_object_id,
-        goal=goal_from_msg(msg.goal),
+        goal=_with_heading(goal_from_msg(msg.goal), msg),
         relocatable=relocatable,
     )
     validate_scene(scene)
     return scene
+
+
+def _with_heading(goal: GoalRegion, msg: SceneMsg) -> GoalRegion:
+    if msg.goal_yaw_tolerance < 0:
+        return goal
+    return dataclasses.replace(goal, yaw=float(msg.goal_yaw), yaw_tolerance=float(msg.goal_yaw_tolerance))
 
 
 # ----------------------------------------------------------------------------- plans
