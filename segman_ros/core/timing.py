@@ -3,7 +3,10 @@
 The planner's trajectory is geometric; executing it needs times and velocities. Speed is limited
 by ``max_velocity``, slowed at corners (the heading change there must be taken within the
 acceleration limit) and brought to rest at stops (grasp and release); a forward and a backward
-pass bound the speed by what ``max_acceleration`` allows along the path.
+pass bound the speed by what ``max_acceleration`` allows along the path. Between two points the
+published trajectory is the cubic through their positions and velocities (what trajectory
+controllers interpolate); with the speeds chosen here it is the constant-acceleration profile,
+except from rest to rest, which gets a time of its own.
 """
 from __future__ import annotations
 
@@ -12,6 +15,13 @@ import math
 import numpy as np
 
 _MIN_DT = 1e-3  # s between points where the agent does not move (grasp, release)
+
+
+def _rest_to_rest(length: float, max_velocity: float, max_acceleration: float) -> float:
+    """The time of a segment that starts and ends at rest, as a controller runs it: the cubic
+    between two points with zero velocities peaks at 1.5 * length / T in speed and at
+    6 * length / T**2 in acceleration, so T must keep both within their limits."""
+    return max(1.5 * length / max_velocity, math.sqrt(6.0 * length / max_acceleration))
 
 
 def grasp_stops(carried: list[str]) -> set[int]:
@@ -58,8 +68,8 @@ def time_parametrize(points: np.ndarray, stops: set[int], max_velocity: float,
             dt = _MIN_DT
         elif speed[i - 1] + speed[i] > 1e-12:
             dt = 2.0 * ds[i - 1] / (speed[i - 1] + speed[i])
-        else:  # rest to rest over one segment
-            dt = 2.0 * math.sqrt(ds[i - 1] / max_acceleration)
+        else:  # rest to rest over one segment (a straight carry, a two-point path)
+            dt = _rest_to_rest(ds[i - 1], max_velocity, max_acceleration)
         times[i] = times[i - 1] + max(dt, _MIN_DT)
     velocities = np.zeros((n, 2))
     for i in range(n):
