@@ -23,6 +23,8 @@ segman_planner:
     rrt_step_sizes: [0.2, 0.05, 0.03]  # RRT range per object-path level (m); the authors use 0.03, 0.02 and a third 0.0 that never plans. Motions are checked exactly (conservative advancement), so longer steps are as safe and faster.
     rrt_step_divisors: [1.0, 2.0, 6.0]  # A failed Bi-RRT call is retried with its step divided by each of these.
     rrt_time_limit: 1.0  # Time for one Bi-RRT call, s.
+    rrt_iteration_rate: 50000.0  # Iterations one Bi-RRT call (and its path simplification) may take per second of its time limit; counted, so the same seed gives the same path however loaded the machine is (failing calls did 10-37k per second on two cores shared by five planners; successful calls of the 15 tasks took at most 5k, of generated scenes 31k). 0: stop on wall time.
+    rrt_wall_factor: 4.0  # With rrt_iteration_rate, a call also stops at this multiple of its time limit (a cap for a far slower machine).
     clearance: 0.0  # Least distance plans keep between the agent or a carried object and walls, the bounds and other objects, m. 0: touching is allowed (a passage exactly as wide as the agent is passable, a start touching a wall is valid); plans never penetrate beyond check_tolerance.
     rrt_clearance: 0.002  # Margin of Bi-RRT states beyond `clearance`, m; negative: that much overlap is tolerated (motions are checked to motion_step, which may add half of it; the checker tolerates check_tolerance).
     reach_slack: 0.0  # Reach maps count grid nodes this much below the clearance as free (a node lies within cell/sqrt(2) of a free point of a passage exactly as wide as the body), m.

@@ -152,3 +152,45 @@ def test_a_clear_straight_motion_is_returned_without_a_tree():
     # Through the wall the tree is still grown (and finds the gap).
     _, through = _plan(scene, seed=3)
     assert through is not None and len(through) > 2
+
+
+class _Slowed:
+    """A validity checker that answers like ``inner`` but takes ``delay`` seconds longer (a
+    loaded machine), and is a plain callable so every motion is sampled through it."""
+
+    def __init__(self, inner, delay: float):
+        self.inner, self.delay = inner, delay
+
+    def __call__(self, x, y):
+        import time
+        end = time.perf_counter() + self.delay
+        while time.perf_counter() < end:
+            pass
+        return bool(self.inner(x, y))
+
+
+def test_counted_budget_gives_the_same_path_on_a_slow_machine():
+    # A 3 cm gap for a 0.2 m disc: the tree needs thousands of iterations. On wall time (the old
+    # way) a checker 30 us slower per state builds a smaller tree in the same 0.3 s and finds no
+    # path or another one; counted, it builds the same tree and returns the same path.
+    scene = _gap_scene(0.23)
+    checker = rrt.scene_checker(scene, None, [], OPTS.rrt_clearance)
+    region = rrt.region_of(scene, checker.footprint)
+    start = (scene.agent.pose.x, scene.agent.pose.y)
+
+    def run(valid, **budget):
+        path, _ = rrt.bi_rrt(valid, start, (0.7, 0.6), region, 0.03, 0.3, 3, OPTS.path_resolution,
+                             OPTS.rrt_clearance, **budget)
+        return path
+
+    fast = run(_Slowed(checker, 0.0), iteration_rate=20000.0, wall_factor=1000.0)
+    slow = run(_Slowed(checker, 3e-5), iteration_rate=20000.0, wall_factor=1000.0)
+    assert fast is not None and slow is not None and np.array_equal(fast, slow)
+
+
+def test_iteration_budget_counts_and_stops():
+    budget = rrt.IterationBudget(40, wall_limit=60.0)
+    cond = budget.condition()
+    assert not any(budget._spend() for _ in range(40)) and budget._spend()
+    budget.condition()   # a new condition starts counting again
+    assert budget.used == 0 and cond is not None

@@ -256,6 +256,13 @@ class PlannerOptions(_OptionsMixin):
     rrt_step_divisors: tuple[float, ...] = _opt(
         (1.0, 2.0, 6.0), "A failed Bi-RRT call is retried with its step divided by each of these.", 1.0, 100.0)
     rrt_time_limit: float = _opt(1.0, "Time for one Bi-RRT call, s.", 0.01, 60.0)
+    rrt_iteration_rate: float = _opt(
+        50000.0, "Iterations one Bi-RRT call (and its path simplification) may take per second of its time limit; "
+        "counted, so the same seed gives the same path however loaded the machine is (failing calls did 10-37k per second "
+        "on two cores shared by five planners; successful calls of the 15 tasks took at most 5k, of generated scenes 31k). "
+        "0: stop on wall time.", 0.0, 1e9)
+    rrt_wall_factor: float = _opt(
+        4.0, "With rrt_iteration_rate, a call also stops at this multiple of its time limit (a cap for a far slower machine).", 1.0, 1000.0)
     clearance: float = _opt(
         0.0, "Least distance plans keep between the agent or a carried object and walls, the bounds and other objects, m. "
         "0: touching is allowed (a passage exactly as wide as the agent is passable, a start touching a wall is valid); "

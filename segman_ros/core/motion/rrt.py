@@ -273,11 +273,34 @@ def region_of(scene: Scene, footprint: Footprint) -> tuple[float, float, float, 
     return b.x_min - x0, b.x_max - x1, b.y_min - y0, b.y_max - y1
 
 
+class IterationBudget:
+    """A termination condition that counts: the same seed then builds the same tree and
+    simplifies the same path on a loaded machine as on an idle one. ``wall_limit`` (s) is only
+    a safety cap, for a machine far slower than the budget assumes."""
+
+    def __init__(self, iterations: int, wall_limit: float):
+        self.iterations, self.used = int(iterations), 0
+        self.wall_limit = float(wall_limit)
+
+    def _spend(self) -> bool:
+        self.used += 1
+        return self.used > self.iterations
+
+    def condition(self):
+        self.used = 0
+        return ob.plannerOrTerminationCondition(ob.PlannerTerminationCondition(self._spend),
+                                                ob.timedPlannerTerminationCondition(self.wall_limit))
+
+
 def bi_rrt(valid: Validity, start, goal, region, step: float, time_limit: float, seed: int,
-           resolution: float, motion_check: float) -> tuple[Optional[np.ndarray], bool]:
+           resolution: float, motion_check: float, iteration_rate: float = 0.0,
+           wall_factor: float = 1.0) -> tuple[Optional[np.ndarray], bool]:
     """One RRTConnect call; returns (path as (N, 2) with spacing <= resolution, simplified?).
 
-    ``motion_check`` is the largest gap between checked states along a motion (m).
+    ``motion_check`` is the largest gap between checked states along a motion (m). With an
+    ``iteration_rate`` (iterations per second of ``time_limit``) the call and its simplification
+    stop after that many iterations each (deterministic), or at ``wall_factor * time_limit``;
+    without one, at ``time_limit`` (OMPL's timed condition).
     """
     if ob is None:  # pragma: no cover
         raise RuntimeError("OMPL (package 'ompl') is not installed")
@@ -314,11 +337,19 @@ def bi_rrt(valid: Validity, start, goal, region, step: float, time_limit: float,
     a, b = space.allocState(), space.allocState()
     a[0], a[1], b[0], b[1] = sx, sy, gx, gy
     ss.setStartAndGoalStates(a, b)
-    ss.solve(float(time_limit))
+    if iteration_rate > 0:
+        budget = IterationBudget(math.ceil(iteration_rate * time_limit), wall_factor * time_limit)
+        ss.solve(budget.condition())
+    else:
+        ss.solve(float(time_limit))
     if not ss.haveExactSolutionPath():
         return None, False
     raw = np.array([(s[0], s[1]) for s in ss.getSolutionPath().getStates()])
-    ss.simplifySolution(max(0.2, float(time_limit)))
+    if iteration_rate > 0:
+        ss.simplifySolution(IterationBudget(math.ceil(iteration_rate * max(0.2, time_limit)),
+                                            wall_factor * max(0.2, time_limit)).condition())
+    else:
+        ss.simplifySolution(max(0.2, float(time_limit)))
     path = ss.getSolutionPath()
     simplified = bool(path.check())
     pts = np.array([(s[0], s[1]) for s in path.getStates()]) if simplified else raw
@@ -365,7 +396,8 @@ def plan_with_retries(valid: Validity, start, goal, region, step: float, options
         seed = int(rng.integers(1, 2**31 - 1))
         t0 = time.perf_counter()
         path, _ = bi_rrt(valid, start, goal, region, step / divisor, limit, seed,
-                         options.path_resolution, motion_check=options.motion_step)
+                         options.path_resolution, motion_check=options.motion_step,
+                         iteration_rate=options.rrt_iteration_rate, wall_factor=options.rrt_wall_factor)
         if stats is not None:
             stats.add_rrt_call(time.perf_counter() - t0)
         if path is not None:
