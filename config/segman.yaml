@@ -130,7 +130,7 @@ segman_planner:
       optimizer_steps: 8  # Per-step constraint functions of the optimizer (one per obstacle slot count).
       contact_solvers: 8  # Contact configuration solvers (one per obstacle slot count).
       wall_grids: 17  # Clearance grids of the walls for the Bi-RRT (by walls, footprint, bounds, cell).
-      static_free_grids: 24  # Free-space grids of the walls for phase II (by walls, footprint, threshold, cell).
+      static_free_grids: 1024  # Tiles (256 x 256 nodes, 64 KB) of phase II's free-space grids of the walls (by walls, footprint, threshold, cell, tile).
       reach_maps: 8  # Phase I's agent reach maps (by object position and agent start) within one phase I run.
       search_entries: 256  # Entries of each of phase II's per-search caches (reach, contacts, pair grids, object grids, carry room).
       search_grid_bytes: 268435456  # Bytes of grids each of phase II's per-search grid caches (reach, object grids, pair grids) keeps.

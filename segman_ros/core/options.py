@@ -232,7 +232,7 @@ class CacheSizes(_OptionsMixin):
     optimizer_steps: int = _tune(8, "Per-step constraint functions of the optimizer (one per obstacle slot count).", 1, 10000)
     contact_solvers: int = _tune(8, "Contact configuration solvers (one per obstacle slot count).", 1, 10000)
     wall_grids: int = _tune(17, "Clearance grids of the walls for the Bi-RRT (by walls, footprint, bounds, cell).", 1, 10000)
-    static_free_grids: int = _tune(24, "Free-space grids of the walls for phase II (by walls, footprint, threshold, cell).", 1, 10000)
+    static_free_grids: int = _tune(1024, "Tiles (256 x 256 nodes, 64 KB) of phase II's free-space grids of the walls (by walls, footprint, threshold, cell, tile).", 1, 1000000)
     reach_maps: int = _tune(8, "Phase I's agent reach maps (by object position and agent start) within one phase I run.", 1, 10000)
     search_entries: int = _tune(256, "Entries of each of phase II's per-search caches (reach, contacts, pair grids, object grids, carry room).", 1, 1000000)
     search_grid_bytes: int = _tune(268435456, "Bytes of grids each of phase II's per-search grid caches (reach, object grids, pair grids) keeps.", 1048576, 2**40)

@@ -34,6 +34,7 @@ SEED_MARGIN = PhaseTwoTuning.grid_seed_margin
 SEED_REACH = PhaseTwoTuning.grid_seed_reach
 BAND = (PhaseTwoTuning.band_min_nodes, PhaseTwoTuning.band_block, PhaseTwoTuning.band_width)
 _EIGHT = np.ones((3, 3), dtype=bool)
+STATIC_TILE = 256        # nodes a side of the cached tiles of the walls' free nodes
 
 
 @dataclasses.dataclass
@@ -69,10 +70,12 @@ class FreeGrid:
               max_margin: Optional[float] = None, seed_margin: float = SEED_MARGIN,
               seed_reach: float = SEED_REACH, band: tuple[int, int, int] = BAND) -> "FreeGrid":
         """Walls and bounds of ``scene`` plus the world boxes ``obstacles`` (movable bodies).
-        The walls' part is kept in ``caches.static_free_grids`` unless ``cache_static`` is False.
+        The walls' part is kept in ``caches.static_free_grids`` (tiles) unless ``cache_static``
+        is False.
         ``seed_ids``: the movable objects questions start from besides the goal object (default
-        all); ``max_margin``: the window grows no further beyond the seeds (m; then a path that
-        leaves it is missed, as a grid "no" may miss a narrow passage); ``seed_margin``,
+        all); ``max_margin``: the window reaches this far beyond the seeds at once and grows no
+        further (m; then a path that leaves it is missed, as a grid "no" may miss a narrow
+        passage); ``seed_margin``,
         ``seed_reach``: the first window and the reach of the closed components (module
         docstring of ``build``); ``band``: see ``path``."""
         b = scene.bounds
@@ -83,7 +86,9 @@ class FreeGrid:
         ny = int(math.ceil((b.y_max - b.y_min) / cell)) + 1
         seeds = _seeds(scene, seed_ids)
         lo, hi = seeds.min(axis=0), seeds.max(axis=0)
-        margin = seed_margin
+        # With a limit (a hall's search): at the limit at once. Seeds spread over a hall leave a
+        # component open at the first margin every time, so that window was labelled in vain.
+        margin = seed_margin if max_margin is None else max(seed_margin, max_margin)
         reach = int(math.ceil(seed_reach / cell)) + 2
         while True:
             ia = max(0, int(math.floor((lo[0] - margin - b.x_min) / cell)))
@@ -91,17 +96,13 @@ class FreeGrid:
             ib = min(nx, int(math.ceil((hi[0] + margin - b.x_min) / cell)) + 1)
             jb = min(ny, int(math.ceil((hi[1] + margin - b.y_min) / cell)) + 1)
             window = (ia, ib, ja, jb)
-            static = _static_free(scene, footprint, threshold, cell, cache, window)
-            free = static.copy()
+            free = _static_free(scene, footprint, threshold, cell, cache, window)
             _carve(free, b.x_min, b.y_min, cell, footprint, obstacles, threshold, (ia, ja))
-            labels, count = ndimage.label(free, structure=_EIGHT)
-            if count < np.iinfo(np.uint16).max:
-                labels = labels.astype(np.uint16)
+            labels = _label(free)
             if (window == (0, nx, 0, ny) or (max_margin is not None and margin >= max_margin)
                     or not _open_near(labels, window, nx, ny, seeds, b, cell, reach)):
                 return cls(b.x_min, b.y_min, cell, labels, ia, ja, tuple(band))
-            # With a limit: straight to it (an open component in a hall stays open).
-            margin = max_margin if max_margin is not None else 2.0 * margin
+            margin = 2.0 * margin
 
     @classmethod
     def for_clearance(cls, scene: Scene, footprint: Footprint, obstacles: Sequence,
@@ -326,7 +327,10 @@ def _piece_walk(comp: np.ndarray, start, goals, f: int) -> Optional[np.ndarray]:
     # Across block rows (fine rows k*f - 1 and k*f), then across block columns (transposed).
     for lab, swap in ((pieces, False), (pieces.T, True)):
         n_rows, n_cols = lab.shape
-        lo, hi = lab[f - 1:n_rows - 1:f], lab[f::f]
+        # Contiguous copies of the two fine rows: the transposed pass would otherwise stride
+        # across the whole grid for every one of the operations below.
+        lo = np.ascontiguousarray(lab[f - 1:n_rows - 1:f])
+        hi = np.ascontiguousarray(lab[f::f])
         for dj in (-1, 0, 1):
             p = lo[:, max(0, -dj):n_cols - max(0, dj)]
             q = hi[:, max(0, dj):n_cols - max(0, -dj)]
@@ -370,6 +374,15 @@ def _piece_walk(comp: np.ndarray, start, goals, f: int) -> Optional[np.ndarray]:
     return on
 
 
+def _label(free: np.ndarray) -> np.ndarray:
+    """8-connected components of ``free`` (0: not free), uint16 when they fit (written directly:
+    a copy of a hall's int32 labels costs as much as a tenth of the labelling)."""
+    try:
+        return ndimage.label(free, structure=_EIGHT, output=np.uint16)[0]
+    except RuntimeError:   # more components than uint16 holds
+        return ndimage.label(free, structure=_EIGHT)[0]
+
+
 def _seeds(scene: Scene, ids: Optional[Sequence[str]] = None) -> np.ndarray:
     """Where the questions asked of a scene's grids start: the agent, the goal, the movable
     objects (``ids`` and the goal object; default all)."""
@@ -409,13 +422,37 @@ def _open_near(labels: np.ndarray, window, nx: int, ny: int, seeds: np.ndarray, 
 
 def _static_free(scene: Scene, footprint: Footprint, threshold: float, cell: float,
                  cache, window) -> np.ndarray:
-    """Free nodes against walls and bounds only, on the bounds' nodes ``window`` (ia, ib, ja, jb)
-    (walls never move: kept in ``cache`` when given; callers copy before changing them)."""
+    """Free nodes against walls and bounds only, on the bounds' nodes ``window`` (ia, ib, ja, jb):
+    a new array the caller may change.
+
+    Walls never move, so with ``cache`` the nodes are kept in tiles of ``STATIC_TILE`` nodes a
+    side, aligned on the bounds' nodes: a node's value does not depend on the window it is
+    computed in, and a window that moves with the objects (a hall's) then recomputes only the
+    tiles it has not covered yet."""
     b = scene.bounds
     walls = tuple(tuple(float(v) for v in box) for w in scene.walls for box in w.world_boxes())
-    key = (walls, footprint, (b.x_min, b.x_max, b.y_min, b.y_max), round(threshold, 9), cell, window)
-    if cache is not None and key in cache:
-        return cache.get(key)
+    if cache is None:
+        return _static_window(b, walls, footprint, threshold, cell, window)
+    key = (walls, footprint, (b.x_min, b.x_max, b.y_min, b.y_max), round(threshold, 9), cell)
+    ia, ib, ja, jb = window
+    t = STATIC_TILE
+    out = np.empty((ib - ia, jb - ja), dtype=bool)
+    for ti in range(ia // t, (ib - 1) // t + 1):
+        for tj in range(ja // t, (jb - 1) // t + 1):
+            tile_key = (key, ti, tj)
+            tile = cache.get(tile_key)
+            if tile is None:
+                tile = _static_window(b, walls, footprint, threshold, cell,
+                                      (ti * t, (ti + 1) * t, tj * t, (tj + 1) * t))
+                cache.put(tile_key, tile)
+            i0, i1 = max(ia, ti * t), min(ib, (ti + 1) * t)
+            j0, j1 = max(ja, tj * t), min(jb, (tj + 1) * t)
+            out[i0 - ia:i1 - ia, j0 - ja:j1 - ja] = tile[i0 - ti * t:i1 - ti * t, j0 - tj * t:j1 - tj * t]
+    return out
+
+
+def _static_window(b, walls, footprint: Footprint, threshold: float, cell: float, window) -> np.ndarray:
+    """``_static_free`` of one window, computed (nodes past the bounds' last one: not free)."""
     ia, ib, ja, jb = window
     xs = b.x_min + np.arange(ia, ib) * cell
     ys = b.y_min + np.arange(ja, jb) * cell
@@ -424,8 +461,6 @@ def _static_free(scene: Scene, footprint: Footprint, threshold: float, cell: flo
     free = (((xs + fx0 >= b.x_min + threshold) & (xs + fx1 <= b.x_max - threshold))[:, None]
             & ((ys + fy0 >= b.y_min + threshold) & (ys + fy1 <= b.y_max - threshold))[None, :])
     _carve(free, b.x_min, b.y_min, cell, footprint, walls, threshold, (ia, ja))
-    if cache is not None:
-        cache.put(key, free)
     return free
 
 
