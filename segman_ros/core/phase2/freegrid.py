@@ -321,16 +321,17 @@ def _piece_walk(comp: np.ndarray, start, goals, f: int) -> Optional[np.ndarray]:
     spaced = np.zeros((cx, f + 1, cy, f + 1), dtype=bool)
     spaced[:, :f, :, :f] = padded.reshape(cx, f, cy, f)
     labels, count = ndimage.label(spaced.reshape(cx * (f + 1), cy * (f + 1)), structure=_EIGHT)
-    pieces = labels.reshape(cx, f + 1, cy, f + 1)[:, :f, :, :f].reshape(cx * f, cy * f)
+    blocks = labels.reshape(cx, f + 1, cy, f + 1)   # [bi, i, bj, j]; i, j == f: the gaps
     n = count + 1
     keys, blocks_a, blocks_b = [], [], []
-    # Across block rows (fine rows k*f - 1 and k*f), then across block columns (transposed).
-    for lab, swap in ((pieces, False), (pieces.T, True)):
-        n_rows, n_cols = lab.shape
-        # Contiguous copies of the two fine rows: the transposed pass would otherwise stride
-        # across the whole grid for every one of the operations below.
-        lo = np.ascontiguousarray(lab[f - 1:n_rows - 1:f])
-        hi = np.ascontiguousarray(lab[f::f])
+    # Across block rows (the last fine row of block row k and the first of k + 1), then across
+    # block columns (transposed): only those fine rows are copied, each contiguous.
+    sides = ((blocks[:-1, f - 1, :, :f].reshape(cx - 1, cy * f),
+              blocks[1:, 0, :, :f].reshape(cx - 1, cy * f), False),
+             (np.ascontiguousarray(blocks[:, :f, :-1, f - 1].reshape(cx * f, cy - 1).T),
+              np.ascontiguousarray(blocks[:, :f, 1:, 0].reshape(cx * f, cy - 1).T), True))
+    for lo, hi, swap in sides:
+        n_cols = lo.shape[1]
         for dj in (-1, 0, 1):
             p = lo[:, max(0, -dj):n_cols - max(0, dj)]
             q = hi[:, max(0, dj):n_cols - max(0, -dj)]
@@ -353,8 +354,11 @@ def _piece_walk(comp: np.ndarray, start, goals, f: int) -> Optional[np.ndarray]:
     pairs = np.sort(np.minimum(a, b) * n + np.maximum(a, b))
     pairs = pairs[np.r_[True, pairs[1:] != pairs[:-1]]]
     a, b = pairs // n, pairs % n
-    s = int(pieces[start])
-    targets = np.array([int(pieces[g]) for g in goals])
+    def piece(node) -> int:
+        return int(blocks[node[0] // f, node[0] % f, node[1] // f, node[1] % f])
+
+    s = piece(start)
+    targets = np.array([piece(g) for g in goals])
     for g, t in zip(goals, targets):
         block_of[t] = (g[0] // f) * cy + g[1] // f
     block_of[s] = (start[0] // f) * cy + start[1] // f
