@@ -297,3 +297,30 @@ def test_the_fifteen_tasks_fields_stay_below_the_bucket_index():
             assert len(rects) <= g.INDEX_MIN, name
         rects, _ = g.c_space_rects(Footprint.disc(scene.agent.radius), boxes)
         assert len(rects) <= g.INDEX_MIN, name
+
+
+def test_walls_free_nodes_from_cached_tiles_equal_one_window():
+    """The walls' free nodes of any window, assembled from cached tiles, equal those computed
+    in that window at once (tiles across its sides, and a second window reusing them)."""
+    scene = _room_in_hall(8.0)
+    fp = Footprint.disc(scene.agent.radius)
+    caches = PlannerCaches()
+    for window in ((37, 700, 250, 611), (0, 257, 1, 1601), (650, 950, 255, 900)):
+        direct = freegrid._static_free(scene, fp, 0.012, 0.01, None, window)
+        tiled = freegrid._static_free(scene, fp, 0.012, 0.01, caches.static_free_grids, window)
+        assert tiled.shape == (window[1] - window[0], window[3] - window[2])
+        assert np.array_equal(tiled, direct)
+        assert direct.any()
+    assert not direct.all()   # the last window crosses the room's walls
+    # The copy is the caller's: changing it leaves the tiles alone.
+    tiled[:] = False
+    again = freegrid._static_free(scene, fp, 0.012, 0.01, caches.static_free_grids, (650, 950, 255, 900))
+    assert np.array_equal(again, direct)
+
+
+def test_rrt_samples_a_window_in_a_hall_and_the_whole_room_of_a_task():
+    room = (-1.75, 1.75, -1.75, 1.75)
+    assert rrt._window(room, (-1.5, 0.0), (1.5, 1.0), 4.0) == room
+    hall = (0.2, 39.8, 0.2, 39.8)
+    assert rrt._window(hall, (5.0, 20.0), (8.0, 22.0), 4.0) == (1.0, 12.0, 16.0, 26.0)
+    assert rrt._window(hall, (5.0, 20.0), (8.0, 22.0), 0.0) == hall
