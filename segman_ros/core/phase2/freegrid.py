@@ -440,18 +440,24 @@ def _static_free(scene: Scene, footprint: Footprint, threshold: float, cell: flo
     key = (walls, footprint, (b.x_min, b.x_max, b.y_min, b.y_max), round(threshold, 9), cell)
     ia, ib, ja, jb = window
     t = STATIC_TILE
+    tiles = [(ti, tj) for ti in range(ia // t, (ib - 1) // t + 1) for tj in range(ja // t, (jb - 1) // t + 1)]
+    found = {ij: cache.get((key, *ij)) for ij in tiles}
+    missing = [ij for ij in tiles if found[ij] is None]
+    if missing:
+        # One pass over the box of the missing tiles (each wall visited once, not per tile).
+        ti0, tj0 = min(i for i, _ in missing), min(j for _, j in missing)
+        ti1, tj1 = max(i for i, _ in missing) + 1, max(j for _, j in missing) + 1
+        block = _static_window(b, walls, footprint, threshold, cell, (ti0 * t, ti1 * t, tj0 * t, tj1 * t))
+        for ti, tj in missing:
+            tile = block[(ti - ti0) * t:(ti - ti0 + 1) * t, (tj - tj0) * t:(tj - tj0 + 1) * t].copy()
+            cache.put((key, ti, tj), tile)
+            found[ti, tj] = tile
     out = np.empty((ib - ia, jb - ja), dtype=bool)
-    for ti in range(ia // t, (ib - 1) // t + 1):
-        for tj in range(ja // t, (jb - 1) // t + 1):
-            tile_key = (key, ti, tj)
-            tile = cache.get(tile_key)
-            if tile is None:
-                tile = _static_window(b, walls, footprint, threshold, cell,
-                                      (ti * t, (ti + 1) * t, tj * t, (tj + 1) * t))
-                cache.put(tile_key, tile)
-            i0, i1 = max(ia, ti * t), min(ib, (ti + 1) * t)
-            j0, j1 = max(ja, tj * t), min(jb, (tj + 1) * t)
-            out[i0 - ia:i1 - ia, j0 - ja:j1 - ja] = tile[i0 - ti * t:i1 - ti * t, j0 - tj * t:j1 - tj * t]
+    for ti, tj in tiles:
+        tile = found[ti, tj]
+        i0, i1 = max(ia, ti * t), min(ib, (ti + 1) * t)
+        j0, j1 = max(ja, tj * t), min(jb, (tj + 1) * t)
+        out[i0 - ia:i1 - ia, j0 - ja:j1 - ja] = tile[i0 - ti * t:i1 - ti * t, j0 - tj * t:j1 - tj * t]
     return out
 
 
