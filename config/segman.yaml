@@ -32,7 +32,6 @@ segman_planner:
     path_resolution: 0.05  # Spacing of waypoints after interpolating an RRT path, m.
     prescreen_depth: 0.05  # A subgoal whose best rigid carry along the path penetrates deeper than this gets no optimizer call, m.
     resample_factor: 2  # A path whose subgoals keep failing is resampled this many times finer.
-    rrt_window_margin: 4.0  # A Bi-RRT samples first within this margin of the box around its start and goal (in a hall, not the whole floor), then, if that finds nothing, over the whole bounds, m; 0: the whole bounds at once. A room of the tasks' size lies within it: its calls are unchanged.
     optimizer_step_length: 0.1  # Longest move of the agent per optimizer time step (shorter where clearance is small), m.
     optimizer_max_steps: 60  # Most time steps in one optimizer problem.
     optimizer_max_iterations: 200  # IPOPT iteration limit per solve.

@@ -317,10 +317,3 @@ def test_walls_free_nodes_from_cached_tiles_equal_one_window():
     again = freegrid._static_free(scene, fp, 0.012, 0.01, caches.static_free_grids, (650, 950, 255, 900))
     assert np.array_equal(again, direct)
 
-
-def test_rrt_samples_a_window_in_a_hall_and_the_whole_room_of_a_task():
-    room = (-1.75, 1.75, -1.75, 1.75)
-    assert rrt._window(room, (-1.5, 0.0), (1.5, 1.0), 4.0) == room
-    hall = (0.2, 39.8, 0.2, 39.8)
-    assert rrt._window(hall, (5.0, 20.0), (8.0, 22.0), 4.0) == (1.0, 12.0, 16.0, 26.0)
-    assert rrt._window(hall, (5.0, 20.0), (8.0, 22.0), 0.0) == hall

@@ -280,10 +280,6 @@ class PlannerOptions(_OptionsMixin):
     prescreen_depth: float = _opt(
         0.05, "A subgoal whose best rigid carry along the path penetrates deeper than this gets no optimizer call, m.", 0.0, 10.0)
     resample_factor: int = _opt(2, "A path whose subgoals keep failing is resampled this many times finer.", 2, 10)
-    rrt_window_margin: float = _opt(
-        4.0, "A Bi-RRT samples first within this margin of the box around its start and goal (in a hall, not the whole "
-        "floor), then, if that finds nothing, over the whole bounds, m; 0: the whole bounds at once. A room of the tasks' "
-        "size lies within it: its calls are unchanged.", 0.0, 1000.0)
 
     # --- trajectory optimizer (KOMO-style, CasADi + IPOPT)
     optimizer_step_length: float = _opt(0.1, "Longest move of the agent per optimizer time step (shorter where clearance is small), m.", 0.005, 1.0)

@@ -9,7 +9,6 @@ is given ample time so it ends by converging, not by the clock.
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import math
 import time
 from typing import Callable, Optional, Sequence
@@ -355,15 +354,9 @@ def plan_with_retries(valid: Validity, start, goal, region, step: float, options
     """Bi-RRT with its step divided by each of ``options.rrt_step_divisors`` in turn.
 
     ``check`` is called between attempts (time limit and cancel); ``deadline`` (monotonic)
-    shortens the last attempts. The attempts sample within ``options.rrt_window_margin`` of the
-    start and the goal first (RRTConnect's samples across a whole hall mostly grow branches into
-    aisles that lead nowhere), and over ``region`` only if that finds nothing.
+    shortens the last attempts.
     """
-    regions = [region]
-    window = _window(region, start, goal, options.rrt_window_margin)
-    if window != tuple(region):
-        regions.insert(0, window)
-    for region, divisor in itertools.product(regions, options.rrt_step_divisors):
+    for divisor in options.rrt_step_divisors:
         if check is not None:
             check()
         limit = options.rrt_time_limit
@@ -378,16 +371,6 @@ def plan_with_retries(valid: Validity, start, goal, region, step: float, options
         if path is not None:
             return path
     return None
-
-
-def _window(region, start, goal, margin: float) -> tuple[float, float, float, float]:
-    """``region`` cut to ``margin`` around the box of ``start`` and ``goal`` (``region``: margin 0)."""
-    x0, x1, y0, y1 = (float(v) for v in region)
-    if margin <= 0:
-        return x0, x1, y0, y1
-    sx, sy, gx, gy = float(start[0]), float(start[1]), float(goal[0]), float(goal[1])
-    return (max(x0, min(sx, gx) - margin), min(x1, max(sx, gx) + margin),
-            max(y0, min(sy, gy) - margin), min(y1, max(sy, gy) + margin))
 
 
 def resample(path: np.ndarray, spacing: float) -> np.ndarray:
