@@ -213,3 +213,44 @@ def test_deadline_stops_the_search_within_a_second():
                        PlannerOptions(max_expansions=10000), np.random.default_rng(0),
                        deadline=start + 0.6)
     assert time.monotonic() - start < 0.6 + 1.0
+
+
+class _Problem:
+    """The three callables as one problem's methods (as phase II's are): the search must let go
+    of them when it ends, so that the problem's grids go with the last reference, not with the
+    next run of the cyclic collector."""
+
+    def __init__(self):
+        self.routes = TwoRoutes()
+
+    def path_exists(self, scene):
+        return self.routes(scene)
+
+    def relocate(self, scene, object_id, target_xy, rng):
+        return move_exactly(scene, object_id, target_xy, rng)
+
+    def reachable(self, scene, object_id):
+        return not_c(scene, object_id)
+
+
+@pytest.mark.parametrize("solvable", [True, False])
+def test_a_finished_search_frees_its_problem_without_the_cyclic_collector(solvable):
+    import gc
+    import weakref
+
+    problem = _Problem()
+    gone = weakref.ref(problem)
+    opts = PlannerOptions(subsets_per_batch=1, max_expansions=50 if solvable else 0)
+    search = ForestSearch(blocked_world(), problem.path_exists, problem.relocate, problem.reachable,
+                          opts, np.random.default_rng(1))
+    del problem
+    gc.disable()
+    try:
+        try:
+            search.run()
+        except NoSolutionError:
+            assert not solvable
+        del search
+        assert gone() is None
+    finally:
+        gc.enable()

@@ -335,6 +335,22 @@ class ForestSearch:
         return None
 
     def run(self) -> SearchResult:
+        try:
+            return self._run()
+        finally:
+            self._release()
+
+    def _release(self) -> None:
+        """Drop the callables once the search is over. They tie the search into reference
+        cycles (the generator's checkpoint is this search's method; a subclass's relocate may
+        close over it), which only the cyclic collector frees, and late: a hall's search holds
+        its problem's grids, hundreds of MB, that then outlived it into the next search."""
+        self.generator._checkpoint = None
+        self.generator._path_exists = None
+        self._path_exists = self._relocate = self._reachable = None
+        self._reach_cache.clear()
+
+    def _run(self) -> SearchResult:
         self.checkpoint()
         if not self.generator.obstacles:
             raise NoSolutionError("no relocatable obstacle to move", phase=PHASE)
