@@ -317,3 +317,29 @@ def test_walls_free_nodes_from_cached_tiles_equal_one_window():
     again = freegrid._static_free(scene, fp, 0.012, 0.01, caches.static_free_grids, (650, 950, 255, 900))
     assert np.array_equal(again, direct)
 
+
+
+def test_a_many_obstacle_search_grids_use_the_hall_band_and_start_at_their_window_limit():
+    from segman_ros.core.context import RunContext
+    from segman_ros.core.options import PlannerOptions
+    from segman_ros.core.phase2.obstacle_removal import RemovalProblem
+    from segman_ros.core.phases import Outcome
+
+    scene = _plugged_scene()
+    opts = PlannerOptions()
+    problem = RemovalProblem(RunContext(opts, 0, 30.0), scene, Outcome.AGENT_BLOCKED)
+    t = opts.phase2
+    assert problem.grid_args["band"] == (t.hall_band_min_nodes, t.band_block, t.band_width)
+    assert t.hall_band_min_nodes < t.band_min_nodes
+    # A window limit: the first window is already at it (the room in the hall is closed at the
+    # first margin, which was kept before; the seeds +- the limit now, cut to the bounds).
+    hall = _room_in_hall(8.0)
+    grid = FreeGrid.for_clearance(hall, Footprint.disc(0.2), hall.object_boxes(), 0.002,
+                                  cache_static=False, max_margin=3.0)
+    b = hall.bounds
+    seeds = freegrid._seeds(hall)
+    assert grid.ia == max(0, int(math.floor((seeds[:, 0].min() - 3.0 - b.x_min) / grid.cell)))
+    assert grid.ja == max(0, int(math.floor((seeds[:, 1].min() - 3.0 - b.y_min) / grid.cell)))
+    assert grid.shape[0] == int(math.ceil((seeds[:, 0].max() + 3.0 - b.x_min) / grid.cell)) + 1 - grid.ia
+    room = FreeGrid.for_clearance(hall, Footprint.disc(0.2), hall.object_boxes(), 0.002, cache_static=False)
+    assert room.shape[0] < grid.shape[0]
