@@ -440,6 +440,9 @@ def _static_free(scene: Scene, footprint: Footprint, threshold: float, cell: flo
     key = (walls, footprint, (b.x_min, b.x_max, b.y_min, b.y_max), round(threshold, 9), cell)
     ia, ib, ja, jb = window
     t = STATIC_TILE
+    # The last tiles end with the bounds' nodes: a room's window is its tiles, node for node.
+    nx = int(math.ceil((b.x_max - b.x_min) / cell)) + 1
+    ny = int(math.ceil((b.y_max - b.y_min) / cell)) + 1
     tiles = [(ti, tj) for ti in range(ia // t, (ib - 1) // t + 1) for tj in range(ja // t, (jb - 1) // t + 1)]
     found = {ij: cache.get((key, *ij)) for ij in tiles}
     missing = [ij for ij in tiles if found[ij] is None]
@@ -447,7 +450,8 @@ def _static_free(scene: Scene, footprint: Footprint, threshold: float, cell: flo
         # One pass over the box of the missing tiles (each wall visited once, not per tile).
         ti0, tj0 = min(i for i, _ in missing), min(j for _, j in missing)
         ti1, tj1 = max(i for i, _ in missing) + 1, max(j for _, j in missing) + 1
-        block = _static_window(b, walls, footprint, threshold, cell, (ti0 * t, ti1 * t, tj0 * t, tj1 * t))
+        block = _static_window(b, walls, footprint, threshold, cell,
+                               (ti0 * t, min(nx, ti1 * t), tj0 * t, min(ny, tj1 * t)))
         for ti, tj in missing:
             tile = block[(ti - ti0) * t:(ti - ti0 + 1) * t, (tj - tj0) * t:(tj - tj0 + 1) * t].copy()
             cache.put((key, ti, tj), tile)
@@ -462,7 +466,7 @@ def _static_free(scene: Scene, footprint: Footprint, threshold: float, cell: flo
 
 
 def _static_window(b, walls, footprint: Footprint, threshold: float, cell: float, window) -> np.ndarray:
-    """``_static_free`` of one window, computed (nodes past the bounds' last one: not free)."""
+    """``_static_free`` of one window, computed."""
     ia, ib, ja, jb = window
     xs = b.x_min + np.arange(ia, ib) * cell
     ys = b.y_min + np.arange(ja, jb) * cell
