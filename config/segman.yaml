@@ -102,7 +102,7 @@ segman_planner:
       band_width: 3  # Blocks each side of the walk that the band keeps.
       coarse_test_cell: 0.04  # With more relocatable obstacles than candidate_limit, the goal object's route is looked for on a grid of this cell first (the 1 cm grid only when it finds none; 0.01: never), m.
       walk_margin: 3.0  # The candidates' coarse walk's window reaches at least this far beyond the blocked path's start and goal, m.
-      hall_band_min_nodes: 100000  # band_min_nodes of the search's grids when there are more relocatable obstacles than candidate_limit (a hall: its components are long corridors, where the band's path is the shortest one or close to it at a third of the time).
+      hall_band_min_area: 30.0  # With more relocatable obstacles than candidate_limit, a grid path is also searched in the band when its component covers more than this (a hall's corridors: the band's path is the shortest or close to it at a third of the time; a 5 m room of the clutter family, 25 m2, keeps the exact search), m2.
     optimizer:  # Trajectory optimizer internals. Read-only.
       horizons: [12, 24, 48]  # Problem structure sizes (time steps) tried before optimizer_max_steps.
       agent_slots: 4  # Obstacles per time step in the agent's collision constraints (the nearest to the warm start).

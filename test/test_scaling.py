@@ -329,13 +329,18 @@ def test_a_many_obstacle_search_grids_use_the_hall_band_and_start_at_their_windo
     opts = PlannerOptions()
     problem = RemovalProblem(RunContext(opts, 0, 30.0), scene, Outcome.AGENT_BLOCKED)
     t = opts.phase2
-    assert problem.grid_args["band"] == (t.hall_band_min_nodes, t.band_block, t.band_width)
-    assert t.hall_band_min_nodes < t.band_min_nodes
-    # A window limit: the first window is already at it (the room in the hall is closed at the
-    # first margin, which was kept before; the seeds +- the limit now, cut to the bounds).
+    assert problem.grid_args["band_area"] == t.hall_band_min_area
+    grid = problem.reach(scene).grid
+    assert grid.band == (int(math.ceil(t.hall_band_min_area / grid.cell ** 2)), t.band_block, t.band_width)
+    assert grid.band[0] < t.band_min_nodes
+    # A clutter room (5 m, 25 m2 at most) keeps the exact search on its 1 cm grids.
+    assert t.hall_band_min_area / grid.cell ** 2 > 501 * 501
+    # A window limit and a first window of more nodes than the band's threshold: at the limit
+    # at once (the room in the hall is closed at the first margin, which a room-sized first
+    # window keeps; the seeds +- the limit here, cut to the bounds).
     hall = _room_in_hall(8.0)
     grid = FreeGrid.for_clearance(hall, Footprint.disc(0.2), hall.object_boxes(), 0.002,
-                                  cache_static=False, max_margin=3.0)
+                                  cache_static=False, max_margin=3.0, band_area=1.0)
     b = hall.bounds
     seeds = freegrid._seeds(hall)
     assert grid.ia == max(0, int(math.floor((seeds[:, 0].min() - 3.0 - b.x_min) / grid.cell)))
@@ -343,3 +348,6 @@ def test_a_many_obstacle_search_grids_use_the_hall_band_and_start_at_their_windo
     assert grid.shape[0] == int(math.ceil((seeds[:, 0].max() + 3.0 - b.x_min) / grid.cell)) + 1 - grid.ia
     room = FreeGrid.for_clearance(hall, Footprint.disc(0.2), hall.object_boxes(), 0.002, cache_static=False)
     assert room.shape[0] < grid.shape[0]
+    limited = FreeGrid.for_clearance(hall, Footprint.disc(0.2), hall.object_boxes(), 0.002,
+                                     cache_static=False, max_margin=3.0, band_area=t.hall_band_min_area)
+    assert limited.shape == room.shape and np.array_equal(limited.labels, room.labels)

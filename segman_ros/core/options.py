@@ -188,7 +188,7 @@ class PhaseTwoTuning(_OptionsMixin):
     band_width: int = _tune(3, "Blocks each side of the walk that the band keeps.", 0, 1000)
     coarse_test_cell: float = _tune(0.04, "With more relocatable obstacles than candidate_limit, the goal object's route is looked for on a grid of this cell first (the 1 cm grid only when it finds none; 0.01: never), m.", 0.01, 1.0)
     walk_margin: float = _tune(3.0, "The candidates' coarse walk's window reaches at least this far beyond the blocked path's start and goal, m.", 0.0, 1000.0)
-    hall_band_min_nodes: int = _tune(100000, "band_min_nodes of the search's grids when there are more relocatable obstacles than candidate_limit (a hall: its components are long corridors, where the band's path is the shortest one or close to it at a third of the time).", 1, 2**40)
+    hall_band_min_area: float = _tune(30.0, "With more relocatable obstacles than candidate_limit, a grid path is also searched in the band when its component covers more than this (a hall's corridors: the band's path is the shortest or close to it at a third of the time; a 5 m room of the clutter family, 25 m2, keeps the exact search), m2.", 0.01, 1e6)
 
 
 @dataclasses.dataclass(frozen=True)

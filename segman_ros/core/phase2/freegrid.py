@@ -68,16 +68,18 @@ class FreeGrid:
               cell: float = CELL, cache_static: bool = True,
               caches: Optional[PlannerCaches] = None, seed_ids: Optional[Sequence[str]] = None,
               max_margin: Optional[float] = None, seed_margin: float = SEED_MARGIN,
-              seed_reach: float = SEED_REACH, band: tuple[int, int, int] = BAND) -> "FreeGrid":
+              seed_reach: float = SEED_REACH, band: tuple[int, int, int] = BAND,
+              band_area: Optional[float] = None) -> "FreeGrid":
         """Walls and bounds of ``scene`` plus the world boxes ``obstacles`` (movable bodies).
         The walls' part is kept in ``caches.static_free_grids`` (tiles) unless ``cache_static``
         is False.
         ``seed_ids``: the movable objects questions start from besides the goal object (default
-        all); ``max_margin``: the window reaches this far beyond the seeds at once and grows no
-        further (m; then a path that leaves it is missed, as a grid "no" may miss a narrow
-        passage); ``seed_margin``,
+        all); ``max_margin``: the window grows no further beyond the seeds (m; then a path that
+        leaves it is missed, as a grid "no" may miss a narrow passage; a first window of more
+        nodes than the band's threshold goes there at once); ``seed_margin``,
         ``seed_reach``: the first window and the reach of the closed components (module
-        docstring of ``build``); ``band``: see ``path``."""
+        docstring of ``build``); ``band``: see ``path``; ``band_area``: components of more
+        than this many m2 take the band too (fewer nodes than ``band[0]`` on a coarse cell)."""
         b = scene.bounds
         cache = None
         if cache_static:
@@ -86,15 +88,23 @@ class FreeGrid:
         ny = int(math.ceil((b.y_max - b.y_min) / cell)) + 1
         seeds = _seeds(scene, seed_ids)
         lo, hi = seeds.min(axis=0), seeds.max(axis=0)
-        # With a limit (a hall's search): at the limit at once. Seeds spread over a hall leave a
-        # component open at the first margin every time, so that window was labelled in vain.
-        margin = seed_margin if max_margin is None else max(seed_margin, max_margin)
+        margin = seed_margin
         reach = int(math.ceil(seed_reach / cell)) + 2
+        if band_area is not None:
+            band = (min(int(band[0]), int(math.ceil(band_area / cell ** 2))), *band[1:])
+        first = True
         while True:
             ia = max(0, int(math.floor((lo[0] - margin - b.x_min) / cell)))
             ja = max(0, int(math.floor((lo[1] - margin - b.y_min) / cell)))
             ib = min(nx, int(math.ceil((hi[0] + margin - b.x_min) / cell)) + 1)
             jb = min(ny, int(math.ceil((hi[1] + margin - b.y_min) / cell)) + 1)
+            if (first and max_margin is not None and margin < max_margin
+                    and (ib - ia) * (jb - ja) > band[0]):
+                # A first window of more nodes than the band's threshold (seeds spread over a
+                # hall) leaves a component open every time: to the limit at once, unlabelled.
+                first, margin = False, max_margin
+                continue
+            first = False
             window = (ia, ib, ja, jb)
             free = _static_free(scene, footprint, threshold, cell, cache, window)
             _carve(free, b.x_min, b.y_min, cell, footprint, obstacles, threshold, (ia, ja))

@@ -179,7 +179,7 @@ class RemovalProblem:
         if len(scene.relocatable) > self.candidate_limit:
             self.candidates = self._near_path_candidates()
             self.grid_args.update(seed_ids=self.candidates, max_margin=t.grid_max_margin,
-                                  band=(t.hall_band_min_nodes, t.band_block, t.band_width))
+                                  band_area=t.hall_band_min_area)
         self._warm_starts.grid_args = self.grid_args
         # The grids' cell: the coarse one, unless the blocked path does not exist on it even with
         # every movable obstacle taken away (a door or corridor a little wider than the agent,
