@@ -104,6 +104,7 @@ segman_planner:
       band_width: 3  # Blocks each side of the walk that the band keeps.
       coarse_test_cell: 0.04  # With more relocatable obstacles than candidate_limit, the goal object's route is looked for on a grid of this cell first (the 1 cm grid only when it finds none; 0.01: never), m.
       walk_margin: 3.0  # The candidates' coarse walk's window reaches at least this far beyond the blocked path's start and goal, m.
+      hall_band_min_area: 30.0  # With more relocatable obstacles than candidate_limit, a grid path is also searched in the band when its component covers more than this (a hall's corridors: the band's path is the shortest or close to it at a third of the time; a 5 m room of the clutter family, 25 m2, keeps the exact search), m2.
     optimizer:  # Trajectory optimizer internals. Read-only.
       horizons: [12, 24, 48]  # Problem structure sizes (time steps) tried before optimizer_max_steps.
       agent_slots: 4  # Obstacles per time step in the agent's collision constraints (the nearest to the warm start).
@@ -132,7 +133,7 @@ segman_planner:
       optimizer_steps: 8  # Per-step constraint functions of the optimizer (one per obstacle slot count).
       contact_solvers: 8  # Contact configuration solvers (one per obstacle slot count).
       wall_grids: 17  # Clearance grids of the walls for the Bi-RRT (by walls, footprint, bounds, cell).
-      static_free_grids: 24  # Free-space grids of the walls for phase II (by walls, footprint, threshold, cell).
+      static_free_grids: 1024  # Tiles (256 x 256 nodes, 64 KB) of phase II's free-space grids of the walls (by walls, footprint, threshold, cell, tile).
       reach_maps: 8  # Phase I's agent reach maps (by object position and agent start) within one phase I run.
       search_entries: 256  # Entries of each of phase II's per-search caches (reach, contacts, pair grids, object grids, carry room).
       search_grid_bytes: 268435456  # Bytes of grids each of phase II's per-search grid caches (reach, object grids, pair grids) keeps.

@@ -297,3 +297,57 @@ def test_the_fifteen_tasks_fields_stay_below_the_bucket_index():
             assert len(rects) <= g.INDEX_MIN, name
         rects, _ = g.c_space_rects(Footprint.disc(scene.agent.radius), boxes)
         assert len(rects) <= g.INDEX_MIN, name
+
+
+def test_walls_free_nodes_from_cached_tiles_equal_one_window():
+    """The walls' free nodes of any window, assembled from cached tiles, equal those computed
+    in that window at once (tiles across its sides, and a second window reusing them)."""
+    scene = _room_in_hall(8.0)
+    fp = Footprint.disc(scene.agent.radius)
+    caches = PlannerCaches()
+    for window in ((37, 700, 250, 611), (0, 257, 1, 1601), (650, 950, 255, 900)):
+        direct = freegrid._static_free(scene, fp, 0.012, 0.01, None, window)
+        tiled = freegrid._static_free(scene, fp, 0.012, 0.01, caches.static_free_grids, window)
+        assert tiled.shape == (window[1] - window[0], window[3] - window[2])
+        assert np.array_equal(tiled, direct)
+        assert direct.any()
+    assert not direct.all()   # the last window crosses the room's walls
+    # The copy is the caller's: changing it leaves the tiles alone.
+    tiled[:] = False
+    again = freegrid._static_free(scene, fp, 0.012, 0.01, caches.static_free_grids, (650, 950, 255, 900))
+    assert np.array_equal(again, direct)
+
+
+
+def test_a_many_obstacle_search_grids_use_the_hall_band_and_start_at_their_window_limit():
+    from segman_ros.core.context import RunContext
+    from segman_ros.core.options import PlannerOptions
+    from segman_ros.core.phase2.obstacle_removal import RemovalProblem
+    from segman_ros.core.phases import Outcome
+
+    scene = _plugged_scene()
+    opts = PlannerOptions()
+    problem = RemovalProblem(RunContext(opts, 0, 30.0), scene, Outcome.AGENT_BLOCKED)
+    t = opts.phase2
+    assert problem.grid_args["band_area"] == t.hall_band_min_area
+    grid = problem.reach(scene).grid
+    assert grid.band == (int(math.ceil(t.hall_band_min_area / grid.cell ** 2)), t.band_block, t.band_width)
+    assert grid.band[0] < t.band_min_nodes
+    # A clutter room (5 m, 25 m2 at most) keeps the exact search on its 1 cm grids.
+    assert t.hall_band_min_area / grid.cell ** 2 > 501 * 501
+    # A window limit and a first window of more nodes than the band's threshold: at the limit
+    # at once (the room in the hall is closed at the first margin, which a room-sized first
+    # window keeps; the seeds +- the limit here, cut to the bounds).
+    hall = _room_in_hall(8.0)
+    grid = FreeGrid.for_clearance(hall, Footprint.disc(0.2), hall.object_boxes(), 0.002,
+                                  cache_static=False, max_margin=3.0, band_area=1.0)
+    b = hall.bounds
+    seeds = freegrid._seeds(hall)
+    assert grid.ia == max(0, int(math.floor((seeds[:, 0].min() - 3.0 - b.x_min) / grid.cell)))
+    assert grid.ja == max(0, int(math.floor((seeds[:, 1].min() - 3.0 - b.y_min) / grid.cell)))
+    assert grid.shape[0] == int(math.ceil((seeds[:, 0].max() + 3.0 - b.x_min) / grid.cell)) + 1 - grid.ia
+    room = FreeGrid.for_clearance(hall, Footprint.disc(0.2), hall.object_boxes(), 0.002, cache_static=False)
+    assert room.shape[0] < grid.shape[0]
+    limited = FreeGrid.for_clearance(hall, Footprint.disc(0.2), hall.object_boxes(), 0.002,
+                                     cache_static=False, max_margin=3.0, band_area=t.hall_band_min_area)
+    assert limited.shape == room.shape and np.array_equal(limited.labels, room.labels)

@@ -188,6 +188,7 @@ class PhaseTwoTuning(_OptionsMixin):
     band_width: int = _tune(3, "Blocks each side of the walk that the band keeps.", 0, 1000)
     coarse_test_cell: float = _tune(0.04, "With more relocatable obstacles than candidate_limit, the goal object's route is looked for on a grid of this cell first (the 1 cm grid only when it finds none; 0.01: never), m.", 0.01, 1.0)
     walk_margin: float = _tune(3.0, "The candidates' coarse walk's window reaches at least this far beyond the blocked path's start and goal, m.", 0.0, 1000.0)
+    hall_band_min_area: float = _tune(30.0, "With more relocatable obstacles than candidate_limit, a grid path is also searched in the band when its component covers more than this (a hall's corridors: the band's path is the shortest or close to it at a third of the time; a 5 m room of the clutter family, 25 m2, keeps the exact search), m2.", 0.01, 1e6)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -232,7 +233,7 @@ class CacheSizes(_OptionsMixin):
     optimizer_steps: int = _tune(8, "Per-step constraint functions of the optimizer (one per obstacle slot count).", 1, 10000)
     contact_solvers: int = _tune(8, "Contact configuration solvers (one per obstacle slot count).", 1, 10000)
     wall_grids: int = _tune(17, "Clearance grids of the walls for the Bi-RRT (by walls, footprint, bounds, cell).", 1, 10000)
-    static_free_grids: int = _tune(24, "Free-space grids of the walls for phase II (by walls, footprint, threshold, cell).", 1, 10000)
+    static_free_grids: int = _tune(1024, "Tiles (256 x 256 nodes, 64 KB) of phase II's free-space grids of the walls (by walls, footprint, threshold, cell, tile).", 1, 1000000)
     reach_maps: int = _tune(8, "Phase I's agent reach maps (by object position and agent start) within one phase I run.", 1, 10000)
     search_entries: int = _tune(256, "Entries of each of phase II's per-search caches (reach, contacts, pair grids, object grids, carry room).", 1, 1000000)
     search_grid_bytes: int = _tune(268435456, "Bytes of grids each of phase II's per-search grid caches (reach, object grids, pair grids) keeps.", 1048576, 2**40)

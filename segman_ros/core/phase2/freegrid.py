@@ -34,6 +34,7 @@ SEED_MARGIN = PhaseTwoTuning.grid_seed_margin
 SEED_REACH = PhaseTwoTuning.grid_seed_reach
 BAND = (PhaseTwoTuning.band_min_nodes, PhaseTwoTuning.band_block, PhaseTwoTuning.band_width)
 _EIGHT = np.ones((3, 3), dtype=bool)
+STATIC_TILE = 256        # nodes a side of the cached tiles of the walls' free nodes
 
 
 @dataclasses.dataclass
@@ -67,14 +68,18 @@ class FreeGrid:
               cell: float = CELL, cache_static: bool = True,
               caches: Optional[PlannerCaches] = None, seed_ids: Optional[Sequence[str]] = None,
               max_margin: Optional[float] = None, seed_margin: float = SEED_MARGIN,
-              seed_reach: float = SEED_REACH, band: tuple[int, int, int] = BAND) -> "FreeGrid":
+              seed_reach: float = SEED_REACH, band: tuple[int, int, int] = BAND,
+              band_area: Optional[float] = None) -> "FreeGrid":
         """Walls and bounds of ``scene`` plus the world boxes ``obstacles`` (movable bodies).
-        The walls' part is kept in ``caches.static_free_grids`` unless ``cache_static`` is False.
+        The walls' part is kept in ``caches.static_free_grids`` (tiles) unless ``cache_static``
+        is False.
         ``seed_ids``: the movable objects questions start from besides the goal object (default
         all); ``max_margin``: the window grows no further beyond the seeds (m; then a path that
-        leaves it is missed, as a grid "no" may miss a narrow passage); ``seed_margin``,
+        leaves it is missed, as a grid "no" may miss a narrow passage; a first window of more
+        nodes than the band's threshold goes there at once); ``seed_margin``,
         ``seed_reach``: the first window and the reach of the closed components (module
-        docstring of ``build``); ``band``: see ``path``."""
+        docstring of ``build``); ``band``: see ``path``; ``band_area``: components of more
+        than this many m2 take the band too (fewer nodes than ``band[0]`` on a coarse cell)."""
         b = scene.bounds
         cache = None
         if cache_static:
@@ -85,23 +90,29 @@ class FreeGrid:
         lo, hi = seeds.min(axis=0), seeds.max(axis=0)
         margin = seed_margin
         reach = int(math.ceil(seed_reach / cell)) + 2
+        if band_area is not None:
+            band = (min(int(band[0]), int(math.ceil(band_area / cell ** 2))), *band[1:])
+        first = True
         while True:
             ia = max(0, int(math.floor((lo[0] - margin - b.x_min) / cell)))
             ja = max(0, int(math.floor((lo[1] - margin - b.y_min) / cell)))
             ib = min(nx, int(math.ceil((hi[0] + margin - b.x_min) / cell)) + 1)
             jb = min(ny, int(math.ceil((hi[1] + margin - b.y_min) / cell)) + 1)
+            if (first and max_margin is not None and margin < max_margin
+                    and (ib - ia) * (jb - ja) > band[0]):
+                # A first window of more nodes than the band's threshold (seeds spread over a
+                # hall) leaves a component open every time: to the limit at once, unlabelled.
+                first, margin = False, max_margin
+                continue
+            first = False
             window = (ia, ib, ja, jb)
-            static = _static_free(scene, footprint, threshold, cell, cache, window)
-            free = static.copy()
+            free = _static_free(scene, footprint, threshold, cell, cache, window)
             _carve(free, b.x_min, b.y_min, cell, footprint, obstacles, threshold, (ia, ja))
-            labels, count = ndimage.label(free, structure=_EIGHT)
-            if count < np.iinfo(np.uint16).max:
-                labels = labels.astype(np.uint16)
+            labels = _label(free)
             if (window == (0, nx, 0, ny) or (max_margin is not None and margin >= max_margin)
                     or not _open_near(labels, window, nx, ny, seeds, b, cell, reach)):
                 return cls(b.x_min, b.y_min, cell, labels, ia, ja, tuple(band))
-            # With a limit: straight to it (an open component in a hall stays open).
-            margin = max_margin if max_margin is not None else 2.0 * margin
+            margin = 2.0 * margin
 
     @classmethod
     def for_clearance(cls, scene: Scene, footprint: Footprint, obstacles: Sequence,
@@ -320,13 +331,17 @@ def _piece_walk(comp: np.ndarray, start, goals, f: int) -> Optional[np.ndarray]:
     spaced = np.zeros((cx, f + 1, cy, f + 1), dtype=bool)
     spaced[:, :f, :, :f] = padded.reshape(cx, f, cy, f)
     labels, count = ndimage.label(spaced.reshape(cx * (f + 1), cy * (f + 1)), structure=_EIGHT)
-    pieces = labels.reshape(cx, f + 1, cy, f + 1)[:, :f, :, :f].reshape(cx * f, cy * f)
+    blocks = labels.reshape(cx, f + 1, cy, f + 1)   # [bi, i, bj, j]; i, j == f: the gaps
     n = count + 1
     keys, blocks_a, blocks_b = [], [], []
-    # Across block rows (fine rows k*f - 1 and k*f), then across block columns (transposed).
-    for lab, swap in ((pieces, False), (pieces.T, True)):
-        n_rows, n_cols = lab.shape
-        lo, hi = lab[f - 1:n_rows - 1:f], lab[f::f]
+    # Across block rows (the last fine row of block row k and the first of k + 1), then across
+    # block columns (transposed): only those fine rows are copied, each contiguous.
+    sides = ((blocks[:-1, f - 1, :, :f].reshape(cx - 1, cy * f),
+              blocks[1:, 0, :, :f].reshape(cx - 1, cy * f), False),
+             (np.ascontiguousarray(blocks[:, :f, :-1, f - 1].reshape(cx * f, cy - 1).T),
+              np.ascontiguousarray(blocks[:, :f, 1:, 0].reshape(cx * f, cy - 1).T), True))
+    for lo, hi, swap in sides:
+        n_cols = lo.shape[1]
         for dj in (-1, 0, 1):
             p = lo[:, max(0, -dj):n_cols - max(0, dj)]
             q = hi[:, max(0, dj):n_cols - max(0, -dj)]
@@ -349,8 +364,11 @@ def _piece_walk(comp: np.ndarray, start, goals, f: int) -> Optional[np.ndarray]:
     pairs = np.sort(np.minimum(a, b) * n + np.maximum(a, b))
     pairs = pairs[np.r_[True, pairs[1:] != pairs[:-1]]]
     a, b = pairs // n, pairs % n
-    s = int(pieces[start])
-    targets = np.array([int(pieces[g]) for g in goals])
+    def piece(node) -> int:
+        return int(blocks[node[0] // f, node[0] % f, node[1] // f, node[1] % f])
+
+    s = piece(start)
+    targets = np.array([piece(g) for g in goals])
     for g, t in zip(goals, targets):
         block_of[t] = (g[0] // f) * cy + g[1] // f
     block_of[s] = (start[0] // f) * cy + start[1] // f
@@ -368,6 +386,15 @@ def _piece_walk(comp: np.ndarray, start, goals, f: int) -> Optional[np.ndarray]:
     on = np.zeros((cx, cy), dtype=bool)
     on.ravel()[block_of[chain]] = True
     return on
+
+
+def _label(free: np.ndarray) -> np.ndarray:
+    """8-connected components of ``free`` (0: not free), uint16 when they fit (written directly:
+    a copy of a hall's int32 labels costs as much as a tenth of the labelling)."""
+    try:
+        return ndimage.label(free, structure=_EIGHT, output=np.uint16)[0]
+    except RuntimeError:   # more components than uint16 holds
+        return ndimage.label(free, structure=_EIGHT)[0]
 
 
 def _seeds(scene: Scene, ids: Optional[Sequence[str]] = None) -> np.ndarray:
@@ -409,13 +436,47 @@ def _open_near(labels: np.ndarray, window, nx: int, ny: int, seeds: np.ndarray, 
 
 def _static_free(scene: Scene, footprint: Footprint, threshold: float, cell: float,
                  cache, window) -> np.ndarray:
-    """Free nodes against walls and bounds only, on the bounds' nodes ``window`` (ia, ib, ja, jb)
-    (walls never move: kept in ``cache`` when given; callers copy before changing them)."""
+    """Free nodes against walls and bounds only, on the bounds' nodes ``window`` (ia, ib, ja, jb):
+    a new array the caller may change.
+
+    Walls never move, so with ``cache`` the nodes are kept in tiles of ``STATIC_TILE`` nodes a
+    side, aligned on the bounds' nodes: a node's value does not depend on the window it is
+    computed in, and a window that moves with the objects (a hall's) then recomputes only the
+    tiles it has not covered yet."""
     b = scene.bounds
     walls = tuple(tuple(float(v) for v in box) for w in scene.walls for box in w.world_boxes())
-    key = (walls, footprint, (b.x_min, b.x_max, b.y_min, b.y_max), round(threshold, 9), cell, window)
-    if cache is not None and key in cache:
-        return cache.get(key)
+    if cache is None:
+        return _static_window(b, walls, footprint, threshold, cell, window)
+    key = (walls, footprint, (b.x_min, b.x_max, b.y_min, b.y_max), round(threshold, 9), cell)
+    ia, ib, ja, jb = window
+    t = STATIC_TILE
+    # The last tiles end with the bounds' nodes: a room's window is its tiles, node for node.
+    nx = int(math.ceil((b.x_max - b.x_min) / cell)) + 1
+    ny = int(math.ceil((b.y_max - b.y_min) / cell)) + 1
+    tiles = [(ti, tj) for ti in range(ia // t, (ib - 1) // t + 1) for tj in range(ja // t, (jb - 1) // t + 1)]
+    found = {ij: cache.get((key, *ij)) for ij in tiles}
+    missing = [ij for ij in tiles if found[ij] is None]
+    if missing:
+        # One pass over the box of the missing tiles (each wall visited once, not per tile).
+        ti0, tj0 = min(i for i, _ in missing), min(j for _, j in missing)
+        ti1, tj1 = max(i for i, _ in missing) + 1, max(j for _, j in missing) + 1
+        block = _static_window(b, walls, footprint, threshold, cell,
+                               (ti0 * t, min(nx, ti1 * t), tj0 * t, min(ny, tj1 * t)))
+        for ti, tj in missing:
+            tile = block[(ti - ti0) * t:(ti - ti0 + 1) * t, (tj - tj0) * t:(tj - tj0 + 1) * t].copy()
+            cache.put((key, ti, tj), tile)
+            found[ti, tj] = tile
+    out = np.empty((ib - ia, jb - ja), dtype=bool)
+    for ti, tj in tiles:
+        tile = found[ti, tj]
+        i0, i1 = max(ia, ti * t), min(ib, (ti + 1) * t)
+        j0, j1 = max(ja, tj * t), min(jb, (tj + 1) * t)
+        out[i0 - ia:i1 - ia, j0 - ja:j1 - ja] = tile[i0 - ti * t:i1 - ti * t, j0 - tj * t:j1 - tj * t]
+    return out
+
+
+def _static_window(b, walls, footprint: Footprint, threshold: float, cell: float, window) -> np.ndarray:
+    """``_static_free`` of one window, computed."""
     ia, ib, ja, jb = window
     xs = b.x_min + np.arange(ia, ib) * cell
     ys = b.y_min + np.arange(ja, jb) * cell
@@ -424,8 +485,6 @@ def _static_free(scene: Scene, footprint: Footprint, threshold: float, cell: flo
     free = (((xs + fx0 >= b.x_min + threshold) & (xs + fx1 <= b.x_max - threshold))[:, None]
             & ((ys + fy0 >= b.y_min + threshold) & (ys + fy1 <= b.y_max - threshold))[None, :])
     _carve(free, b.x_min, b.y_min, cell, footprint, walls, threshold, (ia, ja))
-    if cache is not None:
-        cache.put(key, free)
     return free
 
 
