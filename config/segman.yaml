@@ -76,6 +76,11 @@ segman_planner:
       escape_max: 0.25  # Largest distance of an escape target from the object, m.
       lift_extra: 0.003  # A goal object that starts touching something is first carried this far beyond the optimizer's margin off it, m.
       region_targets: 6  # Targets inside the goal region tried for an object path when the region's centre has none.
+      route_candidates: 5  # Object paths planned per unblocked auxiliary path; the one with the fewest estimated grasps is kept, then the one that turns least.
+      route_spacing: 0.1  # Spacing the candidate object paths are resampled to before their turning is summed (shorter wiggles do not count), m.
+      route_step: 0.02  # Spacing of the points of a candidate object path where its grasps are estimated, m.
+      route_ring_stride: 4  # Every this many contacts of the ring are the grasps of that estimate.
+      route_enough: 4  # A candidate object path estimated to need at most this many grasps is taken without planning the other candidates.
     phase2:  # Phase II internals. Read-only.
       min_move: 0.03  # A relocation that moves its object less than this is dropped, m.
       contact_gap: 1.0e-06  # Gap between the agent and an obstacle it grasps (fcl is unreliable for exactly touching shapes), m.

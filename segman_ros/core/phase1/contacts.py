@@ -272,3 +272,43 @@ class ContactChooser:
         clr = field.clearance_batch((window[None, :, :] - cands[:, None, :]).reshape(-1, 2))
         blocked = clr.reshape(len(cands), len(window)) < margin
         return np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(window)) * step
+
+
+def estimated_grasps(scene: Scene, ctx: RunContext, path: np.ndarray, ring: np.ndarray) -> float:
+    """A quick estimate of the grasps carrying the goal object along ``path`` needs: the fewest
+    rigid carries (grasps from ``ring``, every ``phase1.route_ring_stride``-th) that cover the path
+    resampled ``phase1.route_step`` apart, the agent clear of walls and other objects by the path
+    margin, pushing or from the side only (a pull leaves the agent ahead of the object: in a
+    corridor it must go round to get behind it again). Reachability is not asked (the estimate
+    ranks routes; it does not plan them). ``inf`` when some stretch has no such carry."""
+    t = ctx.options.phase1
+    pts = rrt.resample(np.asarray(path, dtype=float), t.route_step)
+    deltas = ring[::max(1, t.route_ring_stride)]
+    if len(pts) < 2 or len(deltas) == 0:
+        return 0.0
+    agent = rrt.scene_checker(scene, None, [scene.goal_object], ctx.options.path_margin, caches=ctx.caches)
+    clear = agent.all.clearance_batch((pts[:, None, :] - deltas[None, :, :]).reshape(-1, 2))
+    clear = clear.reshape(len(pts), len(deltas)) >= ctx.options.path_margin
+    heading = np.diff(pts, axis=0)
+    heading = np.vstack([heading, heading[-1:]])
+    heading /= np.maximum(np.hypot(*heading.T), 1e-12)[:, None]
+    unit = deltas / np.maximum(np.hypot(*deltas.T), 1e-12)[:, None]
+    pushing = heading @ unit.T >= 0.0          # (points, deltas): the object ahead of or beside the agent
+    n = len(pts)
+    # furthest[i]: the last point a grasp taken at i carries to (i itself when none).
+    furthest = np.arange(n)
+    run_end = np.full(len(deltas), n - 1)
+    for i in range(n - 1, -1, -1):
+        run_end = np.where(clear[i], run_end, i - 1)
+        ok = clear[i] & pushing[i]
+        if ok.any():
+            furthest[i] = max(i, int(run_end[ok].max()))
+    # Jump game: a grasp ends anywhere up to its furthest point, where the next may start.
+    best = np.maximum.accumulate(furthest)
+    grasps, at = 0, 0
+    while at < n - 1:
+        if best[at] <= at:
+            return math.inf
+        grasps += 1
+        at = int(best[at])
+    return float(grasps)

@@ -14,6 +14,7 @@ from .. import geometry
 from ..context import RunContext
 from ..motion import rrt
 from ..scene import Scene
+from .contacts import contact_ring, estimated_grasps
 
 log = logging.getLogger(__name__)
 
@@ -103,15 +104,43 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
         log.debug("object path: the goal is not connected to the object (grid)")
         return None
     region = rrt.region_of(scene, checker.footprint)
-    path = rrt.plan_with_retries(checker, start, goal, region, step, opts, ctx.rng, ctx.stats,
-                                 ctx.deadline, ctx.check)
-    if path is None:
+    best, score = None, (math.inf, math.inf)
+    tries = opts.phase1.route_candidates if blocker is None else 1
+    ring = contact_ring(scene, oid, opts.phase1.contact_spacing) if tries > 1 else None
+    for _ in range(tries):
+        path = rrt.plan_with_retries(checker, start, goal, region, step, opts, ctx.rng, ctx.stats,
+                                     ctx.deadline, ctx.check)
+        if path is None:
+            continue
+        centred = rrt.center_path(path, checker.all, opts.path_margin, opts.phase1.centre_cap,
+                                  opts.path_resolution)
+        dense = geometry.densify(centred, opts.motion_step)
+        out = centred if checker.all.clearance_batch(dense).min() >= opts.path_margin - 0.5 * opts.motion_step else path
+        # Several routes: the one with the fewest estimated grasps, then the one turning least.
+        s = (0.0, 0.0) if tries == 1 else (estimated_grasps(scene, ctx, out, ring),
+                                            path_turning(out, opts.phase1.route_spacing))
+        if s < score:
+            best, score = out, s
+        if score[0] <= opts.phase1.route_enough or s[0] == math.inf:
+            # Few enough (the candidates after it cost their Bi-RRT calls and rarely do better),
+            # or a route the estimate cannot judge (a turn only pulls or re-grasps pass, a
+            # blocked one): the first such is kept as a single candidate would be.
+            break
+    if best is None:
         return None
-    centred = rrt.center_path(path, checker.all, opts.path_margin, opts.phase1.centre_cap,
-                              opts.path_resolution)
-    dense = geometry.densify(centred, opts.motion_step)
-    out = centred if checker.all.clearance_batch(dense).min() >= opts.path_margin - 0.5 * opts.motion_step else path
+    out = best
     return out if target is None or goal == (scene.goal.x, scene.goal.y) else cut_at_goal(scene, out)
+
+
+def path_turning(path: np.ndarray, spacing: float) -> float:
+    """Total absolute heading change of ``path`` resampled ``spacing`` apart (rad)."""
+    pts = rrt.resample(path, spacing)
+    d = np.diff(pts, axis=0)
+    d = d[np.hypot(*d.T) > 1e-9]
+    if len(d) < 2:
+        return 0.0
+    heading = np.arctan2(d[:, 1], d[:, 0])
+    return float(np.abs(np.angle(np.exp(1j * np.diff(heading)))).sum())
 
 
 def blocker_box(ctx: RunContext, scene: Scene, stuck_point) -> tuple:
