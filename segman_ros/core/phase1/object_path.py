@@ -105,7 +105,10 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
         return None
     region = rrt.region_of(scene, checker.footprint)
     best, score = None, (math.inf, math.inf)
-    tries = opts.phase1.route_candidates if blocker is None else 1
+    # Only the request's first route is chosen among candidates (it decides the plan's shape;
+    # later ones follow a failure, and each candidate costs Bi-RRT calls).
+    first = blocker is None and step == opts.rrt_step_sizes[0] and ctx.stats.outer_iterations <= 1
+    tries = opts.phase1.route_candidates if first else 1
     ring = contact_ring(scene, oid, opts.phase1.contact_spacing) if tries > 1 else None
     for _ in range(tries):
         path = rrt.plan_with_retries(checker, start, goal, region, step, opts, ctx.rng, ctx.stats,
