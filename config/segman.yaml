@@ -76,7 +76,7 @@ segman_planner:
       escape_max: 0.25  # Largest distance of an escape target from the object, m.
       lift_extra: 0.003  # A goal object that starts touching something is first carried this far beyond the optimizer's margin off it, m.
       region_targets: 6  # Targets inside the goal region tried for an object path when the region's centre has none.
-      route_candidates: 5  # Object paths planned for the request's first auxiliary path; the one with the fewest estimated grasps is kept, then the one that turns least.
+      route_candidates: 1  # Object paths planned for the request's first auxiliary path; the one with the fewest estimated grasps is kept, then the one that turns least.
       route_spacing: 0.1  # Spacing the candidate object paths are resampled to before their turning is summed (shorter wiggles do not count), m.
       route_step: 0.02  # Spacing of the points of a candidate object path where its grasps are estimated, m.
       route_ring_stride: 4  # Every this many contacts of the ring are the grasps of that estimate.

@@ -157,7 +157,7 @@ class PhaseOneTuning(_OptionsMixin):
     escape_max: float = _tune(0.25, "Largest distance of an escape target from the object, m.", 0.0, 10.0)
     lift_extra: float = _tune(0.003, "A goal object that starts touching something is first carried this far beyond the optimizer's margin off it, m.", 0.0, 0.1)
     region_targets: int = _tune(6, "Targets inside the goal region tried for an object path when the region's centre has none.", 1, 82)
-    route_candidates: int = _tune(5, "Object paths planned for the request's first auxiliary path; the one with the fewest estimated grasps is kept, then the one that turns least.", 1, 20)
+    route_candidates: int = _tune(1, "Object paths planned for the request's first auxiliary path; the one with the fewest estimated grasps is kept, then the one that turns least.", 1, 20)
     route_spacing: float = _tune(0.1, "Spacing the candidate object paths are resampled to before their turning is summed (shorter wiggles do not count), m.", 0.001, 10.0)
     route_step: float = _tune(0.02, "Spacing of the points of a candidate object path where its grasps are estimated, m.", 0.001, 1.0)
     route_ring_stride: int = _tune(4, "Every this many contacts of the ring are the grasps of that estimate.", 1, 1000)
