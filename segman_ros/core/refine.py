@@ -348,14 +348,18 @@ class _Refiner:
         pick = np.linspace(0, len(indices) - 1, n).round().astype(int)
         return [indices[i] for i in dict.fromkeys(pick.tolist())]
 
-    def _reconnect(self, cfg: Scene, start: np.ndarray, approach: np.ndarray) -> Optional[np.ndarray]:
+    def _reconnect(self, cfg: Scene, start: np.ndarray, approach: np.ndarray,
+                   search: bool = True) -> Optional[np.ndarray]:
         """``approach`` (to a contact) made to start at ``start``: backed off, then straight to
-        one of its points (the latest first), then along it. Its last leg, to the contact, stays."""
+        one of its points (the latest first), then along it. Its last leg, to the contact, stays.
+        Else (when ``search``) by Bi-RRT to its last point before the contact."""
         idx = self._spread(list(range(len(approach) - 2, 0, -1)))
         found = self._free_path(cfg, start, [(k, approach[k]) for k in idx])
         if found is not None:
             head, k = found
             return np.vstack([head, approach[k:]])
+        if not search:
+            return None
         out = self._out_of_contact(cfg, start)
         if out is None:
             return None
@@ -367,10 +371,11 @@ class _Refiner:
             return None
         return np.vstack([np.array(head[:-1]).reshape(-1, 2), path, approach[-1:]])
 
-    def _approach_to(self, cfg: Scene, oid: str, contact: np.ndarray, old: np.ndarray) -> Optional[np.ndarray]:
+    def _approach_to(self, cfg: Scene, oid: str, contact: np.ndarray, old: np.ndarray,
+                     search: bool = True) -> Optional[np.ndarray]:
         """An approach to a new ``contact`` of ``oid`` (at its place in ``cfg``) from where ``old``
         starts, ending as phase I's do (the backed-off point in front of the contact, then the
-        contact): along ``old`` as far as needed and straight on, else by Bi-RRT."""
+        contact): along ``old`` as far as needed and straight on, else (when ``search``) by Bi-RRT."""
         pre = contact + back_off_distance(self.opts) * normal_at(cfg, oid, contact)
         chk = agent_checker(cfg, self.ctx)
         if not chk(*pre):
@@ -380,6 +385,8 @@ class _Refiner:
             p = old[k]
             if chk(*p) and chk.motion_free(p[0], p[1], pre[0], pre[1], self.opts.motion_step):
                 return np.vstack([old[:k + 1], pre, contact])
+        if not search:
+            return None
         head = [old[0]]
         if not chk(*old[0]):
             out = back_off_point(cfg, chk, old[0], self.opts)
@@ -406,6 +413,7 @@ class _Refiner:
     # ------------------------------------------------------------------ changes
     def run(self) -> None:
         self.merge_spans()
+        self.merge_corners()
         before = (self.merged, self.dropped)
         self.move_once()
         self.drop_moves()
@@ -498,6 +506,103 @@ class _Refiner:
                 paths.append(object_path[:cut + 1])
                 paths.append(np.vstack([object_path, ends[-1]]))
         return paths
+
+    def merge_corners(self) -> None:
+        """A run of three or more moves of one object that turns once (along a corridor, then into
+        another): two straight carries meeting where the first move's line crosses the last's."""
+        i = 0
+        while i < len(self.cycles):
+            if not self._corner_at(i):
+                i += 1
+
+    def _corner_at(self, i: int) -> bool:
+        cycles = self.cycles
+        first = cycles[i]
+        oid = first.object_id
+        end = i
+        while end + 1 < len(cycles) and cycles[end + 1].object_id == oid:
+            end += 1
+        tried = 0
+        for b in range(end, i + 1, -1):   # longest runs first; three moves or more become two
+            last = cycles[b]
+            for corner in _corners(first.pick, first.place, last.pick, last.place, self.tuning.corner_snap):
+                if tried >= self.tuning.corner_tries:
+                    return False
+                tried += 1
+                if self._two_legs(i, b, corner):
+                    self.merged += b - i - 1
+                    log.debug("refinement: steps %d..%d made two carries meeting at (%.3f, %.3f)", i, b, *corner)
+                    return True
+        return False
+
+    def _two_legs(self, i: int, b: int, corner: np.ndarray) -> bool:
+        """Replace cycles ``i..b`` by a carry from ``i``'s pick to ``corner`` and one from there to
+        ``b``'s place, each with its own grasp (as planned, or pushing or pulling along the leg)."""
+        cycles = self.cycles
+        first, last = cycles[i], cycles[b]
+        oid = first.object_id
+        cfg = self._configs[i]
+        # The object alone must fit both legs (sampled: a necessary condition, and cheap; the
+        # run is of one object, so the others stand as in the first move throughout).
+        legs = geometry.densify(np.array([first.pick, corner, last.place]), self.tuning.screen_step)
+        if float(self._optimizer(cfg, oid).object_field.clearance_batch(legs).min()) < self.opts.opt_margin:
+            return False
+        # Both legs' rigid carries first (exact, but far cheaper than the approaches): the second
+        # leg starts with the object at the corner whatever the first leg's grasp.
+        firsts = [(d, leg) for d in self._leg_grasps(cfg, oid, first, corner - first.pick)
+                  if (leg := self._rigid(cfg, oid, np.array([first.pick, corner]), d)) is not None and len(leg) > 1]
+        if not firsts:
+            return False
+        cfg2 = cfg.with_object_pose(oid, Pose2D(float(corner[0]), float(corner[1]), first.yaw))
+        seconds = [(d, leg) for d in self._leg_grasps(cfg2, oid, last, last.place - corner)
+                   if (leg := self._rigid(cfg2, oid, np.array([corner, last.place]), d)) is not None and len(leg) > 1]
+        for d1, leg1 in firsts if seconds else ():
+            self._time()
+            approach1 = first.approach if d1 is first.delta else self._approach_to(
+                cfg, oid, first.pick - d1, first.approach, search=False)
+            if approach1 is None:
+                continue
+            c1 = Cycle(approach1, oid, first.relocation, d1.copy(), leg1, first.yaw, "all")
+            for d2, leg2 in seconds:
+                self._time()
+                approach2 = self._second_approach(cfg2, oid, corner - d2, leg1[-1], last.approach)
+                if approach2 is None:
+                    continue
+                c2 = Cycle(approach2, oid, last.relocation, d2.copy(), leg2, last.yaw, "all")
+                cand = self._with_next(cycles, i, [c1, c2], b + 1)
+                if cand is not None and self._accept(cand, i, i + 2):
+                    return True
+        return False
+
+    def _second_approach(self, cfg: Scene, oid: str, contact: np.ndarray, start: np.ndarray,
+                         planned: np.ndarray) -> Optional[np.ndarray]:
+        """The way from ``start`` to the second leg's ``contact``: the planned approach of the
+        run's last move re-aimed at it and made to start at ``start`` (it knows the way round),
+        by straight connections only (no search: a corner that needs one is left alone)."""
+        aimed = self._approach_to(cfg, oid, contact, planned, search=False)
+        if aimed is None:
+            return None
+        if np.hypot(*(aimed[0] - start)) <= 1e-9:
+            return aimed
+        return self._reconnect(cfg, start, aimed, search=False)
+
+    def _leg_grasps(self, cfg: Scene, oid: str, cycle: Cycle, move: np.ndarray) -> list[np.ndarray]:
+        """Grasps for a straight leg along ``move``: the cycle's own, then the agent right behind
+        the object (pushing) and right in front of it (pulling), touching it."""
+        out = [cycle.delta]
+        length = float(np.hypot(*move))
+        if length < 1e-9:
+            return out
+        u = move / length
+        boxes = cfg.object(oid).world_boxes()
+        centre = np.array([cfg.object(oid).pose.x, cfg.object(oid).pose.y])
+        for side in (1.0, -1.0):
+            t = _touch_distance(boxes, centre, -side * u, cfg.agent.radius)
+            if t is not None:
+                d = side * t * u
+                if all(np.hypot(*(d - o)) > 1e-6 for o in out):
+                    out.append(d)
+        return out
 
     def move_once(self) -> None:
         """An object moved at cycles a and b (other objects' cycles between): carry it to its
@@ -621,3 +726,56 @@ def _dedupe(pts: np.ndarray) -> np.ndarray:
         return pts
     keep = np.concatenate([[True], np.hypot(*np.diff(pts, axis=0).T) > 1e-9])
     return pts[keep]
+
+
+def _corners(pick_a: np.ndarray, place_a: np.ndarray, pick_b: np.ndarray, place_b: np.ndarray,
+             snap_degrees: float) -> list[np.ndarray]:
+    """Where the line of the first move (from its pick, forward) meets the line of the last one
+    (back from its place): with both directions snapped to the nearest axis when within
+    ``snap_degrees`` of it (corridors of axis-aligned rooms), then as they are."""
+    out: list[np.ndarray] = []
+    u1, u2 = place_a - pick_a, place_b - pick_b
+    if min(np.hypot(*u1), np.hypot(*u2)) < 1e-6:
+        return out
+    u1, u2 = u1 / np.hypot(*u1), u2 / np.hypot(*u2)
+    for snapped in (True, False):
+        v1, v2 = (_snap(u1, snap_degrees), _snap(u2, snap_degrees)) if snapped else (u1, u2)
+        det = v1[0] * v2[1] - v1[1] * v2[0]
+        if abs(det) < math.sin(math.radians(20.0)):
+            continue   # nearly parallel: a single straight carry, which merge_spans tries
+        rhs = place_b - pick_a
+        s = (rhs[0] * v2[1] - rhs[1] * v2[0]) / det
+        t = (v1[0] * rhs[1] - v1[1] * rhs[0]) / det
+        if s > 1e-3 and t > 1e-3:
+            corner = pick_a + s * v1
+            if all(np.hypot(*(corner - c)) > 1e-6 for c in out):
+                out.append(corner)
+    return out
+
+
+def _snap(u: np.ndarray, degrees: float) -> np.ndarray:
+    angle = math.atan2(u[1], u[0])
+    axis = round(angle / (math.pi / 2)) * (math.pi / 2)
+    if abs(angle - axis) > math.radians(degrees):
+        return u
+    return np.array([round(math.cos(axis)), round(math.sin(axis))], dtype=float)
+
+
+def _touch_distance(boxes, centre: np.ndarray, u: np.ndarray, radius: float) -> Optional[float]:
+    """How far from ``centre`` along ``u`` a disc of ``radius`` just touches the boxes (the
+    nearest such distance from outside; bisection on the signed distance)."""
+    def gap(t: float) -> float:
+        p = centre + t * u
+        return min(geometry.disc_box_signed_distance(p[0], p[1], radius, b) for b in boxes)
+
+    hi = radius + max(math.hypot(b[3], b[4]) / 2 + math.hypot(b[0] - centre[0], b[1] - centre[1]) for b in boxes) + 0.01
+    if gap(hi) <= 0:
+        return None
+    lo = 0.0
+    for _ in range(32):   # to ~1e-9 m over a metre
+        mid = 0.5 * (lo + hi)
+        if gap(mid) > 0:
+            hi = mid
+        else:
+            lo = mid
+    return hi
