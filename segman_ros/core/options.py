@@ -279,6 +279,10 @@ class PlannerOptions(_OptionsMixin):
     prescreen_depth: float = _opt(
         0.05, "A subgoal whose best rigid carry along the path penetrates deeper than this gets no optimizer call, m.", 0.0, 10.0)
     resample_factor: int = _opt(2, "A path whose subgoals keep failing is resampled this many times finer.", 2, 10)
+    contact_margin: float = _opt(
+        -0.0009, "rrt_clearance and collision_margin of the contact-tight retry's last attempt, which plans for the real "
+        "agent (then repairs for contact): for an agent that starts in, or must grasp from, a pocket of movable objects "
+        "exactly as wide as itself, which a smaller agent does not open (the objects grow by as much), m.", -0.0009, 0.0)
 
     # --- trajectory optimizer (KOMO-style, CasADi + IPOPT)
     optimizer_step_length: float = _opt(0.1, "Longest move of the agent per optimizer time step (shorter where clearance is small), m.", 0.005, 1.0)

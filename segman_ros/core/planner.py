@@ -32,8 +32,11 @@ log = logging.getLogger(__name__)
 # The contact-tight retry's attempts: (factor of contact_shrink, step of the seed). A smaller
 # shrink keeps the plan nearer the real agent's (easier to repair); a larger one opens agent-wide
 # passages to phase II's grids (which keep path_margin + a cell at their nodes); another seed gives
-# another plan where the repair refused one. Same request seed, same sequence, same plan.
-RETRY_SCHEDULE = ((1.0, 0), (2.0, 0), (1.0, 1))
+# another plan where the repair refused one. A factor of 0: the real agent with the margins at
+# ``contact_margin`` (a little overlap tolerated), for pockets of movable objects as wide as the
+# agent, which a smaller agent does not open since the objects grow by as much (generated
+# clutter: the agent starts wedged between boxes). Same request seed, same sequence, same plan.
+RETRY_SCHEDULE = ((1.0, 0), (2.0, 0), (1.0, 1), (0.0, 0))
 
 
 class Planner:
@@ -75,8 +78,8 @@ class Planner:
             log.info("no plan with the margins (%s); planning again for a smaller agent", first.message)
             for attempt, (factor, seed_step) in enumerate(RETRY_SCHEDULE):
                 try:
-                    smaller = _smaller_agent(scene, factor * options.contact_shrink)
-                    plan = self._plan(smaller, options, seed + seed_step, left, progress, cancel, obstacle_removal)
+                    smaller, tried = _retry_world(scene, options, factor)
+                    plan = self._plan(smaller, tried, seed + seed_step, left, progress, cancel, obstacle_removal)
                     plan = contact_repair.repair(scene, plan, options.clearance)
                     break
                 except PlanningTimeout:
@@ -93,7 +96,9 @@ class Planner:
                             raise first from None
                         # Its numbers may be the smaller agent's: say so.
                         mm = 1000 * factor * options.contact_shrink
-                        second.message = (f"with contact (planned for an agent {mm:.0f} mm smaller, then repaired "
+                        how = (f"for an agent {mm:.0f} mm smaller" if factor > 0 else
+                               f"with margins of {1000 * options.contact_margin:.1f} mm")
+                        second.message = (f"with contact (planned {how}, then repaired "
                                           f"for the real one): {second.message}")
                         second.args = (second.message,)
                         raise second from first
@@ -254,6 +259,14 @@ def _walls_block(ctx: RunContext, result, info: dict) -> None:
                    f"the way); {spot.describe()}")
         cause = "walls"
     raise NoSolutionError(message, phase="manipulation", cause=cause, narrowest=spot.as_dict(), **info)
+
+
+def _retry_world(scene: Scene, options: PlannerOptions, factor: float) -> tuple[Scene, PlannerOptions]:
+    """The scene and options of one attempt of the contact-tight retry (``RETRY_SCHEDULE``)."""
+    if factor > 0.0:
+        return _smaller_agent(scene, factor * options.contact_shrink), options
+    margin = min(options.contact_margin, options.rrt_clearance, options.collision_margin)
+    return scene, options.replace(rrt_clearance=margin, collision_margin=margin)
 
 
 def _smaller_agent(scene: Scene, shrink: float) -> Scene:

@@ -529,6 +529,14 @@ def remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome):
 
 def _remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome, limit: int):
     problem = RemovalProblem(ctx, scene, blocked_kind, limit)
+    allowed = problem.candidates if problem.candidates is not None else scene.relocatable
+    if not any(problem.reachable(scene, oid) for oid in allowed):
+        # Every tree's root is this configuration: no tree could ever grow, and the search
+        # would plant subsets until the deadline. Fail now, so that the contact-tight retry
+        # (an agent a little smaller, for obstacles it touches in a passage as wide as itself)
+        # has the time.
+        raise NoSolutionError(f"the agent reaches none of the {len(allowed)} obstacles with phase II's margins "
+                              f"(path_margin {1000 * problem.clearance:.1f} mm)", phase=PHASE)
     base = ctx.stats.search_nodes_expanded
 
     def progress(*, phase: str, nodes_expanded: int, best_score: float, elapsed: float) -> None:
