@@ -32,6 +32,7 @@ segman_planner:
     path_resolution: 0.05  # Spacing of waypoints after interpolating an RRT path, m.
     prescreen_depth: 0.05  # A subgoal whose best rigid carry along the path penetrates deeper than this gets no optimizer call, m.
     resample_factor: 2  # A path whose subgoals keep failing is resampled this many times finer.
+    contact_margin: -0.0009  # rrt_clearance and collision_margin of the contact-tight retry's last attempt, which plans for the real agent (then repairs for contact): for an agent that starts in, or must grasp from, a pocket of movable objects exactly as wide as itself, which a smaller agent does not open (the objects grow by as much), m.
     optimizer_step_length: 0.1  # Longest move of the agent per optimizer time step (shorter where clearance is small), m.
     optimizer_max_steps: 60  # Most time steps in one optimizer problem.
     optimizer_max_iterations: 200  # IPOPT iteration limit per solve.

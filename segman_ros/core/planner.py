@@ -76,24 +76,25 @@ class Planner:
             if left is not None and left <= 0.05:
                 raise
             log.info("no plan with the margins (%s); planning again for a smaller agent", first.message)
+            shown = None   # the failure to report for kind "tight": the last smaller agent's
             for attempt, (factor, seed_step) in enumerate(RETRY_SCHEDULE):
                 try:
-                    smaller, tried = _retry_world(scene, options, factor)
-                    plan = self._plan(smaller, tried, seed + seed_step, left, progress, cancel, obstacle_removal)
+                    world, tried = _retry_world(scene, options, factor)
+                    plan = self._plan(world, tried, seed + seed_step, left, progress, cancel, obstacle_removal)
                     plan = contact_repair.repair(scene, plan, options.clearance)
                     break
                 except PlanningTimeout:
                     if kind == "relocation":   # the retry was a guess: report the first failure
                         first.planning_time = time.monotonic() - t0
                         raise first from None
+                    if factor == 0.0 and shown is not None:   # so was the last attempt
+                        shown.planning_time = time.monotonic() - t0
+                        raise shown from first
                     raise
                 except NoSolutionError as second:
                     second.planning_time = time.monotonic() - t0
                     left = None if time_limit is None else time_limit - second.planning_time
-                    if attempt + 1 == len(RETRY_SCHEDULE) or (left is not None and left <= 0.05):
-                        if kind == "relocation":
-                            first.planning_time = second.planning_time
-                            raise first from None
+                    if factor > 0.0 or shown is None:
                         # Its numbers may be the smaller agent's: say so.
                         mm = 1000 * factor * options.contact_shrink
                         how = (f"for an agent {mm:.0f} mm smaller" if factor > 0 else
@@ -101,7 +102,13 @@ class Planner:
                         second.message = (f"with contact (planned {how}, then repaired "
                                           f"for the real one): {second.message}")
                         second.args = (second.message,)
-                        raise second from first
+                        shown = second
+                    if attempt + 1 == len(RETRY_SCHEDULE) or (left is not None and left <= 0.05):
+                        if kind == "relocation":
+                            first.planning_time = second.planning_time
+                            raise first from None
+                        shown.planning_time = second.planning_time
+                        raise shown from first
                     log.info("contact-tight attempt %d failed (%s)", attempt, second.message)
             plan.seed = seed
             plan.planning_time = time.monotonic() - t0

@@ -1,0 +1,51 @@
+"""Phase II (obstacle removal) failure classes of generated scenes without slack, each a small
+scene planned and checked: the agent starts wedged in a pocket of boxes and the floor exactly as
+high as itself (clutter_0005, clutter_0020: the search found no reachable obstacle and planted
+subsets until the deadline, so the contact-tight retry never ran), and in a pocket of boxes
+alone exactly as wide as itself (clutter_0010: a smaller agent does not open it, since the
+retry grows the movable objects by as much)."""
+from segman_ros.core import planner
+from segman_ros.core.checker import check_plan
+from segman_ros.core.scene import scene_from_dict
+
+
+def _box(oid, x, y, side):
+    return {"id": oid, "x": x, "y": y, "size": [side, side]}
+
+
+def _scene(name, agent, objects, goal):
+    return scene_from_dict({
+        "name": name, "bounds": {"x_min": 0.0, "x_max": 3.0, "y_min": 0.0, "y_max": 2.0},
+        "agent": {"x": agent[0], "y": agent[1], "radius": 0.2}, "goal_object": "obj",
+        "goal": {"x": goal[0], "y": goal[1], "size": [0.35, 0.35]}, "walls": [], "objects": objects,
+        "relocatable": [o["id"] for o in objects if o["id"] != "obj"]})
+
+
+def _solved(scene, time_limit=60):
+    plan = planner.plan(scene, seed=0, time_limit=time_limit)
+    report = check_plan(scene, plan)
+    assert report.ok, report.summary()
+    end = plan.steps[-1].place_pose
+    assert scene.goal.contains(end.x, end.y)
+    return plan
+
+
+def test_agent_wedged_between_the_floor_and_boxes_among_many_obstacles():
+    # The agent touches the floor, box a (left) and box b (above, resting on a); box c leaves no
+    # way out to the right. Twelve more boxes far away make the subsets countless: the search
+    # used to test them until the deadline (20 s here) without a reachable obstacle.
+    far = [_box(f"s{i}{j}", 0.25 + 0.35 * i, 1.0 + 0.375 * j, 0.15) for i in range(4) for j in range(3)]
+    scene = _scene("floor_pocket", (1.0, 0.2),
+                   [_box("obj", 2.2, 1.2, 0.3), _box("a", 0.6, 0.2, 0.4), _box("b", 0.9, 0.6, 0.4),
+                    _box("c", 1.4, 0.2, 0.3)] + far, (2.6, 1.6))
+    plan = _solved(scene, time_limit=20)
+    assert plan.steps[0].object_id != "obj"   # a box is moved out of the way first
+
+
+def test_agent_wedged_in_a_pocket_of_boxes_as_wide_as_itself():
+    # Boxes l and r touch the agent on both sides, t is above and the goal object below: the
+    # agent reaches the object only in contact with l.
+    scene = _scene("box_pocket", (1.0, 1.0),
+                   [_box("obj", 1.0, 0.6, 0.3), _box("l", 0.6, 1.0, 0.4), _box("r", 1.4, 1.2, 0.4),
+                    _box("t", 1.0, 1.4, 0.2)], (2.5, 1.5))
+    _solved(scene)
