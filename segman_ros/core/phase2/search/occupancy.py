@@ -276,7 +276,20 @@ def placement_candidates(scene: Scene, object_id: str, blue: Optional[BlueRegion
     grid = build_log(scene, window, blue, exclude=object_id)
     green = window.points[grid.labels.ravel() == FREE]
     margin = options.opt_margin if clearance is None else clearance
-    return green[placement_mask(scene, body, green, margin)]
+    fits = placement_mask(scene, body, green, margin)
+    if fits.any() or not len(green):
+        return green[fits]
+    # None fits at the cell centres: in a grid maze whose corridors are a little wider than its
+    # boxes, the centres (half a cell off the object's own position) miss every corridor's
+    # centre line. Each green cell then offers the first of its edge midpoints and corners
+    # where the object fits.
+    h = 0.5 * window.cell
+    points = green.copy()
+    for shift in ((h, 0.0), (-h, 0.0), (0.0, h), (0.0, -h), (h, h), (-h, h), (h, -h), (-h, -h)):
+        new = ~fits & placement_mask(scene, body, green + shift, margin)
+        points[new] = green[new] + shift
+        fits |= new
+    return points[fits]
 
 
 def sample_placements(scene: Scene, object_id: str, blue: Optional[BlueRegion],
