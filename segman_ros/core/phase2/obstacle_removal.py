@@ -68,6 +68,7 @@ from ..errors import NoSolutionError
 from ..geometry import ClearanceField, Footprint
 from ..motion import optimizer, rrt
 from ..phase1 import contact_ring, segment_optimizer
+from ..phase1.phase_one import LIFT_TURNS
 from ..phases import BLOCKED, Outcome, RelocationSegment
 from ..scene import Pose2D, Scene
 from .candidates import near_path_obstacles
@@ -369,13 +370,23 @@ class RemovalProblem:
         tgt = np.asarray(target, dtype=float)
         opt = c.opt
         earlier = tuple(self._ends.get((tree, scene, object_id), ()))
+        touching = self._touching(opt, o)
         for k, path in self._warm_starts.for_target(scene, object_id, c, o, tgt, earlier, blue):
             self.ctx.check()
-            res = opt.solve(c.contacts[k], o, path, delta_guess=c.deltas[k], fix_delta=True,
+            lift = None if touching is None else self._lift(opt, o, c.contacts[k], touching)
+            if touching is not None and lift is None:
+                continue
+            start, grasp = (o, c.contacts[k]) if lift is None else (o + lift[-1], c.contacts[k] + lift[-1])
+            if lift is not None:
+                path = np.vstack([start, path[1:]]) if len(path) > 1 else np.array([start, start])
+            res = opt.solve(grasp, start, path, delta_guess=c.deltas[k], fix_delta=True,
                             soft_weight=self.opts.position_weight)
             self.ctx.record_opt(res)
             if not res.success:
                 continue
+            if lift is not None:   # the carry starts with the straight lift from the contact
+                res = dataclasses.replace(res, agent=np.vstack([c.contacts[k] + lift[:-1], res.agent]),
+                                          obj=np.vstack([o + lift[:-1], res.obj]))
             end = res.obj[-1]
             if float(np.hypot(*(end - o))) < self.tuning.min_move:
                 continue
@@ -395,6 +406,38 @@ class RemovalProblem:
                                         tuple(map(float, c.contacts[k])), tuple(map(float, c.outside[k])),
                                         np.array(res.agent, dtype=float), body.pose, place)
             return new, pending
+        return None
+
+    def _touching(self, opt: optimizer.SegmentOptimizer, o: np.ndarray) -> Optional[float]:
+        """The object's clearance when it rests closer to something than the optimizer's margin
+        (which every carry keeps from its first state on, so none could start), else None."""
+        here = float(opt.object_field.clearance_batch(o[None, :])[0])
+        if here >= self.margin or here < -0.5 * self.opts.check_tolerance:
+            return None
+        return here
+
+    def _lift(self, opt: optimizer.SegmentOptimizer, o: np.ndarray, contact: np.ndarray,
+              here: float) -> Optional[np.ndarray]:
+        """A straight lift of a touching obstacle off what it touches, as phase I lifts the goal
+        object: ``phase1.lift_extra`` beyond the margin, in the clearest of ``LIFT_TURNS``
+        directions whose line keeps the object no deeper than it starts and the agent (grasping
+        at ``contact``) clear by the optimizer's margin. The offsets along the line, ``(n, 2)``
+        from zero (None: no direction is clear)."""
+        dist = self.margin - here + self.opts.phase1.lift_extra
+        turns = np.linspace(0.0, 2 * math.pi, LIFT_TURNS, endpoint=False)
+        dirs = np.column_stack([np.cos(turns), np.sin(turns)])
+        clear = opt.object_field.clearance_batch(o + dist * dirs)
+        step = self.opts.optimizer.straight_check_step
+        offsets = np.linspace(0.0, 1.0, max(2, int(math.ceil(dist / step)) + 1))[:, None]
+        for j in np.argsort(-clear, kind="stable"):
+            if clear[j] < self.margin:
+                break
+            line = offsets * (dist * dirs[j])
+            if opt.object_field.clearance_batch(o + line).min() < min(here, 0.0) - 0.5 * step:
+                continue
+            if opt.agent_field.clearance_batch(contact + line).min() - 0.5 * step < self.margin:
+                continue
+            return line
         return None
 
     def _narrows_route(self, object_id: str, place: Pose2D) -> bool:
