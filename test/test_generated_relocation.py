@@ -3,7 +3,10 @@ scene planned and checked: the agent starts wedged in a pocket of boxes and the 
 high as itself (clutter_0005, clutter_0020: the search found no reachable obstacle and planted
 subsets until the deadline, so the contact-tight retry never ran), and in a pocket of boxes
 alone exactly as wide as itself (clutter_0010: a smaller agent does not open it, since the
-retry grows the movable objects by as much)."""
+retry grows the movable objects by as much); a grid maze of agent-wide corridors whose
+boxes are 5 cm narrower than them (grid_0002: no LOG cell centre lay on a corridor's centre
+line, so no placement was ever sampled); a box stacked against another in a door (rooms_0008:
+every carry of it started closer to the other than the optimizer's margin and failed)."""
 from segman_ros.core import planner
 from segman_ros.core.checker import check_plan
 from segman_ros.core.scene import scene_from_dict
@@ -49,3 +52,43 @@ def test_agent_wedged_in_a_pocket_of_boxes_as_wide_as_itself():
                    [_box("obj", 1.0, 0.6, 0.3), _box("l", 0.6, 1.0, 0.4), _box("r", 1.4, 1.2, 0.4),
                     _box("t", 1.0, 1.4, 0.2)], (2.5, 1.5))
     _solved(scene)
+
+
+GRID_0002 = [".#O..G.#.",   # 0.4 m cells, top row first: walls '#'
+             ".#.#.#.#.",
+             ".........",
+             ".###.#.#.",
+             "......#..",
+             ".#.#.#1#.",
+             ".#...#...",
+             ".#.###A#.",
+             "..#...2.."]
+
+
+def test_grid_maze_whose_boxes_fit_its_corridors_only_on_their_centre_lines():
+    n = len(GRID_0002)
+    walls = [{"id": f"w{i}_{j}", "x": 0.2 + 0.4 * i, "y": 0.2 + 0.4 * (n - 1 - j), "size": [0.4, 0.4]}
+             for j, row in enumerate(GRID_0002) for i, ch in enumerate(row) if ch == "#"]
+    scene = scene_from_dict({
+        "name": "grid_0002", "bounds": {"x_min": 0.0, "x_max": 3.6, "y_min": 0.0, "y_max": 3.6},
+        "agent": {"x": 2.6, "y": 0.6, "radius": 0.2}, "goal_object": "obj",
+        "goal": {"x": 2.2, "y": 3.35, "size": [0.24, 0.24]}, "walls": walls,
+        "objects": [_box("obj", 1.1, 3.35, 0.3), _box("box1", 2.6, 1.2, 0.3), _box("box2", 2.6, 0.2, 0.3)],
+        "relocatable": ["box1", "box2"]})
+    plan = _solved(scene)
+    assert plan.steps[0].object_id == "box1"   # out of the corridor the goal object is carried down
+
+
+def test_box_stacked_against_another_in_a_door():
+    # box1 fills the 0.5 m door, box2 rests on it: box1 can be grasped only once box2 has been
+    # lifted off it; the goal object then goes through the door.
+    scene = scene_from_dict({
+        "name": "stacked", "bounds": {"x_min": 0.0, "x_max": 3.0, "y_min": 0.0, "y_max": 3.0},
+        "agent": {"x": 2.4, "y": 1.9, "radius": 0.2}, "goal_object": "obj",
+        "goal": {"x": 1.5, "y": 0.7, "size": [0.35, 0.35]},
+        "walls": [{"id": "left", "x": 0.625, "y": 1.5, "size": [1.25, 0.1]},
+                  {"id": "right", "x": 2.375, "y": 1.5, "size": [1.25, 0.1]}],
+        "objects": [_box("obj", 2.4, 2.4, 0.3), _box("box1", 1.5, 1.5, 0.3), _box("box2", 1.5, 1.8, 0.3)],
+        "relocatable": ["box1", "box2"]})
+    plan = _solved(scene)
+    assert [s.object_id for s in plan.steps[:2]] == ["box2", "box1"]
