@@ -350,12 +350,45 @@ class RemovalProblem:
             s, t = grid.free_node_near(o, 2), grid.free_node_near(g, 2)
             if s is not None and t is not None:
                 break
-        if s is None or t is None or grid.labels[s] != grid.labels[t]:
+        if s is None:
             return None
+        end = g
+        if t is None or grid.labels[s] != grid.labels[t]:
+            t = self._goal_node(grid, scene, g, grid.labels[s])
+            if t is None:
+                return None
+            end = grid.point(*t)[0]
         found = grid.path(s, [t])
         if found is None:  # pragma: no cover - same component
             return None
-        return np.vstack([o, grid.shortcut(found[0]), g])
+        return np.vstack([o, grid.shortcut(found[0]), end])
+
+    @staticmethod
+    def _goal_node(grid: FreeGrid, scene: Scene, g: np.ndarray, label: int) -> Optional[tuple[int, int]]:
+        """When no node of component ``label`` lies by the goal region's centre: the free node
+        of that component inside the region nearest to the centre (a region against a wall,
+        whose centre the object cannot stand on: phase I aims at the rest of the region then
+        too), or None."""
+        r = scene.goal
+        lo = grid.index(np.array([[r.x - 0.5 * r.size_x, r.y - 0.5 * r.size_y]]))
+        hi = grid.index(np.array([[r.x + 0.5 * r.size_x, r.y + 0.5 * r.size_y]]))
+        nx, ny = grid.shape
+        i0, j0 = max(0, int(lo[0][0])), max(0, int(lo[1][0]))
+        i1, j1 = min(nx - 1, int(hi[0][0])), min(ny - 1, int(hi[1][0]))
+        if i0 > i1 or j0 > j1:
+            return None
+        ii, jj = np.nonzero(grid.labels[i0:i1 + 1, j0:j1 + 1] == label)
+        if not len(ii):
+            return None
+        ii, jj = ii + i0, jj + j0
+        pts = grid.point(ii, jj)
+        inside = np.array([r.contains(float(x), float(y)) for x, y in pts])
+        if not inside.any():
+            return None
+        d = np.hypot(pts[:, 0] - g[0], pts[:, 1] - g[1])
+        d[~inside] = np.inf
+        k = int(np.argmin(d))
+        return int(ii[k]), int(jj[k])
 
     def relocate(self, scene: Scene, object_id: str, target, rng: np.random.Generator,
                  tree: int = -1, blue=None):
