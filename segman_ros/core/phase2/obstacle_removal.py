@@ -181,17 +181,21 @@ class RemovalProblem:
             self.candidates = self._near_path_candidates()
             self.grid_args.update(seed_ids=self.candidates, max_margin=t.grid_max_margin)
         self._warm_starts.grid_args = self.grid_args
+        self._warm_starts.search_cell = GRID_CELL
         # The grids' cell: the coarse one, unless the blocked path does not exist on it even with
         # every movable obstacle taken away (a door or corridor a little wider than the agent,
         # whose centre line falls between the coarse nodes): then no subset could clear it there,
         # and the whole search runs on the finer cell.
         self.cell = GRID_CELL
-        if self.path_exists(without_objects(scene, scene.relocatable)) is None:
+        bare = without_objects(scene, scene.relocatable)
+        self.clears = True   # whether taking every movable obstacle away clears the path
+        if self.path_exists(bare) is None:
             self.cell = self.tuning.fine_grid_cell
             self._warm_starts.fine_pairs = True
             self._reach = BoundedCache(size, budget, array_bytes)
             self._contacts = BoundedCache(size)
             self._object_grids = BoundedCache(size, budget, array_bytes)
+            self.clears = self.path_exists(bare) is not None
 
     def _near_path_candidates(self) -> tuple[str, ...]:
         scene = self.scene
@@ -606,6 +610,14 @@ def remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome):
 def _remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome, limit: int):
     problem = RemovalProblem(ctx, scene, blocked_kind, limit)
     allowed = problem.candidates if problem.candidates is not None else scene.relocatable
+    if not problem.clears:
+        # No subset can clear what the whole set does not: the walls, the bounds or the goal
+        # region's shape leave no path with phase II's margins (the contact-tight retry may).
+        what = "agent's path to the goal object" if blocked_kind == Outcome.AGENT_BLOCKED else "goal object's path"
+        raise NoSolutionError(f"with all {len(scene.relocatable)} movable obstacles taken away, phase II still finds "
+                              f"no {what} (path_margin {1000 * problem.clearance:.1f} mm, "
+                              f"{1000 * problem.cell:.0f} mm grids): the walls, the bounds or the goal region's "
+                              f"shape block it, not the obstacles", phase=PHASE)
     if not any(problem.reachable(scene, oid) for oid in allowed):
         # Every tree's root is this configuration: no tree could ever grow, and the search
         # would plant subsets until the deadline. Fail now, so that the contact-tight retry

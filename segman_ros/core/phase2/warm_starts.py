@@ -29,6 +29,10 @@ class CarryWarmStarts:
         # grids needed the fine cell: passages barely wider than the agent; elsewhere the fine
         # pair grid costs much and finds nothing the coarse one misses).
         self.fine_pairs = False
+        # The search's own grid cell: without fine_pairs, the pair grid's second cell (a box a
+        # few centimetres narrower than an agent-wide corridor has no node on the coarse one;
+        # the search pays for grids of that cell anyway).
+        self.search_cell: Optional[float] = None
 
     def for_target(self, scene: Scene, object_id: str, contacts, o: np.ndarray, tgt: np.ndarray,
                    earlier_ends: Sequence[np.ndarray], blue) -> Iterator[tuple[int, np.ndarray]]:
@@ -84,9 +88,15 @@ class CarryWarmStarts:
         to it; None when that point is less than ``phase2.min_move`` away, or where an earlier
         relocation from this configuration already ended (the optimizer would end there again)."""
         t = self.tuning
-        # The coarse grid first; the fine one where the coarse one has no node for the pair's start
+        # The coarse grid first; a finer one where the coarse one has no node for the pair's start
         # (in a passage a few centimetres wider than the pair needs, closed at the coarse cell).
-        for cell in (t.pair_cell, t.pair_fine_cell) if self.fine_pairs else (t.pair_cell,):
+        if self.fine_pairs:
+            cells: tuple[float, ...] = (t.pair_cell, t.pair_fine_cell)
+        elif self.search_cell is not None and self.search_cell < t.pair_cell:
+            cells = (t.pair_cell, self.search_cell)
+        else:
+            cells = (t.pair_cell,)
+        for cell in cells:
             path = self._pair_path_on(scene, object_id, delta, o, tgt, earlier_ends, blue, cell)
             if path is not False:
                 return path
