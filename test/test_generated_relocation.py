@@ -6,7 +6,11 @@ alone exactly as wide as itself (clutter_0010: a smaller agent does not open it,
 retry grows the movable objects by as much); a grid maze of agent-wide corridors whose
 boxes are 5 cm narrower than them (grid_0002: no LOG cell centre lay on a corridor's centre
 line, so no placement was ever sampled); a box stacked against another in a door (rooms_0008:
-every carry of it started closer to the other than the optimizer's margin and failed)."""
+every carry of it started closer to the other than the optimizer's margin and failed); a goal
+region against a wall behind agent-wide doors (rooms_0003: the object grown by the contact-tight
+retry cannot stand on its centre, and phase II aimed at the centre only); a box 5 cm narrower
+than the agent-wide corridors at their junction (maze_0016: the carried pair had no node on the
+2 cm pair grid)."""
 from segman_ros.core import planner
 from segman_ros.core.checker import check_plan
 from segman_ros.core.scene import scene_from_dict
@@ -92,3 +96,43 @@ def test_box_stacked_against_another_in_a_door():
         "relocatable": ["box1", "box2"]})
     plan = _solved(scene)
     assert [s.object_id for s in plan.steps[:2]] == ["box2", "box1"]
+
+
+def _maze(rows, cell=0.4):
+    n = len(rows)
+    return [{"id": f"w{i}_{j}", "x": cell * (i + 0.5), "y": cell * (n - j - 0.5), "size": [cell, cell]}
+            for j, row in enumerate(rows) for i, ch in enumerate(row) if ch == "#"]
+
+
+def test_box_at_a_junction_of_agent_wide_corridors():
+    walls = _maze(["G####", ".....", "O####", ".....", "##.##", ".#.#.", ".#.#.", ".#.#.", "A#.##", "..1.."])
+    scene = scene_from_dict({
+        "name": "junction", "bounds": {"x_min": 0.0, "x_max": 2.0, "y_min": 0.0, "y_max": 4.0},
+        "agent": {"x": 0.2, "y": 0.7, "radius": 0.2}, "goal_object": "obj",
+        "goal": {"x": 0.2, "y": 3.8, "size": [0.24, 0.24]}, "walls": walls,
+        "objects": [{"id": "obj", "x": 0.2, "y": 2.9, "size": [0.36, 0.18]}, _box("box1", 1.0, 0.2, 0.3)],
+        "relocatable": ["box1"]})
+    plan = _solved(scene)
+    assert plan.steps[0].object_id == "box1"
+
+
+ROOMS_0003_WALLS = [  # x, y, size x, size y: 3 x 3 rooms, 0.4 m doors
+    (1.65, 0.55, 0.1, 1.1), (1.65, 1.9, 0.1, 0.8), (1.65, 3.3, 0.1, 1.2), (1.65, 4.65, 0.1, 0.7),
+    (3.35, 0.25, 0.1, 0.5), (3.35, 1.7, 0.1, 1.6), (3.35, 3.95, 0.1, 2.1), (0.35, 1.65, 0.7, 0.1),
+    (1.35, 1.65, 0.5, 0.1), (2.5, 1.65, 1.6, 0.1), (3.5, 1.65, 0.2, 0.1), (4.5, 1.65, 1.0, 0.1),
+    (0.45, 3.35, 0.9, 0.1), (1.45, 3.35, 0.3, 0.1), (2.15, 3.35, 0.9, 0.1), (3.15, 3.35, 0.3, 0.1),
+    (4.0, 3.35, 1.2, 0.1)]
+
+
+def test_goal_region_against_a_wall_behind_agent_wide_doors():
+    # The goal region's centre leaves the object touching the wall at x = 1.6.
+    scene = scene_from_dict({
+        "name": "rooms_0003", "bounds": {"x_min": 0.0, "x_max": 5.0, "y_min": 0.0, "y_max": 5.0},
+        "agent": {"x": 3.8, "y": 1.2, "radius": 0.2}, "goal_object": "obj",
+        "goal": {"x": 1.45, "y": 4.7, "size": [0.35, 0.35]},
+        "walls": [{"id": f"w{k}", "x": x, "y": y, "size": [sx, sy]}
+                  for k, (x, y, sx, sy) in enumerate(ROOMS_0003_WALLS)],
+        "objects": [_box("obj", 3.05, 4.6, 0.3), _box("box1", 1.9, 4.1, 0.3), _box("box2", 1.6, 1.3, 0.3),
+                    _box("box3", 1.1, 3.1, 0.3)],
+        "relocatable": ["box1", "box2", "box3"]})
+    _solved(scene)
