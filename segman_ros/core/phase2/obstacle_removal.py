@@ -610,7 +610,7 @@ def remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome):
 def _remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome, limit: int):
     problem = RemovalProblem(ctx, scene, blocked_kind, limit)
     allowed = problem.candidates if problem.candidates is not None else scene.relocatable
-    if not problem.clears:
+    if allowed and not problem.clears:
         # No subset can clear what the whole set does not: the walls, the bounds or the goal
         # region's shape leave no path with phase II's margins (the contact-tight retry may).
         what = "agent's path to the goal object" if blocked_kind == Outcome.AGENT_BLOCKED else "goal object's path"
@@ -618,7 +618,7 @@ def _remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome, limi
                               f"no {what} (path_margin {1000 * problem.clearance:.1f} mm, "
                               f"{1000 * problem.cell:.0f} mm grids): the walls, the bounds or the goal region's "
                               f"shape block it, not the obstacles", phase=PHASE)
-    if not any(problem.reachable(scene, oid) for oid in allowed):
+    if allowed and not any(problem.reachable(scene, oid) for oid in allowed):
         # Every tree's root is this configuration: no tree could ever grow, and the search
         # would plant subsets until the deadline. Fail now, so that the contact-tight retry
         # (an agent a little smaller, for obstacles it touches in a passage as wide as itself)
