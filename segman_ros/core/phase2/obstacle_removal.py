@@ -68,6 +68,7 @@ from ..errors import NoSolutionError
 from ..geometry import ClearanceField, Footprint
 from ..motion import optimizer, rrt
 from ..phase1 import contact_ring, segment_optimizer
+from ..phase1.phase_one import LIFT_TURNS
 from ..phases import BLOCKED, Outcome, RelocationSegment
 from ..scene import Pose2D, Scene
 from .candidates import near_path_obstacles
@@ -181,17 +182,21 @@ class RemovalProblem:
             self.grid_args.update(seed_ids=self.candidates, max_margin=t.grid_max_margin,
                                   band_area=t.hall_band_min_area)
         self._warm_starts.grid_args = self.grid_args
+        self._warm_starts.search_cell = GRID_CELL
         # The grids' cell: the coarse one, unless the blocked path does not exist on it even with
         # every movable obstacle taken away (a door or corridor a little wider than the agent,
         # whose centre line falls between the coarse nodes): then no subset could clear it there,
         # and the whole search runs on the finer cell.
         self.cell = GRID_CELL
-        if self.path_exists(without_objects(scene, scene.relocatable)) is None:
+        bare = without_objects(scene, scene.relocatable)
+        self.clears = True   # whether taking every movable obstacle away clears the path
+        if self.path_exists(bare) is None:
             self.cell = self.tuning.fine_grid_cell
             self._warm_starts.fine_pairs = True
             self._reach = BoundedCache(size, budget, array_bytes)
             self._contacts = BoundedCache(size)
             self._object_grids = BoundedCache(size, budget, array_bytes)
+            self.clears = self.path_exists(bare) is not None
 
     def _near_path_candidates(self) -> tuple[str, ...]:
         scene = self.scene
@@ -350,12 +355,45 @@ class RemovalProblem:
             s, t = grid.free_node_near(o, 2), grid.free_node_near(g, 2)
             if s is not None and t is not None:
                 break
-        if s is None or t is None or grid.labels[s] != grid.labels[t]:
+        if s is None:
             return None
+        end = g
+        if t is None or grid.labels[s] != grid.labels[t]:
+            t = self._goal_node(grid, scene, g, grid.labels[s])
+            if t is None:
+                return None
+            end = grid.point(*t)[0]
         found = grid.path(s, [t])
         if found is None:  # pragma: no cover - same component
             return None
-        return np.vstack([o, grid.shortcut(found[0]), g])
+        return np.vstack([o, grid.shortcut(found[0]), end])
+
+    @staticmethod
+    def _goal_node(grid: FreeGrid, scene: Scene, g: np.ndarray, label: int) -> Optional[tuple[int, int]]:
+        """When no node of component ``label`` lies by the goal region's centre: the free node
+        of that component inside the region nearest to the centre (a region against a wall,
+        whose centre the object cannot stand on: phase I aims at the rest of the region then
+        too), or None."""
+        r = scene.goal
+        lo = grid.index(np.array([[r.x - 0.5 * r.size_x, r.y - 0.5 * r.size_y]]))
+        hi = grid.index(np.array([[r.x + 0.5 * r.size_x, r.y + 0.5 * r.size_y]]))
+        nx, ny = grid.shape
+        i0, j0 = max(0, int(lo[0][0])), max(0, int(lo[1][0]))
+        i1, j1 = min(nx - 1, int(hi[0][0])), min(ny - 1, int(hi[1][0]))
+        if i0 > i1 or j0 > j1:
+            return None
+        ii, jj = np.nonzero(grid.labels[i0:i1 + 1, j0:j1 + 1] == label)
+        if not len(ii):
+            return None
+        ii, jj = ii + i0, jj + j0
+        pts = grid.point(ii, jj)
+        inside = np.array([r.contains(float(x), float(y)) for x, y in pts])
+        if not inside.any():
+            return None
+        d = np.hypot(pts[:, 0] - g[0], pts[:, 1] - g[1])
+        d[~inside] = np.inf
+        k = int(np.argmin(d))
+        return int(ii[k]), int(jj[k])
 
     def relocate(self, scene: Scene, object_id: str, target, rng: np.random.Generator,
                  tree: int = -1, blue=None):
@@ -370,13 +408,23 @@ class RemovalProblem:
         tgt = np.asarray(target, dtype=float)
         opt = c.opt
         earlier = tuple(self._ends.get((tree, scene, object_id), ()))
+        touching = self._touching(opt, o)
         for k, path in self._warm_starts.for_target(scene, object_id, c, o, tgt, earlier, blue):
             self.ctx.check()
-            res = opt.solve(c.contacts[k], o, path, delta_guess=c.deltas[k], fix_delta=True,
+            lift = None if touching is None else self._lift(opt, o, c.contacts[k], touching)
+            if touching is not None and lift is None:
+                continue
+            start, grasp = (o, c.contacts[k]) if lift is None else (o + lift[-1], c.contacts[k] + lift[-1])
+            if lift is not None:
+                path = np.vstack([start, path[1:]]) if len(path) > 1 else np.array([start, start])
+            res = opt.solve(grasp, start, path, delta_guess=c.deltas[k], fix_delta=True,
                             soft_weight=self.opts.position_weight)
             self.ctx.record_opt(res)
             if not res.success:
                 continue
+            if lift is not None:   # the carry starts with the straight lift from the contact
+                res = dataclasses.replace(res, agent=np.vstack([c.contacts[k] + lift[:-1], res.agent]),
+                                          obj=np.vstack([o + lift[:-1], res.obj]))
             end = res.obj[-1]
             if float(np.hypot(*(end - o))) < self.tuning.min_move:
                 continue
@@ -396,6 +444,38 @@ class RemovalProblem:
                                         tuple(map(float, c.contacts[k])), tuple(map(float, c.outside[k])),
                                         np.array(res.agent, dtype=float), body.pose, place)
             return new, pending
+        return None
+
+    def _touching(self, opt: optimizer.SegmentOptimizer, o: np.ndarray) -> Optional[float]:
+        """The object's clearance when it rests closer to something than the optimizer's margin
+        (which every carry keeps from its first state on, so none could start), else None."""
+        here = float(opt.object_field.clearance_batch(o[None, :])[0])
+        if here >= self.margin or here < -0.5 * self.opts.check_tolerance:
+            return None
+        return here
+
+    def _lift(self, opt: optimizer.SegmentOptimizer, o: np.ndarray, contact: np.ndarray,
+              here: float) -> Optional[np.ndarray]:
+        """A straight lift of a touching obstacle off what it touches, as phase I lifts the goal
+        object: ``phase1.lift_extra`` beyond the margin, in the clearest of ``LIFT_TURNS``
+        directions whose line keeps the object no deeper than it starts and the agent (grasping
+        at ``contact``) clear by the optimizer's margin. The offsets along the line, ``(n, 2)``
+        from zero (None: no direction is clear)."""
+        dist = self.margin - here + self.opts.phase1.lift_extra
+        turns = np.linspace(0.0, 2 * math.pi, LIFT_TURNS, endpoint=False)
+        dirs = np.column_stack([np.cos(turns), np.sin(turns)])
+        clear = opt.object_field.clearance_batch(o + dist * dirs)
+        step = self.opts.optimizer.straight_check_step
+        offsets = np.linspace(0.0, 1.0, max(2, int(math.ceil(dist / step)) + 1))[:, None]
+        for j in np.argsort(-clear, kind="stable"):
+            if clear[j] < self.margin:
+                break
+            line = offsets * (dist * dirs[j])
+            if opt.object_field.clearance_batch(o + line).min() < min(here, 0.0) - 0.5 * step:
+                continue
+            if opt.agent_field.clearance_batch(contact + line).min() - 0.5 * step < self.margin:
+                continue
+            return line
         return None
 
     def _narrows_route(self, object_id: str, place: Pose2D) -> bool:
@@ -530,6 +610,22 @@ def remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome):
 
 def _remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome, limit: int):
     problem = RemovalProblem(ctx, scene, blocked_kind, limit)
+    allowed = problem.candidates if problem.candidates is not None else scene.relocatable
+    if allowed and not problem.clears:
+        # No subset can clear what the whole set does not: the walls, the bounds or the goal
+        # region's shape leave no path with phase II's margins (the contact-tight retry may).
+        what = "agent's path to the goal object" if blocked_kind == Outcome.AGENT_BLOCKED else "goal object's path"
+        raise NoSolutionError(f"with all {len(scene.relocatable)} movable obstacles taken away, phase II still finds "
+                              f"no {what} (path_margin {1000 * problem.clearance:.1f} mm, "
+                              f"{1000 * problem.cell:.0f} mm grids): the walls, the bounds or the goal region's "
+                              f"shape block it, not the obstacles", phase=PHASE)
+    if allowed and not any(problem.reachable(scene, oid) for oid in allowed):
+        # Every tree's root is this configuration: no tree could ever grow, and the search
+        # would plant subsets until the deadline. Fail now, so that the contact-tight retry
+        # (an agent a little smaller, for obstacles it touches in a passage as wide as itself)
+        # has the time.
+        raise NoSolutionError(f"the agent reaches none of the {len(allowed)} obstacles with phase II's margins "
+                              f"(path_margin {1000 * problem.clearance:.1f} mm)", phase=PHASE)
     base = ctx.stats.search_nodes_expanded
 
     def progress(*, phase: str, nodes_expanded: int, best_score: float, elapsed: float) -> None:
