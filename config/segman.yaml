@@ -76,6 +76,10 @@ segman_planner:
       escape_max: 0.25  # Largest distance of an escape target from the object, m.
       lift_extra: 0.003  # A goal object that starts touching something is first carried this far beyond the optimizer's margin off it, m.
       region_targets: 6  # Targets inside the goal region tried for an object path when the region's centre has none.
+      subgoal_shift: 0.05  # When Alg. 1's last step fails, a subgoal may move this far so that the object and the agent at a fixed grasp are both clear there (the agent's play in an agent-wide corridor is smaller than the object's), m.
+      subgoal_shift_step: 0.002  # Grid of those moves, m.
+      shift_contacts: 6  # Contacts (the least-moved first) tried for such a shifted carry after a re-grasp.
+      shift_progress: 0.5  # Such a shifted carry must advance this share of the segment's length along it.
     phase2:  # Phase II internals. Read-only.
       min_move: 0.03  # A relocation that moves its object less than this is dropped, m.
       contact_gap: 1.0e-06  # Gap between the agent and an obstacle it grasps (fcl is unreliable for exactly touching shapes), m.

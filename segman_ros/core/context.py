@@ -44,6 +44,9 @@ class RunContext:
         self._phase_t0 = self.t0
         self.pick_and_places = 0
         self.reference_count = 0
+        # Grasp offsets (object minus agent) of the goal object that phase I needs and the agent
+        # cannot reach; phase II (AGENT_BLOCKED) then clears the way to one of them. None: any.
+        self.needed_contacts: Optional[np.ndarray] = None
 
     def elapsed(self) -> float:
         return time.monotonic() - self.t0

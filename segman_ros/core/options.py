@@ -157,6 +157,10 @@ class PhaseOneTuning(_OptionsMixin):
     escape_max: float = _tune(0.25, "Largest distance of an escape target from the object, m.", 0.0, 10.0)
     lift_extra: float = _tune(0.003, "A goal object that starts touching something is first carried this far beyond the optimizer's margin off it, m.", 0.0, 0.1)
     region_targets: int = _tune(6, "Targets inside the goal region tried for an object path when the region's centre has none.", 1, 82)
+    subgoal_shift: float = _tune(0.05, "When Alg. 1's last step fails, a subgoal may move this far so that the object and the agent at a fixed grasp are both clear there (the agent's play in an agent-wide corridor is smaller than the object's), m.", 0.0, 0.5)
+    subgoal_shift_step: float = _tune(0.002, "Grid of those moves, m.", 0.0005, 0.05)
+    shift_contacts: int = _tune(6, "Contacts (the least-moved first) tried for such a shifted carry after a re-grasp.", 0, 100)
+    shift_progress: float = _tune(0.5, "Such a shifted carry must advance this share of the segment's length along it.", 0.0, 1.0)
 
 
 @dataclasses.dataclass(frozen=True)

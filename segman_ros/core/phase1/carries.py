@@ -3,6 +3,8 @@ along a straight stretch), the prescreen of a carry, and where a re-grasp starts
 from __future__ import annotations
 
 import logging
+import math
+from typing import Optional
 
 import numpy as np
 
@@ -86,3 +88,94 @@ def regrasp_start(ctx: RunContext, contacts: ContactChooser, scene: Scene, opt: 
     ahead = np.vstack([rest, after]) if len(after) else rest
     cands, score = contacts.choose(scene, opt, o1, rest, ahead, start)
     return None, (q, o1, start, cands, score)
+
+
+def shift_offsets(radius: float, step: float) -> np.ndarray:
+    """Offsets on a grid of ``step`` within ``radius`` of zero, nearest first (zero first; ties
+    in a fixed order)."""
+    n = int(math.floor(radius / step + 1e-9))
+    u = np.arange(-n, n + 1) * step
+    grid = np.array(np.meshgrid(u, u, indexing="ij")).reshape(2, -1).T
+    dist = np.hypot(*grid.T)
+    keep = dist <= radius + 1e-12
+    grid, dist = grid[keep], dist[keep]
+    return grid[np.lexsort((grid[:, 1], grid[:, 0], np.round(dist, 12)))]
+
+
+def pair_margin(opt: optimizer.SegmentOptimizer) -> float:
+    """The clearance a shifted waypoint keeps: what ``straight_carry`` asks of its points."""
+    return opt.options.opt_margin + opt.options.optimizer.straight_check_step
+
+
+def snap_pair(opt: optimizer.SegmentOptimizer, point, delta, offsets: np.ndarray) -> Optional[np.ndarray]:
+    """The position nearest to ``point`` (``point`` plus one of ``offsets``, nearest first) where
+    the object and the agent at the grasp offset ``delta`` are both clear; None when none is."""
+    margin = pair_margin(opt)
+    pts = np.asarray(point, dtype=float) + offsets
+    ok = opt.object_field.clearance_batch(pts) >= margin
+    if not ok.any():
+        return None
+    idx = np.flatnonzero(ok)
+    ok2 = opt.agent_field.clearance_batch(pts[idx] - delta) >= margin
+    if not ok2.any():
+        return None
+    return pts[idx[int(np.argmax(ok2))]]
+
+
+def end_shifts(opt: optimizer.SegmentOptimizer, end, deltas: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """For each grasp offset of ``deltas``: how far ``end`` must move (over ``offsets``) for the
+    object and the agent to be clear there (inf: not within the offsets)."""
+    margin = pair_margin(opt)
+    radius = float(np.hypot(*offsets[-1]))
+    out = np.full(len(deltas), np.inf)
+    end = np.asarray(end, dtype=float)
+    pts = end + offsets
+    obj_ok = opt.object_field.clearance_batch(pts) >= margin
+    if not obj_ok.any():
+        return out
+    pts, dist = pts[obj_ok], np.hypot(*offsets[obj_ok].T)
+    # Clearance is 1-Lipschitz: a contact this deep at the end cannot be cleared within the offsets.
+    hopeful = np.flatnonzero(opt.agent_field.clearance_batch(end - deltas) >= margin - radius)
+    for k in hopeful:
+        ok = opt.agent_field.clearance_batch(pts - deltas[k]) >= margin
+        if ok.any():
+            out[k] = dist[int(np.argmax(ok))]
+    return out
+
+
+def shifted_carry(opt: optimizer.SegmentOptimizer, o, seg: np.ndarray, delta,
+                  offsets: np.ndarray, progress: float) -> Optional[optimizer.OptResult]:
+    """A rigid carry with the grasp offset ``delta`` from ``o`` through the waypoints
+    ``seg[1:]``, each moved by the least of ``offsets`` that leaves both the object and the agent
+    clear (in a corridor exactly as wide as the agent, the agent has millimetres of play across
+    it and the object centimetres: a waypoint off the agent's line has no contact that carries
+    the object there rigidly, one a little aside has). Straight pieces, each checked exactly
+    (``straight_carry``). None when a waypoint has no such position, a piece is blocked, or the
+    carry advances less than ``progress`` of the segment's length along it."""
+    o = np.asarray(o, dtype=float)
+    delta = np.asarray(delta, dtype=float)
+    pts = [o]
+    for p in seg[1:]:
+        q = snap_pair(opt, p, delta, offsets)
+        if q is None:
+            return None
+        if np.hypot(*(q - pts[-1])) > 1e-9:
+            pts.append(q)
+    end = np.asarray(seg[-1], dtype=float)
+    # Progress along the segment: at least ``progress`` of its length (a contact sliding along a
+    # face would otherwise creep the object forward a centimetre per re-grasp).
+    length = float(np.hypot(*(end - o)))
+    if len(pts) < 2 or length == 0.0 or float((pts[-1] - o) @ (end - o)) < progress * length * length:
+        return None
+    agents, objs, clr, seconds = [], [], math.inf, 0.0
+    for a, b in zip(pts[:-1], pts[1:]):
+        res = opt.straight_carry(a, b, delta)
+        if res is None:
+            return None
+        start = 0 if not objs else 1   # the joint is the previous piece's end
+        agents.append(res.agent[start:])
+        objs.append(res.obj[start:])
+        clr = min(clr, res.min_clearance)
+        seconds += res.seconds
+    return optimizer.OptResult(True, optimizer.STRAIGHT, seconds=seconds, agent=np.vstack(agents),
+                               obj=np.vstack(objs), grasp_index=0, delta=delta.copy(), min_clearance=clr)

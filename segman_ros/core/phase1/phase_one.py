@@ -36,7 +36,15 @@ from ..phases import Outcome
 from ..plan import TrajectoryBuilder
 from ..scene import Pose2D, Scene
 from .approach import approach_path, plan_pick
-from .carries import carry_possible, regrasp_start, rigid_carry, segment_optimizer
+from .carries import (
+    carry_possible,
+    end_shifts,
+    regrasp_start,
+    rigid_carry,
+    segment_optimizer,
+    shift_offsets,
+    shifted_carry,
+)
 from .contacts import ContactChooser
 from .object_path import auxiliary_path, blocker_box, goal_targets, in_goal, object_position
 from .paths import densify_marked, waypoints_between
@@ -82,6 +90,9 @@ class PhaseOne:
         self.stuck_at: Optional[tuple[float, float]] = None
         self.cause = ""
         self._no_contact = False
+        self._shift_offsets: Optional[np.ndarray] = None   # the offsets of shifted subgoals (made once)
+        # Contacts a shifted carry could start from but the agent cannot reach (the last tried).
+        self._unreached: Optional[np.ndarray] = None
 
     # -------------------------------------------------------------- top level
     def run(self, scene: Scene) -> PhaseOneResult:
@@ -90,6 +101,7 @@ class PhaseOne:
         self.scene = scene
         self.pending = None
         self.contacts = ContactChooser(ctx, scene)
+        ctx.needed_contacts = None
         self.targets = goal_targets(ctx, scene, self.contacts.ring, quick=True)
         self.target_index = 0
         if not self._at_goal():
@@ -132,6 +144,13 @@ class PhaseOne:
             if self._at_goal():
                 break
             self._note_stuck(stuck)
+            if self.cause == "no reachable contact" and self._unreached is not None and len(self._unreached) \
+                    and scene.relocatable:
+                # The carry needs a contact the agent cannot get to (e.g. the far side of an object
+                # in a dead end): phase II clears the agent's way to one of them.
+                ctx.needed_contacts = self._unreached
+                return self._result(Outcome.AGENT_BLOCKED, f"no path of the agent to a contact of '{oid}' "
+                                    "that can carry it on", "no reachable contact")
             # Another target in the goal region for the next iteration.
             if len(self.targets) == 1:
                 self.targets = goal_targets(ctx, self.scene, self.contacts.ring)
@@ -397,6 +416,63 @@ class PhaseOne:
                 continue
             if prefix is not None:
                 self._execute_carry(prefix[0])
+            self._execute_regrasp(res, reach)
+            self._count_feasible_segment()
+            return True
+        if p_i == p_prev + 1:   # Alg. 1's last try on this path: the subgoal may move a little
+            return self._try_shifted(seg, opt, held)
+        return False
+
+    def _try_shifted(self, seg: np.ndarray, opt, held) -> bool:
+        """A subgoal moved by up to ``phase1.subgoal_shift`` so that a rigid carry reaches it
+        (``carries.shifted_carry``): with the current grasp, else after a re-grasp at the contacts
+        that need the least move of the subgoal (up to ``phase1.shift_contacts`` of them, each
+        reachable). Deterministic (no draw from the request's generator). Executes the motion."""
+        t = self.tuning
+        if t.subgoal_shift <= 0.0:
+            return False
+        if self._shift_offsets is None:
+            self._shift_offsets = shift_offsets(t.subgoal_shift, t.subgoal_shift_step)
+        offsets = self._shift_offsets
+        o = seg[0]
+        if held is not None:
+            res = shifted_carry(opt, o, seg, held, offsets, t.shift_progress)
+            if res is not None:
+                self.ctx.record_opt(res)
+                log.debug("shifted carry with the held grasp to %s (subgoal %s)", np.round(res.obj[-1], 4),
+                          np.round(seg[-1], 4))
+                self._execute_carry(res)
+                self._count_feasible_segment()
+                return True
+        if t.shift_contacts == 0:
+            return False
+        ring = self.contacts.ring
+        cands = ring[opt.agent_field.clearance_batch(o - ring) >= optimizer.clear_margin(self.opts)]
+        if len(cands) == 0:
+            return False
+        need = end_shifts(opt, seg[-1], cands, offsets)
+        cands, need = cands[np.isfinite(need)], need[np.isfinite(need)]
+        if len(cands) == 0:
+            return False
+        start = np.asarray(self.builder.position, dtype=float)
+        ok = self.contacts.reachable(self.scene, cands, o, start)
+        self._unreached = cands[~ok]
+        cands, need = cands[ok], need[ok]
+        tried = 0
+        for k in np.argsort(need, kind="stable"):
+            if tried >= t.shift_contacts:
+                break
+            self.ctx.check()
+            res = shifted_carry(opt, o, seg, cands[k], offsets, t.shift_progress)
+            if res is None:
+                continue
+            tried += 1
+            self.ctx.record_opt(res)
+            reach = self._approach_path(cands[k], o, start)
+            if reach is None:
+                continue
+            log.debug("shifted carry after a re-grasp at %s to %s (subgoal %s)", np.round(cands[k], 4),
+                      np.round(res.obj[-1], 4), np.round(seg[-1], 4))
             self._execute_regrasp(res, reach)
             self._count_feasible_segment()
             return True

@@ -262,6 +262,11 @@ class RemovalProblem:
         o = np.array([body.pose.x, body.pose.y])
         opt = segment_optimizer(scene, object_id, self.ctx)
         ring = contact_ring(scene, object_id, self.opts.phase1.contact_spacing)
+        needed = self.ctx.needed_contacts
+        if object_id == self.goal and self.kind == Outcome.AGENT_BLOCKED and needed is not None and len(needed):
+            # Phase I named the contacts its carry needs: only those end the search.
+            near = np.hypot(*(ring[:, None, :] - needed[None, :, :]).transpose(2, 0, 1)).min(axis=1)
+            ring = ring[near <= 0.5 * self.opts.phase1.contact_spacing]
         normals = geometry.outward_normals(body.world_boxes(), o - ring)
         # A hair off the surface: fcl's signed distance (the plan checker's) is unreliable for
         # exactly touching shapes and can report deep penetration there.

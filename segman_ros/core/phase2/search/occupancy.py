@@ -267,16 +267,25 @@ def placement_mask(scene: Scene, body: Body, points: np.ndarray, clearance: floa
 
 def placement_candidates(scene: Scene, object_id: str, blue: Optional[BlueRegion],
                          options: PlannerOptions, clearance: Optional[float] = None) -> np.ndarray:
-    """Every green cell of the LOG around the object's CURRENT position where it fits whole.
+    """Every green cell of the LOG around the object's CURRENT position where it fits whole
+    (else those of the LOG shifted by half a cell, see below).
 
     Row-major cell order (deterministic); ``clearance`` defaults to ``options.opt_margin``.
     """
     body = scene.object(object_id)
-    window = GridWindow.around((body.pose.x, body.pose.y), options.log_window, options.log_cell)
-    grid = build_log(scene, window, blue, exclude=object_id)
-    green = window.points[grid.labels.ravel() == FREE]
     margin = options.opt_margin if clearance is None else clearance
-    return green[placement_mask(scene, body, green, margin)]
+    half = 0.5 * options.log_cell
+    # The cell centres lie half a cell off the object's own position. Where none fits (an object
+    # whose corridor leaves it less than half a cell of play, as in a zero-slack grid), the window
+    # shifted by half a cell: its centres are the lattice through the object's position.
+    for shift in (0.0, half):
+        window = GridWindow.around((body.pose.x + shift, body.pose.y + shift), options.log_window, options.log_cell)
+        grid = build_log(scene, window, blue, exclude=object_id)
+        green = window.points[grid.labels.ravel() == FREE]
+        fits = green[placement_mask(scene, body, green, margin)]
+        if len(fits):
+            break
+    return fits
 
 
 def sample_placements(scene: Scene, object_id: str, blue: Optional[BlueRegion],
