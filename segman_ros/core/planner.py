@@ -127,6 +127,13 @@ class Planner:
                 try:
                     segments, new_scene = obstacle_removal(ctx, result.scene, result.kind)
                 except NoSolutionError as exc:
+                    if ctx.needed_contacts is not None and phase1.hand_over:
+                        # Phase I's hand-over (a contact its carry needs is out of the agent's
+                        # reach) that phase II could not serve: phase I carries on by itself.
+                        log.info("phase II could not clear the way to the contacts phase I needs (%s)", exc)
+                        phase1.hand_over = False
+                        current = result.scene
+                        continue
                     _walls_block(ctx, result, info)  # the walls alone: say so, not the obstacles
                     for k, v in info.items():
                         if getattr(exc, k, None) is None:

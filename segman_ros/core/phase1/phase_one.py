@@ -45,7 +45,7 @@ from .carries import (
     shift_offsets,
     shifted_carry,
 )
-from .contacts import ContactChooser
+from .contacts import ContactChooser, agent_checker, back_off_distance
 from .object_path import auxiliary_path, blocker_box, goal_targets, in_goal, object_position
 from .paths import densify_marked, waypoints_between
 from .subgoals import adaptive_subgoals
@@ -54,6 +54,8 @@ log = logging.getLogger(__name__)
 
 LIFT_TURNS = 16   # directions tried for lifting a touching object off (see PhaseOne._lift_off)
 LIFT_TRIES = 4    # ... the clearest of them
+STEP_BACK_TURNS = 36     # directions of the agent's step off a released object (PhaseOne._step_back)
+STEP_BACK_DOUBLINGS = 5  # ... lengths: the back-off distance times 1, 2, 4, ...
 
 
 @dataclasses.dataclass
@@ -93,6 +95,9 @@ class PhaseOne:
         self._shift_offsets: Optional[np.ndarray] = None   # the offsets of shifted subgoals (made once)
         # Contacts a shifted carry could start from but the agent cannot reach (the last tried).
         self._unreached: Optional[np.ndarray] = None
+        # Whether a carry stuck for want of such a contact is handed to phase II (AGENT_BLOCKED,
+        # ``ctx.needed_contacts``); the planner turns it off when phase II could not help.
+        self.hand_over = True
 
     # -------------------------------------------------------------- top level
     def run(self, scene: Scene) -> PhaseOneResult:
@@ -144,13 +149,15 @@ class PhaseOne:
             if self._at_goal():
                 break
             self._note_stuck(stuck)
-            if self.cause == "no reachable contact" and self._unreached is not None and len(self._unreached) \
-                    and scene.relocatable:
+            if self.cause == "no reachable contact" and self.hand_over and self._unreached is not None \
+                    and len(self._unreached) and scene.relocatable:
                 # The carry needs a contact the agent cannot get to (e.g. the far side of an object
                 # in a dead end): phase II clears the agent's way to one of them.
                 ctx.needed_contacts = self._unreached
-                return self._result(Outcome.AGENT_BLOCKED, f"no path of the agent to a contact of '{oid}' "
-                                    "that can carry it on", "no reachable contact")
+                res = self._result(Outcome.AGENT_BLOCKED, f"no path of the agent to a contact of '{oid}' "
+                                   "that can carry it on", "no reachable contact")
+                res.scene = self._step_back(res.scene)
+                return res
             # Another target in the goal region for the next iteration.
             if len(self.targets) == 1:
                 self.targets = goal_targets(ctx, self.scene, self.contacts.ring)
@@ -176,6 +183,37 @@ class PhaseOne:
         scene = self._release_all()
         o = self._object_pos()
         return PhaseOneResult(kind, scene, reason, (float(o[0]), float(o[1])), self.last_path, cause)
+
+    def _step_back(self, scene: Scene) -> Scene:
+        """``scene`` with the agent backed off the object it has just released when it touches
+        it (phase II starts its walks from a free position), the step added to the trajectory."""
+        start = np.asarray(self.builder.position, dtype=float)
+        checker = agent_checker(scene, self.ctx)
+        if checker(*start):
+            return scene
+        here = float(checker.all.clearance_batch(start[None, :])[0])
+        # Straight steps in STEP_BACK_TURNS directions, STEP_BACK_DOUBLINGS lengths: the end
+        # farthest off the object (phase II's grids want a cell or two of room), then clearest
+        # (in an agent-wide corridor there is less), then nearest; the step touches nothing.
+        turns = np.linspace(0.0, 2 * math.pi, STEP_BACK_TURNS, endpoint=False)
+        dirs = np.column_stack([np.cos(turns), np.sin(turns)])
+        dists = back_off_distance(self.opts) * 2.0 ** np.arange(STEP_BACK_DOUBLINGS)
+        ends = (start + dists[:, None, None] * dirs[None, :, :]).reshape(-1, 2)
+        clr = checker.all.clearance_batch(ends)
+        off = geometry.points_boxes_signed_distance(ends, scene.object(scene.goal_object).world_boxes()).min(axis=1) \
+            - scene.agent.radius
+        want = self.opts.path_margin + 2 * self.tuning.reach_fine_cell
+        order = np.lexsort((np.repeat(dists, len(dirs)), -np.minimum(np.round(clr, 4), want),
+                            -np.minimum(np.round(off, 4), want)))
+        for k in order:
+            if clr[k] < self.opts.path_margin:
+                break
+            out = ends[k]
+            line = geometry.densify(np.array([start, out]), 0.1 * self.opts.motion_step)
+            if checker.all.clearance_batch(line).min() >= min(here, 0.0) - 1e-6:
+                self.builder.move(np.array([start, out]))
+                return scene.with_agent_pose(Pose2D(float(out[0]), float(out[1])))
+        return scene
 
     def _note_stuck(self, stuck) -> None:
         """Remember where the object got stuck and why (for the error if phase I gives up)."""
