@@ -278,6 +278,10 @@ class PlannerOptions(_OptionsMixin):
         0.01, "Radius reduction of the agent in the contact-tight retry, m (its second attempt takes twice it): more than "
         "the margins plus a grid cell's half diagonal, so that reach maps and sampling see an agent-wide passage as open; "
         "twice it also opens it to phase II's free grids (path_margin + a cell at their nodes).", 0.001, 0.025)
+    tight_first_share: float = _opt(
+        0.5, "With tight_retry and a time limit, the first attempt (with the margins) may use this share of the time; "
+        "when it runs out the contact-tight retry gets the rest (in a door exactly as wide as the agent every carry "
+        "of the first attempt is infeasible, and each costs the optimizer seconds). 1: no cap.", 0.05, 1.0)
     motion_step: float = _opt(0.002, "Least advance of the exact motion checks (a motion may graze half of it beyond the margin), m.", 0.0001, 0.01)
     path_resolution: float = _opt(0.05, "Spacing of waypoints after interpolating an RRT path, m.", 0.005, 1.0)
     prescreen_depth: float = _opt(

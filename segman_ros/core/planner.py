@@ -63,44 +63,53 @@ class Planner:
         if time_limit is not None and not math.isfinite(time_limit):
             raise InvalidRequestError(f"time_limit must be finite (got {time_limit})")
         t0 = time.monotonic()
+        capped = options.tight_retry and time_limit is not None and options.tight_first_share < 1.0
+        first_limit = time_limit * options.tight_first_share if capped else time_limit
         try:
-            return self._plan(scene, options, seed, time_limit, progress, cancel, obstacle_removal)
-        except NoSolutionError as first:
+            return self._plan(scene, options, seed, first_limit, progress, cancel, obstacle_removal)
+        except PlanningTimeout as timeout:
+            if not capped:
+                raise
+            # The first attempt used its share: the contact-tight retry gets the rest; if that
+            # fails as well, the timeout is what is reported.
+            first, kind = timeout, "timeout"
+        except NoSolutionError as failure:
+            first = failure
             kind = _retry_kind(scene, options, first) if options.tight_retry else None
-            if kind is None:
+        if kind is None:
+            raise first
+        left = None if time_limit is None else time_limit - (time.monotonic() - t0)
+        if left is not None and left <= 0.05:
+            raise _whole(first, time_limit)
+        log.info("no plan with the margins (%s); planning again for a smaller agent", first.message)
+        for attempt, (factor, seed_step) in enumerate(RETRY_SCHEDULE):
+            try:
+                smaller = _smaller_agent(scene, factor * options.contact_shrink)
+                plan = self._plan(smaller, options, seed + seed_step, left, progress, cancel, obstacle_removal)
+                plan = contact_repair.repair(scene, plan, options.clearance)
+                break
+            except PlanningTimeout:
+                if kind in ("relocation", "timeout"):   # the retry was a guess: report the first failure
+                    first.planning_time = time.monotonic() - t0
+                    raise _whole(first, time_limit) from None
                 raise
-            left = None if time_limit is None else time_limit - (time.monotonic() - t0)
-            if left is not None and left <= 0.05:
-                raise
-            log.info("no plan with the margins (%s); planning again for a smaller agent", first.message)
-            for attempt, (factor, seed_step) in enumerate(RETRY_SCHEDULE):
-                try:
-                    smaller = _smaller_agent(scene, factor * options.contact_shrink)
-                    plan = self._plan(smaller, options, seed + seed_step, left, progress, cancel, obstacle_removal)
-                    plan = contact_repair.repair(scene, plan, options.clearance)
-                    break
-                except PlanningTimeout:
-                    if kind == "relocation":   # the retry was a guess: report the first failure
-                        first.planning_time = time.monotonic() - t0
-                        raise first from None
-                    raise
-                except NoSolutionError as second:
-                    second.planning_time = time.monotonic() - t0
-                    left = None if time_limit is None else time_limit - second.planning_time
-                    if attempt + 1 == len(RETRY_SCHEDULE) or (left is not None and left <= 0.05):
-                        if kind == "relocation":
-                            first.planning_time = second.planning_time
-                            raise first from None
-                        # Its numbers may be the smaller agent's: say so.
-                        mm = 1000 * factor * options.contact_shrink
-                        second.message = (f"with contact (planned for an agent {mm:.0f} mm smaller, then repaired "
-                                          f"for the real one): {second.message}")
-                        second.args = (second.message,)
-                        raise second from first
-                    log.info("contact-tight attempt %d failed (%s)", attempt, second.message)
-            plan.seed = seed
-            plan.planning_time = time.monotonic() - t0
-            return plan
+            except NoSolutionError as second:
+                second.planning_time = time.monotonic() - t0
+                left = None if time_limit is None else time_limit - second.planning_time
+                if attempt + 1 == len(RETRY_SCHEDULE) or (left is not None and left <= 0.05):
+                    if kind in ("relocation", "timeout"):
+                        first.planning_time = second.planning_time
+                        raise _whole(first, time_limit) from None
+                    # Its numbers may be the smaller agent's: say so.
+                    mm = 1000 * factor * options.contact_shrink
+                    second.message = (f"with contact (planned for an agent {mm:.0f} mm smaller, then repaired "
+                                      f"for the real one): {second.message}")
+                    second.args = (second.message,)
+                    raise second from first
+                log.info("contact-tight attempt %d failed (%s)", attempt, second.message)
+        plan.seed = seed
+        plan.planning_time = time.monotonic() - t0
+        return plan
 
     def _plan(self, scene: Scene, options: PlannerOptions, seed: int, time_limit: Optional[float],
               progress, cancel, obstacle_removal) -> Plan:
@@ -261,6 +270,16 @@ def _walls_block(ctx: RunContext, result, info: dict) -> None:
                    f"the way); {spot.describe()}")
         cause = "walls"
     raise NoSolutionError(message, phase="manipulation", cause=cause, narrowest=spot.as_dict(), **info)
+
+
+def _whole(first: PlanningError, time_limit: Optional[float]) -> PlanningError:
+    """``first`` as reported for the whole request: a first attempt's timeout (it had a share of
+    the time) names the request's time limit."""
+    if isinstance(first, PlanningTimeout) and time_limit is not None:
+        whole = PlanningTimeout(f"no plan within the time limit of {time_limit:g} s", phase=first.phase)
+        whole.planning_time = getattr(first, "planning_time", None)
+        return whole
+    return first
 
 
 def _smaller_agent(scene: Scene, shrink: float) -> Scene:
