@@ -84,3 +84,40 @@ def test_placements_of_a_box_exactly_fitting_its_corridor():
     cands = placement_candidates(scene, "box1", None, PlannerOptions())
     assert len(cands) > 0
     assert np.allclose(cands[:, 0], 0.2)
+
+
+def test_first_attempt_timing_out_leaves_the_rest_to_the_contact_tight_retry(monkeypatch):
+    # rooms_0001 of the generated rooms: the goal object must pass a door exactly as wide as the
+    # agent; with the margins every carry through it is infeasible and each optimizer call costs
+    # seconds, so the first attempt used the whole minute. It now gets tight_first_share of the
+    # time; the retry (a smaller agent, then the repair) plans in the rest. Here the first attempt
+    # is made to time out, whatever the machine's speed.
+    scene = scene_from_dict({
+        "name": "room", "bounds": {"x_min": 0.0, "x_max": 3.0, "y_min": 0.0, "y_max": 2.0},
+        "agent": {"x": 0.5, "y": 1.0, "radius": 0.2}, "goal_object": "obj",
+        "goal": {"x": 2.3, "y": 1.0, "size": [0.3, 0.3]}, "walls": [],
+        "objects": [{"id": "obj", "x": 1.2, "y": 1.0, "size": [0.3, 0.3]}]})
+    limits = []
+    original = planner.Planner._plan
+
+    def first_times_out(self, sc, options, seed, time_limit, *args):
+        limits.append(time_limit)
+        if sc.agent.radius == scene.agent.radius:
+            raise planner.PlanningTimeout("no plan within the time limit", phase="manipulation")
+        return original(self, sc, options, seed, time_limit, *args)
+
+    monkeypatch.setattr(planner.Planner, "_plan", first_times_out)
+    opts = PlannerOptions()
+    plan = planner.Planner().plan(scene, opts, seed=0, time_limit=60)
+    assert limits[0] == 60 * opts.tight_first_share and len(limits) == 2
+    report = check_plan(scene, plan)
+    assert report.ok, report.summary()
+    # No cap: the first attempt's timeout is the answer.
+    limits.clear()
+    try:
+        planner.Planner().plan(scene, opts.replace(tight_first_share=1.0), seed=0, time_limit=60)
+    except planner.PlanningTimeout:
+        pass
+    else:
+        raise AssertionError("expected the timeout")
+    assert limits == [60]
