@@ -122,9 +122,11 @@ def snap_pair(opt: optimizer.SegmentOptimizer, point, delta, offsets: np.ndarray
     return pts[idx[int(np.argmax(ok2))]]
 
 
-def end_shifts(opt: optimizer.SegmentOptimizer, end, deltas: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+def end_shifts(opt: optimizer.SegmentOptimizer, end, deltas: np.ndarray, offsets: np.ndarray,
+               most: int) -> np.ndarray:
     """For each grasp offset of ``deltas``: how far ``end`` must move (over ``offsets``) for the
-    object and the agent to be clear there (inf: not within the offsets)."""
+    object and the agent to be clear there (inf: not within the offsets, or not among the ``most``
+    looked at)."""
     margin = pair_margin(opt)
     radius = float(np.hypot(*offsets[-1]))
     out = np.full(len(deltas), np.inf)
@@ -134,8 +136,11 @@ def end_shifts(opt: optimizer.SegmentOptimizer, end, deltas: np.ndarray, offsets
     if not obj_ok.any():
         return out
     pts, dist = pts[obj_ok], np.hypot(*offsets[obj_ok].T)
-    # Clearance is 1-Lipschitz: a contact this deep at the end cannot be cleared within the offsets.
-    hopeful = np.flatnonzero(opt.agent_field.clearance_batch(end - deltas) >= margin - radius)
+    # Clearance is 1-Lipschitz: a contact this deep at the end cannot be cleared within the
+    # offsets; of the others the ``most`` clearest there (the least moved, as a rule).
+    here = opt.agent_field.clearance_batch(end - deltas)
+    hopeful = np.flatnonzero(here >= margin - radius)
+    hopeful = hopeful[np.argsort(-here[hopeful], kind="stable")[:most]]
     for k in hopeful:
         ok = opt.agent_field.clearance_batch(pts - deltas[k]) >= margin
         if ok.any():

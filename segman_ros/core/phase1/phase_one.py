@@ -54,6 +54,7 @@ log = logging.getLogger(__name__)
 
 LIFT_TURNS = 16   # directions tried for lifting a touching object off (see PhaseOne._lift_off)
 LIFT_TRIES = 4    # ... the clearest of them
+SHIFT_LOOKS = 4          # contacts whose least subgoal move is measured, per one tried (_try_shifted)
 STEP_BACK_TURNS = 36     # directions of the agent's step off a released object (PhaseOne._step_back)
 STEP_BACK_DOUBLINGS = 5  # ... lengths: the back-off distance times 1, 2, 4, ...
 
@@ -488,7 +489,7 @@ class PhaseOne:
         cands = ring[opt.agent_field.clearance_batch(o - ring) >= optimizer.clear_margin(self.opts)]
         if len(cands) == 0:
             return False
-        need = end_shifts(opt, seg[-1], cands, offsets)
+        need = end_shifts(opt, seg[-1], cands, offsets, SHIFT_LOOKS * t.shift_contacts)
         cands, need = cands[np.isfinite(need)], need[np.isfinite(need)]
         if len(cands) == 0:
             return False
