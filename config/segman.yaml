@@ -81,6 +81,7 @@ segman_planner:
       subgoal_shift_step: 0.002  # Grid of those moves, m.
       shift_contacts: 6  # Contacts (the least-moved first) tried for such a shifted carry after a re-grasp.
       shift_progress: 0.5  # Such a shifted carry must advance this share of the segment's length along it.
+      shift_from_iteration: 2  # Outer iteration of a phase I run from which shifted carries are tried (and a carry stuck for want of a reachable contact is handed to phase II).
     phase2:  # Phase II internals. Read-only.
       min_move: 0.03  # A relocation that moves its object less than this is dropped, m.
       contact_gap: 1.0e-06  # Gap between the agent and an obstacle it grasps (fcl is unreliable for exactly touching shapes), m.

@@ -161,6 +161,7 @@ class PhaseOneTuning(_OptionsMixin):
     subgoal_shift_step: float = _tune(0.002, "Grid of those moves, m.", 0.0005, 0.05)
     shift_contacts: int = _tune(6, "Contacts (the least-moved first) tried for such a shifted carry after a re-grasp.", 0, 100)
     shift_progress: float = _tune(0.5, "Such a shifted carry must advance this share of the segment's length along it.", 0.0, 1.0)
+    shift_from_iteration: int = _tune(2, "Outer iteration of a phase I run from which shifted carries are tried (and a carry stuck for want of a reachable contact is handed to phase II).", 1, 1000)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -99,6 +99,7 @@ class PhaseOne:
         # Whether a carry stuck for want of such a contact is handed to phase II (AGENT_BLOCKED,
         # ``ctx.needed_contacts``); the planner turns it off when phase II could not help.
         self.hand_over = True
+        self._iterations = 0   # outer iterations of this run
 
     # -------------------------------------------------------------- top level
     def run(self, scene: Scene) -> PhaseOneResult:
@@ -112,9 +113,11 @@ class PhaseOne:
         self.target_index = 0
         if not self._at_goal():
             self._lift_off()
+        self._iterations = 0
         while ctx.stats.outer_iterations < opts.max_outer_iterations:
             ctx.check()
             ctx.stats.outer_iterations += 1
+            self._iterations += 1
             ctx.reference_count += 1
             if self._at_goal():
                 break
@@ -466,9 +469,11 @@ class PhaseOne:
         """A subgoal moved by up to ``phase1.subgoal_shift`` so that a rigid carry reaches it
         (``carries.shifted_carry``): with the current grasp, else after a re-grasp at the contacts
         that need the least move of the subgoal (up to ``phase1.shift_contacts`` of them, each
-        reachable). Deterministic (no draw from the request's generator). Executes the motion."""
+        reachable). Deterministic (no draw from the request's generator). Executes the motion.
+        Not in a run's first ``phase1.shift_from_iteration - 1`` outer iterations: where the paper's
+        method gets through by itself (a new path, finer waypoints), its plan is kept."""
         t = self.tuning
-        if t.subgoal_shift <= 0.0:
+        if t.subgoal_shift <= 0.0 or self._iterations < t.shift_from_iteration:
             return False
         if self._shift_offsets is None:
             self._shift_offsets = shift_offsets(t.subgoal_shift, t.subgoal_shift_step)
