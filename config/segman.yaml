@@ -30,6 +30,7 @@ segman_planner:
     reach_slack: 0.0  # Reach maps count grid nodes this much below the clearance as free (a node lies within cell/sqrt(2) of a free point of a passage exactly as wide as the body), m.
     tight_retry: true  # When the first attempt fails and the walls leave only contact-tight passages (none with rrt_clearance and collision_margin beyond `clearance`, one with contact), or phase II fails, plan again for an agent smaller by contact_shrink, then move every point of that plan onto the real agent's free space (checked exactly; plans touch, never penetrate beyond check_tolerance).
     contact_shrink: 0.01  # Radius reduction of the agent in the contact-tight retry, m (its second attempt takes twice it): more than the margins plus a grid cell's half diagonal, so that reach maps and sampling see an agent-wide passage as open; twice it also opens it to phase II's free grids (path_margin + a cell at their nodes).
+    tight_first_share: 0.5  # With tight_retry and a time limit, the first attempt (with the margins) may use this share of the time; when it runs out the contact-tight retry gets the rest (in a door exactly as wide as the agent every carry of the first attempt is infeasible, and each costs the optimizer seconds). 1: no cap.
     motion_step: 0.002  # Least advance of the exact motion checks (a motion may graze half of it beyond the margin), m.
     path_resolution: 0.05  # Spacing of waypoints after interpolating an RRT path, m.
     prescreen_depth: 0.05  # A subgoal whose best rigid carry along the path penetrates deeper than this gets no optimizer call, m.
@@ -84,6 +85,11 @@ segman_planner:
       route_step: 0.02  # Spacing of the points of a candidate object path where its grasps are estimated, m.
       route_ring_stride: 4  # Every this many contacts of the ring are the grasps of that estimate.
       route_enough: 4  # A candidate object path estimated to need at most this many grasps is taken without planning the other candidates.
+      subgoal_shift: 0.05  # When Alg. 1's last step fails, a subgoal may move this far so that the object and the agent at a fixed grasp are both clear there (the agent's play in an agent-wide corridor is smaller than the object's), m.
+      subgoal_shift_step: 0.002  # Grid of those moves, m.
+      shift_contacts: 6  # Contacts (the least-moved first) tried for such a shifted carry after a re-grasp.
+      shift_progress: 0.5  # Such a shifted carry must advance this share of the segment's length along it.
+      shift_from_iteration: 2  # Outer iteration of a phase I run from which shifted carries are tried (and a carry stuck for want of a reachable contact is handed to phase II).
     phase2:  # Phase II internals. Read-only.
       min_move: 0.03  # A relocation that moves its object less than this is dropped, m.
       contact_gap: 1.0e-06  # Gap between the agent and an obstacle it grasps (fcl is unreliable for exactly touching shapes), m.

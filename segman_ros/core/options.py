@@ -162,6 +162,11 @@ class PhaseOneTuning(_OptionsMixin):
     route_step: float = _tune(0.02, "Spacing of the points of a candidate object path where its grasps are estimated, m.", 0.001, 1.0)
     route_ring_stride: int = _tune(4, "Every this many contacts of the ring are the grasps of that estimate.", 1, 1000)
     route_enough: int = _tune(4, "A candidate object path estimated to need at most this many grasps is taken without planning the other candidates.", 0, 1000)
+    subgoal_shift: float = _tune(0.05, "When Alg. 1's last step fails, a subgoal may move this far so that the object and the agent at a fixed grasp are both clear there (the agent's play in an agent-wide corridor is smaller than the object's), m.", 0.0, 0.5)
+    subgoal_shift_step: float = _tune(0.002, "Grid of those moves, m.", 0.0005, 0.05)
+    shift_contacts: int = _tune(6, "Contacts (the least-moved first) tried for such a shifted carry after a re-grasp.", 0, 100)
+    shift_progress: float = _tune(0.5, "Such a shifted carry must advance this share of the segment's length along it.", 0.0, 1.0)
+    shift_from_iteration: int = _tune(2, "Outer iteration of a phase I run from which shifted carries are tried (and a carry stuck for want of a reachable contact is handed to phase II).", 1, 1000)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -289,6 +294,10 @@ class PlannerOptions(_OptionsMixin):
         0.01, "Radius reduction of the agent in the contact-tight retry, m (its second attempt takes twice it): more than "
         "the margins plus a grid cell's half diagonal, so that reach maps and sampling see an agent-wide passage as open; "
         "twice it also opens it to phase II's free grids (path_margin + a cell at their nodes).", 0.001, 0.025)
+    tight_first_share: float = _opt(
+        0.5, "With tight_retry and a time limit, the first attempt (with the margins) may use this share of the time; "
+        "when it runs out the contact-tight retry gets the rest (in a door exactly as wide as the agent every carry "
+        "of the first attempt is infeasible, and each costs the optimizer seconds). 1: no cap.", 0.05, 1.0)
     motion_step: float = _opt(0.002, "Least advance of the exact motion checks (a motion may graze half of it beyond the margin), m.", 0.0001, 0.01)
     path_resolution: float = _opt(0.05, "Spacing of waypoints after interpolating an RRT path, m.", 0.005, 1.0)
     prescreen_depth: float = _opt(

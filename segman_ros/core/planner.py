@@ -66,53 +66,65 @@ class Planner:
         if time_limit is not None and not math.isfinite(time_limit):
             raise InvalidRequestError(f"time_limit must be finite (got {time_limit})")
         t0 = time.monotonic()
+        # The first attempt (the margins) gets a share of the time when the contact-tight retry
+        # may follow: a door exactly as wide as the agent can cost it the whole limit.
+        capped = options.tight_retry and time_limit is not None and options.tight_first_share < 1.0
+        first_limit = time_limit * options.tight_first_share if capped else time_limit
         try:
-            return self._plan(scene, options, seed, time_limit, progress, cancel, obstacle_removal)
-        except NoSolutionError as first:
+            return self._plan(scene, options, seed, first_limit, progress, cancel, obstacle_removal)
+        except PlanningTimeout as timeout:
+            if not capped:
+                raise
+            # The first attempt used its share: the retry gets the rest; if that fails as well,
+            # the timeout is what is reported.
+            first, kind = timeout, "timeout"
+        except NoSolutionError as failure:
+            first = failure
             kind = _retry_kind(scene, options, first) if options.tight_retry else None
-            if kind is None:
+        if kind is None:
+            raise first
+        guess = kind in ("relocation", "timeout")   # the retry was a guess: report the first failure
+        left = None if time_limit is None else time_limit - (time.monotonic() - t0)
+        if left is not None and left <= 0.05:
+            raise _whole(first, time_limit)
+        log.info("no plan with the margins (%s); planning again for a smaller agent", first.message)
+        shown = None   # the failure to report for kind "tight": the last smaller agent's
+        for attempt, (factor, seed_step) in enumerate(RETRY_SCHEDULE):
+            try:
+                world, tried = _retry_world(scene, options, factor)
+                plan = self._plan(world, tried, seed + seed_step, left, progress, cancel, obstacle_removal)
+                plan = contact_repair.repair(scene, plan, options.clearance)
+                break
+            except PlanningTimeout:
+                if guess:
+                    first.planning_time = time.monotonic() - t0
+                    raise _whole(first, time_limit) from None
+                if factor == 0.0 and shown is not None:   # so was the last attempt
+                    shown.planning_time = time.monotonic() - t0
+                    raise shown from first
                 raise
-            left = None if time_limit is None else time_limit - (time.monotonic() - t0)
-            if left is not None and left <= 0.05:
-                raise
-            log.info("no plan with the margins (%s); planning again for a smaller agent", first.message)
-            shown = None   # the failure to report for kind "tight": the last smaller agent's
-            for attempt, (factor, seed_step) in enumerate(RETRY_SCHEDULE):
-                try:
-                    world, tried = _retry_world(scene, options, factor)
-                    plan = self._plan(world, tried, seed + seed_step, left, progress, cancel, obstacle_removal)
-                    plan = contact_repair.repair(scene, plan, options.clearance)
-                    break
-                except PlanningTimeout:
-                    if kind == "relocation":   # the retry was a guess: report the first failure
-                        first.planning_time = time.monotonic() - t0
-                        raise first from None
-                    if factor == 0.0 and shown is not None:   # so was the last attempt
-                        shown.planning_time = time.monotonic() - t0
-                        raise shown from first
-                    raise
-                except NoSolutionError as second:
-                    second.planning_time = time.monotonic() - t0
-                    left = None if time_limit is None else time_limit - second.planning_time
-                    if factor > 0.0 or shown is None:
-                        # Its numbers may be the smaller agent's: say so.
-                        mm = 1000 * factor * options.contact_shrink
-                        how = (f"for an agent {mm:.0f} mm smaller" if factor > 0 else
-                               f"with margins of {1000 * options.contact_margin:.1f} mm")
-                        second.message = (f"with contact (planned {how}, then repaired "
-                                          f"for the real one): {second.message}")
-                        second.args = (second.message,)
-                        shown = second
-                    if attempt + 1 == len(RETRY_SCHEDULE) or (left is not None and left <= 0.05):
-                        if kind == "relocation":
-                            first.planning_time = second.planning_time
-                            raise first from None
-                        shown.planning_time = second.planning_time
-                        raise shown from first
-                    log.info("contact-tight attempt %d failed (%s)", attempt, second.message)
-            plan.seed = seed
-            plan.planning_time = time.monotonic() - t0
-            return plan
+            except NoSolutionError as second:
+                second.planning_time = time.monotonic() - t0
+                left = None if time_limit is None else time_limit - second.planning_time
+                if factor > 0.0 or shown is None:
+                    # Its numbers may be the smaller agent's: say so.
+                    mm = 1000 * factor * options.contact_shrink
+                    how = (f"for an agent {mm:.0f} mm smaller" if factor > 0 else
+                           f"with margins of {1000 * options.contact_margin:.1f} mm")
+                    second.message = (f"with contact (planned {how}, then repaired "
+                                      f"for the real one): {second.message}")
+                    second.args = (second.message,)
+                    shown = second
+                if attempt + 1 == len(RETRY_SCHEDULE) or (left is not None and left <= 0.05):
+                    if guess:
+                        first.planning_time = second.planning_time
+                        raise _whole(first, time_limit) from None
+                    shown.planning_time = second.planning_time
+                    raise shown from first
+                log.info("contact-tight attempt %d failed (%s)", attempt, second.message)
+        plan.seed = seed
+        plan.planning_time = time.monotonic() - t0
+        return plan
 
     def _plan(self, scene: Scene, options: PlannerOptions, seed: int, time_limit: Optional[float],
               progress, cancel, obstacle_removal) -> Plan:
@@ -139,6 +151,13 @@ class Planner:
                 try:
                     segments, new_scene = obstacle_removal(ctx, result.scene, result.kind)
                 except NoSolutionError as exc:
+                    if ctx.needed_contacts is not None and phase1.hand_over:
+                        # Phase I's hand-over (a contact its carry needs is out of the agent's
+                        # reach) that phase II could not serve: phase I carries on by itself.
+                        log.info("phase II could not clear the way to the contacts phase I needs (%s)", exc)
+                        phase1.hand_over = False
+                        current = result.scene
+                        continue
                     _walls_block(ctx, result, info)  # the walls alone: say so, not the obstacles
                     for k, v in info.items():
                         if getattr(exc, k, None) is None:
@@ -274,6 +293,16 @@ def _retry_world(scene: Scene, options: PlannerOptions, factor: float) -> tuple[
         return _smaller_agent(scene, factor * options.contact_shrink), options
     margin = min(options.contact_margin, options.rrt_clearance, options.collision_margin)
     return scene, options.replace(rrt_clearance=margin, collision_margin=margin)
+
+
+def _whole(first: PlanningError, time_limit: Optional[float]) -> PlanningError:
+    """``first`` as reported for the whole request: a first attempt's timeout (it had a share of
+    the time) names the request's time limit."""
+    if isinstance(first, PlanningTimeout) and time_limit is not None:
+        whole = PlanningTimeout(f"no plan within the time limit of {time_limit:g} s", phase=first.phase)
+        whole.planning_time = getattr(first, "planning_time", None)
+        return whole
+    return first
 
 
 def _smaller_agent(scene: Scene, shrink: float) -> Scene:

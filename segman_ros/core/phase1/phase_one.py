@@ -36,8 +36,16 @@ from ..phases import Outcome
 from ..plan import TrajectoryBuilder
 from ..scene import Pose2D, Scene
 from .approach import approach_path, plan_pick
-from .carries import carry_possible, regrasp_start, rigid_carry, segment_optimizer
-from .contacts import ContactChooser
+from .carries import (
+    carry_possible,
+    end_shifts,
+    regrasp_start,
+    rigid_carry,
+    segment_optimizer,
+    shift_offsets,
+    shifted_carry,
+)
+from .contacts import ContactChooser, agent_checker, back_off_distance
 from .object_path import auxiliary_path, blocker_box, goal_targets, in_goal, object_position
 from .paths import densify_marked, waypoints_between
 from .subgoals import adaptive_subgoals
@@ -46,6 +54,9 @@ log = logging.getLogger(__name__)
 
 LIFT_TURNS = 16   # directions tried for lifting a touching object off (see PhaseOne._lift_off)
 LIFT_TRIES = 4    # ... the clearest of them
+SHIFT_LOOKS = 4          # contacts whose least subgoal move is measured, per one tried (_try_shifted)
+STEP_BACK_TURNS = 36     # directions of the agent's step off a released object (PhaseOne._step_back)
+STEP_BACK_DOUBLINGS = 5  # ... lengths: the back-off distance times 1, 2, 4, ...
 
 
 @dataclasses.dataclass
@@ -82,6 +93,13 @@ class PhaseOne:
         self.stuck_at: Optional[tuple[float, float]] = None
         self.cause = ""
         self._no_contact = False
+        self._shift_offsets: Optional[np.ndarray] = None   # the offsets of shifted subgoals (made once)
+        # Contacts a shifted carry could start from but the agent cannot reach (the last tried).
+        self._unreached: Optional[np.ndarray] = None
+        # Whether a carry stuck for want of such a contact is handed to phase II (AGENT_BLOCKED,
+        # ``ctx.needed_contacts``); the planner turns it off when phase II could not help.
+        self.hand_over = True
+        self._iterations = 0   # outer iterations of this run
 
     # -------------------------------------------------------------- top level
     def run(self, scene: Scene) -> PhaseOneResult:
@@ -90,13 +108,16 @@ class PhaseOne:
         self.scene = scene
         self.pending = None
         self.contacts = ContactChooser(ctx, scene)
+        ctx.needed_contacts = None
         self.targets = goal_targets(ctx, scene, self.contacts.ring, quick=True)
         self.target_index = 0
         if not self._at_goal():
             self._lift_off()
+        self._iterations = 0
         while ctx.stats.outer_iterations < opts.max_outer_iterations:
             ctx.check()
             ctx.stats.outer_iterations += 1
+            self._iterations += 1
             ctx.reference_count += 1
             if self._at_goal():
                 break
@@ -132,6 +153,15 @@ class PhaseOne:
             if self._at_goal():
                 break
             self._note_stuck(stuck)
+            if self.cause == "no reachable contact" and self.hand_over and self._unreached is not None \
+                    and len(self._unreached) and scene.relocatable:
+                # The carry needs a contact the agent cannot get to (e.g. the far side of an object
+                # in a dead end): phase II clears the agent's way to one of them.
+                ctx.needed_contacts = self._unreached
+                res = self._result(Outcome.AGENT_BLOCKED, f"no path of the agent to a contact of '{oid}' "
+                                   "that can carry it on", "no reachable contact")
+                res.scene = self._step_back(res.scene)
+                return res
             # Another target in the goal region for the next iteration.
             if len(self.targets) == 1:
                 self.targets = goal_targets(ctx, self.scene, self.contacts.ring)
@@ -157,6 +187,37 @@ class PhaseOne:
         scene = self._release_all()
         o = self._object_pos()
         return PhaseOneResult(kind, scene, reason, (float(o[0]), float(o[1])), self.last_path, cause)
+
+    def _step_back(self, scene: Scene) -> Scene:
+        """``scene`` with the agent backed off the object it has just released when it touches
+        it (phase II starts its walks from a free position), the step added to the trajectory."""
+        start = np.asarray(self.builder.position, dtype=float)
+        checker = agent_checker(scene, self.ctx)
+        if checker(*start):
+            return scene
+        here = float(checker.all.clearance_batch(start[None, :])[0])
+        # Straight steps in STEP_BACK_TURNS directions, STEP_BACK_DOUBLINGS lengths: the end
+        # farthest off the object (phase II's grids want a cell or two of room), then clearest
+        # (in an agent-wide corridor there is less), then nearest; the step touches nothing.
+        turns = np.linspace(0.0, 2 * math.pi, STEP_BACK_TURNS, endpoint=False)
+        dirs = np.column_stack([np.cos(turns), np.sin(turns)])
+        dists = back_off_distance(self.opts) * 2.0 ** np.arange(STEP_BACK_DOUBLINGS)
+        ends = (start + dists[:, None, None] * dirs[None, :, :]).reshape(-1, 2)
+        clr = checker.all.clearance_batch(ends)
+        off = geometry.points_boxes_signed_distance(ends, scene.object(scene.goal_object).world_boxes()).min(axis=1) \
+            - scene.agent.radius
+        want = self.opts.path_margin + 2 * self.tuning.reach_fine_cell
+        order = np.lexsort((np.repeat(dists, len(dirs)), -np.minimum(np.round(clr, 4), want),
+                            -np.minimum(np.round(off, 4), want)))
+        for k in order:
+            if clr[k] < self.opts.path_margin:
+                break
+            out = ends[k]
+            line = geometry.densify(np.array([start, out]), 0.1 * self.opts.motion_step)
+            if checker.all.clearance_batch(line).min() >= min(here, 0.0) - 1e-6:
+                self.builder.move(np.array([start, out]))
+                return scene.with_agent_pose(Pose2D(float(out[0]), float(out[1])))
+        return scene
 
     def _note_stuck(self, stuck) -> None:
         """Remember where the object got stuck and why (for the error if phase I gives up)."""
@@ -397,6 +458,65 @@ class PhaseOne:
                 continue
             if prefix is not None:
                 self._execute_carry(prefix[0])
+            self._execute_regrasp(res, reach)
+            self._count_feasible_segment()
+            return True
+        if p_i == p_prev + 1:   # Alg. 1's last try on this path: the subgoal may move a little
+            return self._try_shifted(seg, opt, held)
+        return False
+
+    def _try_shifted(self, seg: np.ndarray, opt, held) -> bool:
+        """A subgoal moved by up to ``phase1.subgoal_shift`` so that a rigid carry reaches it
+        (``carries.shifted_carry``): with the current grasp, else after a re-grasp at the contacts
+        that need the least move of the subgoal (up to ``phase1.shift_contacts`` of them, each
+        reachable). Deterministic (no draw from the request's generator). Executes the motion.
+        Not in a run's first ``phase1.shift_from_iteration - 1`` outer iterations: where the paper's
+        method gets through by itself (a new path, finer waypoints), its plan is kept."""
+        t = self.tuning
+        if t.subgoal_shift <= 0.0 or self._iterations < t.shift_from_iteration:
+            return False
+        if self._shift_offsets is None:
+            self._shift_offsets = shift_offsets(t.subgoal_shift, t.subgoal_shift_step)
+        offsets = self._shift_offsets
+        o = seg[0]
+        if held is not None:
+            res = shifted_carry(opt, o, seg, held, offsets, t.shift_progress)
+            if res is not None:
+                self.ctx.record_opt(res)
+                log.debug("shifted carry with the held grasp to %s (subgoal %s)", np.round(res.obj[-1], 4),
+                          np.round(seg[-1], 4))
+                self._execute_carry(res)
+                self._count_feasible_segment()
+                return True
+        if t.shift_contacts == 0:
+            return False
+        ring = self.contacts.ring
+        cands = ring[opt.agent_field.clearance_batch(o - ring) >= optimizer.clear_margin(self.opts)]
+        if len(cands) == 0:
+            return False
+        need = end_shifts(opt, seg[-1], cands, offsets, SHIFT_LOOKS * t.shift_contacts)
+        cands, need = cands[np.isfinite(need)], need[np.isfinite(need)]
+        if len(cands) == 0:
+            return False
+        start = np.asarray(self.builder.position, dtype=float)
+        ok = self.contacts.reachable(self.scene, cands, o, start)
+        self._unreached = cands[~ok]
+        cands, need = cands[ok], need[ok]
+        tried = 0
+        for k in np.argsort(need, kind="stable"):
+            if tried >= t.shift_contacts:
+                break
+            self.ctx.check()
+            res = shifted_carry(opt, o, seg, cands[k], offsets, t.shift_progress)
+            if res is None:
+                continue
+            tried += 1
+            self.ctx.record_opt(res)
+            reach = self._approach_path(cands[k], o, start)
+            if reach is None:
+                continue
+            log.debug("shifted carry after a re-grasp at %s to %s (subgoal %s)", np.round(cands[k], 4),
+                      np.round(res.obj[-1], 4), np.round(seg[-1], 4))
             self._execute_regrasp(res, reach)
             self._count_feasible_segment()
             return True

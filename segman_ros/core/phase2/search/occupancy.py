@@ -267,7 +267,8 @@ def placement_mask(scene: Scene, body: Body, points: np.ndarray, clearance: floa
 
 def placement_candidates(scene: Scene, object_id: str, blue: Optional[BlueRegion],
                          options: PlannerOptions, clearance: Optional[float] = None) -> np.ndarray:
-    """Every green cell of the LOG around the object's CURRENT position where it fits whole.
+    """Every green cell of the LOG around the object's CURRENT position where it fits whole
+    (else the cells' edge midpoints and corners, see below).
 
     Row-major cell order (deterministic); ``clearance`` defaults to ``options.opt_margin``.
     """
