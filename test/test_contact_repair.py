@@ -74,3 +74,24 @@ def test_a_corridor_narrower_than_the_agent_is_refused():
     with pytest.raises(NoSolutionError) as info:
         contact_repair.repair(scene, _smaller_agents_plan(0.01, 0.0))
     assert info.value.cause == "contact_repair"
+
+
+def test_repair_stops_when_the_request_time_is_up():
+    # A long plan takes seconds to repair: the request's deadline holds there too (it was
+    # overrun by 6 s on a 65-move generated plan).
+    from segman_ros.core.context import RunContext
+    from segman_ros.core.errors import PlanningTimeout
+    from segman_ros.core.options import PlannerOptions
+    scene = _corridor(0.4)
+    calls = []
+    guard = RunContext(PlannerOptions(), 0, time_limit=0.0)   # already past its deadline
+    guard.phase = "manipulation"
+
+    def check():
+        calls.append(1)
+        guard.check()
+
+    with pytest.raises(PlanningTimeout):
+        contact_repair.repair(scene, _smaller_agents_plan(0.01, 0.008), check=check)
+    assert len(calls) == 1
+    assert check_plan(scene, contact_repair.repair(scene, _smaller_agents_plan(0.01, 0.008), check=lambda: None)).ok

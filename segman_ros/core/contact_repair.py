@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import logging
 import math
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -224,18 +224,19 @@ def _runs(plan: Plan) -> list[tuple[str, int, int]]:
     return runs
 
 
-def repair(scene: Scene, plan: Plan, clearance: float = 0.0) -> Plan:
+def repair(scene: Scene, plan: Plan, clearance: float = 0.0, check: Optional[Callable[[], None]] = None) -> Plan:
     """``plan`` (made for a smaller agent, same walls and objects) repaired for ``scene``'s
     agent, keeping ``clearance`` (less ``VERIFY_SLACK``) from walls, bounds and resting objects;
-    raises ``NoSolutionError`` when some part of it cannot be repaired."""
+    raises ``NoSolutionError`` when some part of it cannot be repaired. ``check`` is called
+    before each stretch (the request's time limit and cancel: a long plan takes seconds)."""
     try:
-        return _repair(scene, plan, clearance)
+        return _repair(scene, plan, clearance, check or (lambda: None))
     except _Unrepairable as exc:
         raise NoSolutionError(f"the plan made with a smaller agent cannot be repaired for the real one: {exc}",
                               phase="manipulation", cause="contact_repair") from None
 
 
-def _repair(scene: Scene, plan: Plan, clearance: float) -> Plan:
+def _repair(scene: Scene, plan: Plan, clearance: float, check: Callable[[], None]) -> Plan:
     r = scene.agent.radius
     walls = scene.wall_boxes()
     bodies = {o.id: o for o in scene.objects}
@@ -259,6 +260,7 @@ def _repair(scene: Scene, plan: Plan, clearance: float) -> Plan:
     prev_end, released = np.array(plan.agent[0], dtype=float), ""
     grasp_at: Optional[np.ndarray] = None   # the next carry's first agent point
     for k, (oid, i0, i1) in enumerate(runs):
+        check()
         if not oid:
             nxt = runs[k + 1] if k + 1 < len(runs) else None
             touching = tuple(t for t in (released, nxt[0] if nxt else "") if t)

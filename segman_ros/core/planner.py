@@ -66,6 +66,9 @@ class Planner:
         if time_limit is not None and not math.isfinite(time_limit):
             raise InvalidRequestError(f"time_limit must be finite (got {time_limit})")
         t0 = time.monotonic()
+        # The whole request's deadline, for what runs between the attempts (the repair).
+        guard = RunContext(options, seed, time_limit, None, cancel, caches=self.caches)
+        guard.phase = "manipulation"
         # The first attempt (the margins) gets a share of the time when the contact-tight retry
         # may follow: a door exactly as wide as the agent can cost it the whole limit.
         capped = options.tight_retry and time_limit is not None and options.tight_first_share < 1.0
@@ -93,7 +96,7 @@ class Planner:
             try:
                 world, tried = _retry_world(scene, options, factor)
                 plan = self._plan(world, tried, seed + seed_step, left, progress, cancel, obstacle_removal)
-                plan = contact_repair.repair(scene, plan, options.clearance)
+                plan = contact_repair.repair(scene, plan, options.clearance, guard.check)
                 break
             except PlanningTimeout:
                 if guess:
