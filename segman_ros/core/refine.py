@@ -434,18 +434,27 @@ class _Refiner:
             rest = [dataclasses.replace(rest[0], approach=approach, changed=rest[0].changed or "approach")] + rest[1:]
         return cycles[:at] + new + rest
 
-    def merge_spans(self) -> None:
+    def _sweep(self, change) -> None:
+        """``change(i)`` at every cycle, staying at ``i`` while it changes something there."""
         i = 0
         while i < len(self.cycles):
-            if not self._merge_at(i):
+            if not change(i):
                 i += 1
+
+    def _run_end(self, i: int) -> int:
+        """The last of the consecutive cycles from ``i`` that move the same object."""
+        end = i
+        while end + 1 < len(self.cycles) and self.cycles[end + 1].object_id == self.cycles[i].object_id:
+            end += 1
+        return end
+
+    def merge_spans(self) -> None:
+        self._sweep(self._merge_at)
 
     def _merge_at(self, i: int) -> bool:
         cycles = self.cycles
         first = cycles[i]
-        end = i
-        while end + 1 < len(cycles) and cycles[end + 1].object_id == first.object_id:
-            end += 1
+        end = self._run_end(i)
         cfg = self._configs[i]
         for j in range(end, i, -1):
             span = cycles[i:j + 1]
@@ -510,18 +519,12 @@ class _Refiner:
     def merge_corners(self) -> None:
         """A run of three or more moves of one object that turns once (along a corridor, then into
         another): two straight carries meeting where the first move's line crosses the last's."""
-        i = 0
-        while i < len(self.cycles):
-            if not self._corner_at(i):
-                i += 1
+        self._sweep(self._corner_at)
 
     def _corner_at(self, i: int) -> bool:
         cycles = self.cycles
         first = cycles[i]
-        oid = first.object_id
-        end = i
-        while end + 1 < len(cycles) and cycles[end + 1].object_id == oid:
-            end += 1
+        end = self._run_end(i)
         tried = 0
         for b in range(end, i + 1, -1):   # longest runs first; three moves or more become two
             last = cycles[b]
