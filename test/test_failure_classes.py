@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from planning import solved as _solved
 
 from segman_ros.core import planner
 from segman_ros.core.checker import check_plan
@@ -43,12 +44,6 @@ def _split(gap_low, gap_high, agent=(0.8, 0.0), objects=None):
     return _room("split", {"x": 1.5, "y": 1.5, "size": [0.3, 0.3]}, walls, agent,
                  objects or [{"id": "obj", "x": -1.0, "y": 0.0, "size": [0.2, 0.2]}])
 
-
-def _solved(scene, seed=0, options=None):
-    plan = planner.plan(scene, options, seed=seed, time_limit=60)
-    report = check_plan(scene, plan, options)
-    assert report.ok, report.summary()
-    return plan
 
 
 @pytest.mark.parametrize("seed", [0, 1])

@@ -6,9 +6,8 @@ first window."""
 import dataclasses
 
 import numpy as np
+from planning import delivered as _solved
 
-from segman_ros.core import planner
-from segman_ros.core.checker import check_plan
 from segman_ros.core.context import RunContext
 from segman_ros.core.geometry import Footprint
 from segman_ros.core.options import PlannerOptions
@@ -31,14 +30,6 @@ def _room(name, goal, objects, walls=(), agent=(0.6, 0.2), relocatable=None, hal
         data["relocatable"] = relocatable
     return scene_from_dict(data)
 
-
-def _solved(scene, seed=0):
-    plan = planner.plan(scene, seed=seed, time_limit=60)
-    report = check_plan(scene, plan)
-    assert report.ok, report.summary()
-    end = plan.steps[-1].place_pose
-    assert scene.goal.contains(end.x, end.y)
-    return plan
 
 
 def test_goal_region_whose_centre_touches_a_wall():

@@ -11,8 +11,8 @@ region against a wall behind agent-wide doors (rooms_0003: the object grown by t
 retry cannot stand on its centre, and phase II aimed at the centre only); a box 5 cm narrower
 than the agent-wide corridors at their junction (maze_0016: the carried pair had no node on the
 2 cm pair grid)."""
-from segman_ros.core import planner
-from segman_ros.core.checker import check_plan
+from planning import delivered as _solved
+
 from segman_ros.core.scene import scene_from_dict
 
 
@@ -27,14 +27,6 @@ def _scene(name, agent, objects, goal):
         "goal": {"x": goal[0], "y": goal[1], "size": [0.35, 0.35]}, "walls": [], "objects": objects,
         "relocatable": [o["id"] for o in objects if o["id"] != "obj"]})
 
-
-def _solved(scene, time_limit=60):
-    plan = planner.plan(scene, seed=0, time_limit=time_limit)
-    report = check_plan(scene, plan)
-    assert report.ok, report.summary()
-    end = plan.steps[-1].place_pose
-    assert scene.goal.contains(end.x, end.y)
-    return plan
 
 
 def test_agent_wedged_between_the_floor_and_boxes_among_many_obstacles():
