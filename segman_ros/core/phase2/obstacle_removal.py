@@ -187,16 +187,34 @@ class RemovalProblem:
         # every movable obstacle taken away (a door or corridor a little wider than the agent,
         # whose centre line falls between the coarse nodes): then no subset could clear it there,
         # and the whole search runs on the finer cell.
+        # Likewise when the agent reaches none of the obstacles on the coarse cell (it stands in
+        # a corridor whose play is less than the coarse grid's threshold, path_margin + a cell).
         self.cell = GRID_CELL
         bare = without_objects(scene, scene.relocatable)
         self.clears = True   # whether taking every movable obstacle away clears the path
         if self.path_exists(bare) is None:
-            self.cell = self.tuning.fine_grid_cell
-            self._warm_starts.fine_pairs = True
-            self._reach = BoundedCache(size, budget, array_bytes)
-            self._contacts = BoundedCache(size)
-            self._object_grids = BoundedCache(size, budget, array_bytes)
+            self._refine_cell()
             self.clears = self.path_exists(bare) is not None
+        elif not self.reaches_any(scene):
+            self._refine_cell()
+
+    def _refine_cell(self) -> None:
+        """Run the whole search on the fine cell (and forget what the coarse one cached)."""
+        size, budget = self.opts.caches.search_entries, self.opts.caches.search_grid_bytes
+        self.cell = self.tuning.fine_grid_cell
+        self._warm_starts.fine_pairs = True
+        self._reach = BoundedCache(size, budget, array_bytes)
+        self._contacts = BoundedCache(size)
+        self._object_grids = BoundedCache(size, budget, array_bytes)
+
+    @property
+    def allowed(self) -> Sequence[str]:
+        """The obstacles the search may move."""
+        return self.candidates if self.candidates is not None else self.scene.relocatable
+
+    def reaches_any(self, scene: Scene) -> bool:
+        """Whether the agent has a contact on any obstacle the search may move."""
+        return any(self.reachable(scene, oid) for oid in self.allowed)
 
     def _near_path_candidates(self) -> tuple[str, ...]:
         scene = self.scene
@@ -615,7 +633,7 @@ def remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome):
 
 def _remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome, limit: int):
     problem = RemovalProblem(ctx, scene, blocked_kind, limit)
-    allowed = problem.candidates if problem.candidates is not None else scene.relocatable
+    allowed = problem.allowed
     if allowed and not problem.clears:
         # No subset can clear what the whole set does not: the walls, the bounds or the goal
         # region's shape leave no path with phase II's margins (the contact-tight retry may).
@@ -624,7 +642,7 @@ def _remove_obstacles(ctx: RunContext, scene: Scene, blocked_kind: Outcome, limi
                               f"no {what} (path_margin {1000 * problem.clearance:.1f} mm, "
                               f"{1000 * problem.cell:.0f} mm grids): the walls, the bounds or the goal region's "
                               f"shape block it, not the obstacles", phase=PHASE)
-    if allowed and not any(problem.reachable(scene, oid) for oid in allowed):
+    if allowed and not problem.reaches_any(scene):
         # Every tree's root is this configuration: no tree could ever grow, and the search
         # would plant subsets until the deadline. Fail now, so that the contact-tight retry
         # (an agent a little smaller, for obstacles it touches in a passage as wide as itself)
