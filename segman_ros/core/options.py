@@ -178,7 +178,7 @@ class PhaseTwoTuning(_OptionsMixin):
     same_place: float = _tune(0.02, "Relocations of one object from one configuration ending this close are one configuration, m.", 0.0, 1.0)
     carry_tries: int = _tune(2, "Contacts (warm starts) tried per placement target.", 1, 100)
     pair_cell: float = _tune(0.02, "Cell of the grid of the carried agent+object pair (warm starts, carry room), m.", 0.001, 1.0)
-    fine_grid_cell: float = _tune(0.005, "Cell of the agent's and the goal object's free grids when the blocked path does not exist on the 1 cm ones even without the movable obstacles, m.", 0.001, 0.01)
+    fine_grid_cell: float = _tune(0.005, "Cell of the agent's and the goal object's free grids when the blocked path does not exist on the 1 cm ones even without the movable obstacles, or the agent reaches no obstacle on them, m.", 0.001, 0.01)
     pair_fine_cell: float = _tune(0.004, "Cell of the finer pair grid, asked where the pair has no room to move on the coarse one, m.", 0.001, 1.0)
     pair_contacts: int = _tune(3, "Contacts whose pair grid is tried per placement target.", 1, 100)
     pair_spread: float = _tune(0.15, "Least distance between the grasp offsets of those contacts, m.", 0.0, 10.0)
