@@ -31,6 +31,7 @@ segman_planner:
     tight_retry: true  # When the first attempt fails and the walls leave only contact-tight passages (none with rrt_clearance and collision_margin beyond `clearance`, one with contact), or phase II fails, plan again for an agent smaller by contact_shrink, then move every point of that plan onto the real agent's free space (checked exactly; plans touch, never penetrate beyond check_tolerance).
     contact_shrink: 0.01  # Radius reduction of the agent in the contact-tight retry, m (its second attempt takes twice it): more than the margins plus a grid cell's half diagonal, so that reach maps and sampling see an agent-wide passage as open; twice it also opens it to phase II's free grids (path_margin + a cell at their nodes).
     tight_first_share: 0.5  # With tight_retry and a time limit, the first attempt (with the margins) may use this share of the time; when it runs out the contact-tight retry gets the rest (in a door exactly as wide as the agent every carry of the first attempt is infeasible, and each costs the optimizer seconds). 1: no cap.
+    tight_attempt_share: 0.5  # With a time limit, each attempt of the contact-tight retry but the last may use this share of the time left (when it runs out the next attempt starts): the attempts differ in kind, and one that searches in vain must not take the time of one that would plan in seconds. 1: no cap.
     motion_step: 0.002  # Least advance of the exact motion checks (a motion may graze half of it beyond the margin), m.
     path_resolution: 0.05  # Spacing of waypoints after interpolating an RRT path, m.
     prescreen_depth: 0.05  # A subgoal whose best rigid carry along the path penetrates deeper than this gets no optimizer call, m.
@@ -96,7 +97,7 @@ segman_planner:
       same_place: 0.02  # Relocations of one object from one configuration ending this close are one configuration, m.
       carry_tries: 2  # Contacts (warm starts) tried per placement target.
       pair_cell: 0.02  # Cell of the grid of the carried agent+object pair (warm starts, carry room), m.
-      fine_grid_cell: 0.005  # Cell of the agent's and the goal object's free grids when the blocked path does not exist on the 1 cm ones even without the movable obstacles, m.
+      fine_grid_cell: 0.005  # Cell of the agent's and the goal object's free grids when the blocked path does not exist on the 1 cm ones even without the movable obstacles, or the agent reaches no obstacle on them, m.
       pair_fine_cell: 0.004  # Cell of the finer pair grid, asked where the pair has no room to move on the coarse one, m.
       pair_contacts: 3  # Contacts whose pair grid is tried per placement target.
       pair_spread: 0.15  # Least distance between the grasp offsets of those contacts, m.

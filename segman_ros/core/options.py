@@ -298,6 +298,10 @@ class PlannerOptions(_OptionsMixin):
         0.5, "With tight_retry and a time limit, the first attempt (with the margins) may use this share of the time; "
         "when it runs out the contact-tight retry gets the rest (in a door exactly as wide as the agent every carry "
         "of the first attempt is infeasible, and each costs the optimizer seconds). 1: no cap.", 0.05, 1.0)
+    tight_attempt_share: float = _opt(
+        0.5, "With a time limit, each attempt of the contact-tight retry but the last may use this share of the time "
+        "left (when it runs out the next attempt starts): the attempts differ in kind, and one that searches in vain "
+        "must not take the time of one that would plan in seconds. 1: no cap.", 0.05, 1.0)
     motion_step: float = _opt(0.002, "Least advance of the exact motion checks (a motion may graze half of it beyond the margin), m.", 0.0001, 0.01)
     path_resolution: float = _opt(0.05, "Spacing of waypoints after interpolating an RRT path, m.", 0.005, 1.0)
     prescreen_depth: float = _opt(

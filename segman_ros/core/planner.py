@@ -93,19 +93,31 @@ class Planner:
         log.info("no plan with the margins (%s); planning again for a smaller agent", first.message)
         shown = None   # the failure to report for kind "tight": the last smaller agent's
         for attempt, (factor, seed_step) in enumerate(RETRY_SCHEDULE):
+            # Every attempt but the last gets a share of the time left: the attempts differ in
+            # kind, and one that searches in vain (phase I juggling a box for an agent 10 mm
+            # smaller) must not take the time of the next (20 mm smaller: solved in seconds).
+            share = left
+            if left is not None and attempt + 1 < len(RETRY_SCHEDULE):
+                share = left * options.tight_attempt_share
             try:
                 world, tried = _retry_world(scene, options, factor)
-                plan = self._plan(world, tried, seed + seed_step, left, progress, cancel, obstacle_removal)
+                plan = self._plan(world, tried, seed + seed_step, share, progress, cancel, obstacle_removal)
                 plan = contact_repair.repair(scene, plan, options.clearance, guard.check)
                 break
-            except PlanningTimeout:
+            except PlanningTimeout as timeout:
+                if share is not None and share < left:
+                    left = time_limit - (time.monotonic() - t0)
+                    if left > 0.05:
+                        log.info("contact-tight attempt %d used its share of the time (%.1f s)", attempt, share)
+                        continue
                 if guess:
                     first.planning_time = time.monotonic() - t0
                     raise _whole(first, time_limit) from None
                 if factor == 0.0 and shown is not None:   # so was the last attempt
                     shown.planning_time = time.monotonic() - t0
                     raise shown from first
-                raise
+                timeout.planning_time = time.monotonic() - t0
+                raise _whole(timeout, time_limit) from None
             except NoSolutionError as second:
                 second.planning_time = time.monotonic() - t0
                 left = None if time_limit is None else time_limit - second.planning_time
