@@ -32,6 +32,7 @@ segman_planner:
     contact_shrink: 0.01  # Radius reduction of the agent in the contact-tight retry, m (its second attempt takes twice it): more than the margins plus a grid cell's half diagonal, so that reach maps and sampling see an agent-wide passage as open; twice it also opens it to phase II's free grids (path_margin + a cell at their nodes).
     tight_first_share: 0.5  # With tight_retry and a time limit, the first attempt (with the margins) may use this share of the time; when it runs out the contact-tight retry gets the rest (in a door exactly as wide as the agent every carry of the first attempt is infeasible, and each costs the optimizer seconds). 1: no cap.
     tight_attempt_share: 0.5  # With a time limit, each attempt of the contact-tight retry but the last may use this share of the time left (when it runs out the next attempt starts): the attempts differ in kind, and one that searches in vain must not take the time of one that would plan in seconds. 1: no cap.
+    tight_restarts: 4  # Restarts of the contact-tight retry after its four attempts, while time is left: the agent 1 cm, then 2 cm smaller again, with further seeds (planner.RESTARTS). 0: none.
     motion_step: 0.002  # Least advance of the exact motion checks (a motion may graze half of it beyond the margin), m.
     path_resolution: 0.05  # Spacing of waypoints after interpolating an RRT path, m.
     prescreen_depth: 0.05  # A subgoal whose best rigid carry along the path penetrates deeper than this gets no optimizer call, m.

@@ -302,6 +302,9 @@ class PlannerOptions(_OptionsMixin):
         0.5, "With a time limit, each attempt of the contact-tight retry but the last may use this share of the time "
         "left (when it runs out the next attempt starts): the attempts differ in kind, and one that searches in vain "
         "must not take the time of one that would plan in seconds. 1: no cap.", 0.05, 1.0)
+    tight_restarts: int = _opt(
+        4, "Restarts of the contact-tight retry after its four attempts, while time is left: the agent 1 cm, then "
+        "2 cm smaller again, with further seeds (planner.RESTARTS). 0: none.", 0, 8)
     motion_step: float = _opt(0.002, "Least advance of the exact motion checks (a motion may graze half of it beyond the margin), m.", 0.0001, 0.01)
     path_resolution: float = _opt(0.05, "Spacing of waypoints after interpolating an RRT path, m.", 0.005, 1.0)
     prescreen_depth: float = _opt(

@@ -37,6 +37,15 @@ log = logging.getLogger(__name__)
 # agent, which a smaller agent does not open since the objects grow by as much (generated
 # clutter: the agent starts wedged between boxes). Same request seed, same sequence, same plan.
 RETRY_SCHEDULE = ((1.0, 0), (2.0, 0), (1.0, 1), (0.0, 0))
+# Restarts after it while time is left (``tight_restarts`` of them): the smaller agents with
+# further seeds. The planner is randomised (routes, contacts), and in generated grid puzzles whose
+# corridors are all as wide as the agent another seed often finds the way one did not.
+RESTARTS = ((1.0, 2), (2.0, 1), (1.0, 3), (2.0, 2), (1.0, 4), (2.0, 3), (1.0, 5), (2.0, 4))
+
+
+def retry_schedule(options: PlannerOptions) -> tuple[tuple[float, int], ...]:
+    """The contact-tight retry's attempts: ``RETRY_SCHEDULE``, then ``tight_restarts`` restarts."""
+    return RETRY_SCHEDULE + RESTARTS[:options.tight_restarts]
 
 
 class Planner:
@@ -92,12 +101,13 @@ class Planner:
             raise _whole(first, time_limit)
         log.info("no plan with the margins (%s); planning again for a smaller agent", first.message)
         shown = None   # the failure to report for kind "tight": the last smaller agent's
-        for attempt, (factor, seed_step) in enumerate(RETRY_SCHEDULE):
+        schedule = retry_schedule(options)
+        for attempt, (factor, seed_step) in enumerate(schedule):
             # Every attempt but the last gets a share of the time left: the attempts differ in
             # kind, and one that searches in vain (phase I juggling a box for an agent 10 mm
             # smaller) must not take the time of the next (20 mm smaller: solved in seconds).
             share = left
-            if left is not None and attempt + 1 < len(RETRY_SCHEDULE):
+            if left is not None and attempt + 1 < len(schedule):
                 share = left * options.tight_attempt_share
             try:
                 world, tried = _retry_world(scene, options, factor)
@@ -113,7 +123,7 @@ class Planner:
                 if guess:
                     first.planning_time = time.monotonic() - t0
                     raise _whole(first, time_limit) from None
-                if factor == 0.0 and shown is not None:   # so was the last attempt
+                if shown is not None:   # an earlier attempt's failure says more than a timeout
                     shown.planning_time = time.monotonic() - t0
                     raise shown from first
                 timeout.planning_time = time.monotonic() - t0
@@ -130,7 +140,7 @@ class Planner:
                                       f"for the real one): {second.message}")
                     second.args = (second.message,)
                     shown = second
-                if attempt + 1 == len(RETRY_SCHEDULE) or (left is not None and left <= 0.05):
+                if attempt + 1 == len(schedule) or (left is not None and left <= 0.05):
                     if guess:
                         first.planning_time = second.planning_time
                         raise _whole(first, time_limit) from None
@@ -303,7 +313,7 @@ def _walls_block(ctx: RunContext, result, info: dict) -> None:
 
 
 def _retry_world(scene: Scene, options: PlannerOptions, factor: float) -> tuple[Scene, PlannerOptions]:
-    """The scene and options of one attempt of the contact-tight retry (``RETRY_SCHEDULE``)."""
+    """The scene and options of one attempt of the contact-tight retry (``retry_schedule``)."""
     if factor > 0.0:
         return _smaller_agent(scene, factor * options.contact_shrink), options
     margin = min(options.contact_margin, options.rrt_clearance, options.collision_margin)
