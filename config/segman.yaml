@@ -90,6 +90,9 @@ segman_planner:
       shift_contacts: 6  # Contacts (the least-moved first) tried for such a shifted carry after a re-grasp.
       shift_progress: 0.5  # Such a shifted carry must advance this share of the segment's length along it.
       shift_from_iteration: 2  # Outer iteration of a phase I run from which shifted carries are tried (and a carry stuck for want of a reachable contact is handed to phase II).
+      free_max: 0.8  # When no contact the agent can get to carries the object on (the agent shut in behind it), the longest straight carry tried to free the agent, m (0: none).
+      free_gain: 1.5  # Such a carry must grow the area the agent can reach at least this many times.
+      free_grasps: 4  # Reachable contacts (spread around the object) whose straight carries are tried for that, besides the held grasp.
     phase2:  # Phase II internals. Read-only.
       min_move: 0.03  # A relocation that moves its object less than this is dropped, m.
       contact_gap: 1.0e-06  # Gap between the agent and an obstacle it grasps (fcl is unreliable for exactly touching shapes), m.

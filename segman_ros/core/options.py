@@ -167,6 +167,9 @@ class PhaseOneTuning(_OptionsMixin):
     shift_contacts: int = _tune(6, "Contacts (the least-moved first) tried for such a shifted carry after a re-grasp.", 0, 100)
     shift_progress: float = _tune(0.5, "Such a shifted carry must advance this share of the segment's length along it.", 0.0, 1.0)
     shift_from_iteration: int = _tune(2, "Outer iteration of a phase I run from which shifted carries are tried (and a carry stuck for want of a reachable contact is handed to phase II).", 1, 1000)
+    free_max: float = _tune(0.8, "When no contact the agent can get to carries the object on (the agent shut in behind it), the longest straight carry tried to free the agent, m (0: none).", 0.0, 10.0)
+    free_gain: float = _tune(1.5, "Such a carry must grow the area the agent can reach at least this many times.", 1.0, 100.0)
+    free_grasps: int = _tune(4, "Reachable contacts (spread around the object) whose straight carries are tried for that, besides the held grasp.", 0, 100)
 
 
 @dataclasses.dataclass(frozen=True)

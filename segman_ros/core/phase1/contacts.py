@@ -158,6 +158,14 @@ class ContactChooser:
             ok[~ok] = fine.reachable(contacts[~ok] + (backoff + fine.cell) * normals[~ok])
         return ok
 
+    def reach_area(self, scene_now: Scene, o, start) -> int:
+        """How many nodes of the 1 cm grid the agent can get to from ``start`` with the object at
+        ``o`` (0: none; a component that spreads over a whole hall is counted within its window)."""
+        coarse = self._reach_maps_for(scene_now, np.asarray(o, dtype=float), np.asarray(start, dtype=float)).coarse
+        if coarse.start_label == 0:
+            return 0
+        return int((coarse.labels == coarse.start_label).sum())
+
     # -------------------------------------------------------------- choice
     def choose(self, scene_now: Scene, opt: optimizer.SegmentOptimizer, o: np.ndarray, seg: np.ndarray,
                ahead: Optional[np.ndarray], start: np.ndarray) -> tuple:

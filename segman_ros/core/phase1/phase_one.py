@@ -55,6 +55,8 @@ log = logging.getLogger(__name__)
 LIFT_TURNS = 16   # directions tried for lifting a touching object off (see PhaseOne._lift_off)
 LIFT_TRIES = 4    # ... the clearest of them
 SHIFT_LOOKS = 4          # contacts whose least subgoal move is measured, per one tried (_try_shifted)
+FREE_TURNS = 8           # directions of the straight carries that free a shut-in agent (_free_agent)
+FREE_MEMO_CELL = 0.02    # ... not looked for again within this of an object and agent position where it failed
 STEP_BACK_TURNS = 36     # directions of the agent's step off a released object (PhaseOne._step_back)
 STEP_BACK_DOUBLINGS = 5  # ... lengths: the back-off distance times 1, 2, 4, ...
 
@@ -99,6 +101,8 @@ class PhaseOne:
         # Whether a carry stuck for want of such a contact is handed to phase II (AGENT_BLOCKED,
         # ``ctx.needed_contacts``); the planner turns it off when phase II could not help.
         self.hand_over = True
+        # Where freeing the agent found nothing (object and agent position, on a coarse grid).
+        self._not_freed: set = set()
         self._iterations = 0   # outer iterations of this run
 
     # -------------------------------------------------------------- top level
@@ -108,6 +112,7 @@ class PhaseOne:
         self.scene = scene
         self.pending = None
         self.contacts = ContactChooser(ctx, scene)
+        self._not_freed = set()
         ctx.needed_contacts = None
         self.targets = goal_targets(ctx, scene, self.contacts.ring, quick=True)
         self.target_index = 0
@@ -158,6 +163,7 @@ class PhaseOne:
                 # The carry needs a contact the agent cannot get to (e.g. the far side of an object
                 # in a dead end): phase II clears the agent's way to one of them.
                 ctx.needed_contacts = self._unreached
+                log.debug("hand-over: %d contacts, e.g. %s", len(self._unreached), np.round(self._unreached[:4], 3))
                 res = self._result(Outcome.AGENT_BLOCKED, f"no path of the agent to a contact of '{oid}' "
                                    "that can carry it on", "no reachable contact")
                 res.scene = self._step_back(res.scene)
@@ -171,7 +177,8 @@ class PhaseOne:
             # Stuck: move the object a little elsewhere so the next iteration starts afresh
             # (the configuration may be a dead end for every route from here).
             ctx.enter("manipulation")
-            self._escape(stuck)
+            if not (self.cause == "no reachable contact" and self._free_agent()):
+                self._escape(stuck)
         if not self._at_goal():
             self._release_all()
             where = self.stuck_at if self.stuck_at is not None else tuple(self._object_pos())
@@ -281,6 +288,76 @@ class PhaseOne:
             if self._try_subgoal(seg, 0, len(seg) - 1, {}):
                 log.debug("escaped to %s", np.round(target, 3))
                 return True
+        return False
+
+    def _free_agent(self) -> bool:
+        """When no contact the agent can get to carries the object on (the agent shut in behind it:
+        in a doorway it pushed the object through, in a dead-end cell it pulled the object into),
+        a straight carry that frees the agent, as a person would push the object on through the
+        door or back out of the corner to get round it: with the held grasp or one of
+        ``phase1.free_grasps`` reachable contacts, in one of ``FREE_TURNS`` directions, as far as
+        both stay clear (at most ``phase1.free_max``); the one after which the agent
+        can reach the largest area, if that is at least ``phase1.free_gain`` times today's.
+        Deterministic; looked for once per place (``FREE_MEMO_CELL``). Executes the carry; returns
+        whether one was made."""
+        ctx, opts, t = self.ctx, self.opts, self.tuning
+        if t.free_max <= 0.0:
+            return False
+        o = self._object_pos()
+        start = np.asarray(self.builder.position, dtype=float)
+        # Outer iterations often end stuck at nearly the same place: look there once.
+        where = tuple(np.round(np.concatenate([o, start]) / FREE_MEMO_CELL).astype(int).tolist())
+        if where in self._not_freed:
+            return False
+        self._not_freed.add(where)
+        opt = segment_optimizer(self.scene, self.scene.goal_object, ctx)
+        margin = optimizer.clear_margin(opts)
+        held = self.delta if self._holding() else (self.pending[1] if self.pending is not None else None)
+        grasps = [] if held is None else [np.asarray(held, dtype=float)]
+        ring = self.contacts.ring
+        clear = ring[opt.agent_field.clearance_batch(o - ring) >= margin]
+        if len(clear) and t.free_grasps > 0:
+            reach = clear[self.contacts.reachable(self.scene, clear, o, start)]
+            if len(reach):
+                spread = np.unique(np.round(np.linspace(0, len(reach) - 1, t.free_grasps)).astype(int))
+                grasps += list(reach[spread])
+        if not grasps:
+            return False
+        now = self.contacts.reach_area(self.scene, o, start)
+        step = opts.optimizer.straight_check_step
+        along = np.arange(1, int(t.free_max / step) + 1) * step
+        turns = np.linspace(0.0, 2 * math.pi, FREE_TURNS, endpoint=False)
+        options = []   # (area, -distance, order, grasp index, result)
+        for gi, delta in enumerate(grasps):
+            for u in np.column_stack([np.cos(turns), np.sin(turns)]):
+                ctx.check()
+                line = o + along[:, None] * u
+                clr = np.minimum(opt.agent_field.clearance_batch(line - delta), opt.object_field.clearance_batch(line))
+                bad = np.flatnonzero(clr < opts.opt_margin + step)
+                n = len(along) if len(bad) == 0 else int(bad[0])
+                if n == 0:
+                    continue
+                d = along[n - 1]
+                res = opt.straight_carry(o, o + d * u, delta)
+                if res is not None:
+                    area = self.contacts.reach_area(self.scene, res.obj[-1], res.agent[-1])
+                    options.append((area, -d, len(options), gi, res))
+        options.sort(key=lambda c: (-c[0], -c[1], c[2]))
+        log.debug("freeing the agent: %d grasps, %d carries, area now %d, best %s", len(grasps), len(options), now,
+                  options[0][0] if options else None)
+        for area, _, _, gi, res in options:
+            if area < t.free_gain * max(now, 1):
+                break
+            if gi == 0 and held is not None:
+                self._execute_carry(res)
+            else:
+                path = self._approach_path(res.delta, o, start)
+                if path is None:
+                    continue
+                self._execute_regrasp(res, path)
+            log.debug("freed the agent: carried the object to %s (area %d -> %d nodes)",
+                      np.round(res.obj[-1], 3), now, area)
+            return True
         return False
 
     def _lift_off(self) -> bool:
