@@ -327,22 +327,33 @@ class PhaseOne:
         step = opts.optimizer.straight_check_step
         along = np.arange(1, int(t.free_max / step) + 1) * step
         turns = np.linspace(0.0, 2 * math.pi, FREE_TURNS, endpoint=False)
-        options = []   # (area, -distance, order, grasp index, result)
+        options = []   # (area, distance, order, grasp index, result)
+        here_o = float(opt.object_field.clearance_batch(o[None, :])[0])
         for gi, delta in enumerate(grasps):
+            # The agent may start in contact (in a doorway exactly as wide as itself): the carry
+            # gets no closer to anything than it starts, and ends clear by the optimizer's margin.
+            here_a = float(opt.agent_field.clearance_batch((o - delta)[None, :])[0])
+            if min(here_a, here_o) < -0.5 * opts.check_tolerance:
+                continue
             for u in np.column_stack([np.cos(turns), np.sin(turns)]):
                 ctx.check()
                 line = o + along[:, None] * u
-                clr = np.minimum(opt.agent_field.clearance_batch(line - delta), opt.object_field.clearance_batch(line))
-                bad = np.flatnonzero(clr < opts.opt_margin + step)
-                n = len(along) if len(bad) == 0 else int(bad[0])
-                if n == 0:
+                ca = opt.agent_field.clearance_batch(line - delta)
+                co = opt.object_field.clearance_batch(line)
+                low = np.flatnonzero((ca < min(here_a, opts.opt_margin) - 0.5 * step)
+                                     | (co < min(here_o, opts.opt_margin) - 0.5 * step))
+                n = len(along) if len(low) == 0 else int(low[0])
+                ends = np.flatnonzero(np.minimum(ca[:n], co[:n]) >= opts.opt_margin + 0.5 * step)
+                if len(ends) == 0:
                     continue
-                d = along[n - 1]
-                res = opt.straight_carry(o, o + d * u, delta)
-                if res is not None:
-                    area = self.contacts.reach_area(self.scene, res.obj[-1], res.agent[-1])
-                    options.append((area, -d, len(options), gi, res))
-        options.sort(key=lambda c: (-c[0], -c[1], c[2]))
+                k = int(ends[-1])
+                obj = np.vstack([o, line[:k + 1]])
+                res = optimizer.OptResult(True, optimizer.STRAIGHT, agent=obj - delta, obj=obj, grasp_index=0,
+                                          delta=np.asarray(delta, dtype=float).copy(),
+                                          min_clearance=float(min(ca[:k + 1].min(), co[:k + 1].min(), here_a, here_o)))
+                area = self.contacts.reach_area(self.scene, obj[-1], obj[-1] - delta)
+                options.append((area, along[k], len(options), gi, res))
+        options.sort(key=lambda c: (-c[0], c[1], c[2]))
         log.debug("freeing the agent: %d grasps, %d carries, area now %d, best %s", len(grasps), len(options), now,
                   options[0][0] if options else None)
         for area, _, _, gi, res in options:
