@@ -375,14 +375,14 @@ def _retry_kind(scene: Scene, options: PlannerOptions, failure: NoSolutionError)
     """Why the contact-tight retry runs after ``failure``: "tight" (a way the goal object needs
     is too narrow for the margins, wide enough for contact), "relocation" (phase II failed: its
     carries of other objects may need such passages; the first failure stays the one reported
-    if the retry fails too), "shut_in" (phase I found no reachable contact; reported as
-    "relocation"), or None: it does not run."""
+    if the retry fails too), "shut_in" (phase I found no reachable contact; the first failure
+    is reported as for "relocation"), or None: it does not run."""
     if _contact_tight(scene, options):
         return "tight"
     if failure.phase == "obstacle_removal" and max(options.rrt_clearance, options.collision_margin) > 0.0:
         return "relocation"
     if failure.cause == "no_reachable_contact" and max(options.rrt_clearance, options.collision_margin) > 0.0:
-        # Phase I's agent shut in behind the object (in a doorway as wide as itself, say): with
-        # contact it may get out (phase I's straight carry that frees it keeps the margins).
+        # Phase I's agent shut in behind the object, in a doorway as wide as itself: with the
+        # margins no carry can start there (phase I's freeing carry too), with contact one can.
         return "shut_in"
     return None
