@@ -103,6 +103,7 @@ class PhaseOne:
         self.hand_over = True
         # Where freeing the agent found nothing (object and agent position, on a coarse grid).
         self._not_freed: set = set()
+        self._shut_in = 0
         self._iterations = 0   # outer iterations of this run
 
     # -------------------------------------------------------------- top level
@@ -113,6 +114,7 @@ class PhaseOne:
         self.pending = None
         self.contacts = ContactChooser(ctx, scene)
         self._not_freed = set()
+        self._shut_in = 0   # outer iterations of this run that ended with no reachable contact
         ctx.needed_contacts = None
         self.targets = goal_targets(ctx, scene, self.contacts.ring, quick=True)
         self.target_index = 0
@@ -177,7 +179,10 @@ class PhaseOne:
             # Stuck: move the object a little elsewhere so the next iteration starts afresh
             # (the configuration may be a dead end for every route from here).
             ctx.enter("manipulation")
-            if not (self.cause == "no reachable contact" and self._free_agent()):
+            # Shut in once more after an escape: carry the object on so that the agent gets out.
+            shut_in = self.cause == "no reachable contact"
+            self._shut_in += shut_in
+            if not (shut_in and self._shut_in > 1 and self._free_agent()):
                 self._escape(stuck)
         if not self._at_goal():
             self._release_all()
@@ -297,7 +302,8 @@ class PhaseOne:
         door or back out of the corner to get round it: with the held grasp or one of
         ``phase1.free_grasps`` reachable contacts, in one of ``FREE_TURNS`` directions, as far as
         both stay clear (at most ``phase1.free_max``); the one after which the agent
-        can reach the largest area, if that is at least ``phase1.free_gain`` times today's.
+        can reach the largest area, if that is at least ``phase1.free_gain`` times today's. Tried
+        from a run's second such iteration on (an escape often gets through alone, and keeps the plan).
         Deterministic; looked for once per place (``FREE_MEMO_CELL``). Executes the carry; returns
         whether one was made."""
         ctx, opts, t = self.ctx, self.opts, self.tuning
