@@ -233,7 +233,8 @@ class RefineTuning(_OptionsMixin):
     check_speed: float = _tune(5.0, "Trajectory length the plan checker is taken to walk per second when refinement decides whether a check still fits before its deadline, m/s.", 0.01, 1000.0)
     min_saving: float = _tune(0.1, "A carry is straightened only when that shortens it by at least this (checking it costs more than a small saving is worth), m.", 0.0, 10.0)
     corner_tries: int = _tune(12, "Corners tried per first move when a run of moves of one object that turns once is made two straight carries.", 0, 1000)
-    corner_snap: float = _tune(3.0, "Directions of the first and last move within this of an axis are also tried along the axis (corridors of axis-aligned rooms), degrees.", 0.0, 45.0)
+    corner_snap: float = _tune(10.0, "Directions of the first and last move within this of an axis are also tried along the axis (corridors of axis-aligned rooms), degrees.", 0.0, 45.0)
+    rounds: int = _tune(4, "Rounds of merges, folds and drops, repeated while a round changes something (a merge gives its neighbours another grasp or release, a dropped move leaves an object elsewhere: either can open merges the round before could not make).", 1, 100)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -412,13 +412,17 @@ class _Refiner:
 
     # ------------------------------------------------------------------ changes
     def run(self) -> None:
-        self.merge_spans()
-        self.merge_corners()
-        before = (self.merged, self.dropped)
-        self.move_once()
-        self.drop_moves()
-        if (self.merged, self.dropped) != before:  # an object left elsewhere may open new merges
+        # A merge changes the neighbours of what it merged (another grasp, another release) and a
+        # dropped or folded move leaves an object elsewhere: either may open merges a round before
+        # could not make, so the rounds go on while they change something (at most ``rounds``).
+        for _ in range(self.tuning.rounds):
+            before = (self.merged, self.dropped)
             self.merge_spans()
+            self.merge_corners()
+            self.move_once()
+            self.drop_moves()
+            if (self.merged, self.dropped) == before:
+                break
         self.straighten()
 
     def _with_next(self, cycles: list[Cycle], at: int, new: list[Cycle], resume: int) -> Optional[list[Cycle]]:
@@ -529,6 +533,11 @@ class _Refiner:
         for b in range(end, i + 1, -1):   # longest runs first; three moves or more become two
             last = cycles[b]
             for corner in _corners(first.pick, first.place, last.pick, last.place, self.tuning.corner_snap):
+                # Only corners the object alone fits count against the budget (that screen is
+                # cheap): the longest runs' corners mostly lie inside walls, and would use it up
+                # before the runs that turn once are reached.
+                if not self._legs_fit(i, b, corner):
+                    continue
                 if tried >= self.tuning.corner_tries:
                     return False
                 tried += 1
@@ -545,10 +554,7 @@ class _Refiner:
         first, last = cycles[i], cycles[b]
         oid = first.object_id
         cfg = self._configs[i]
-        # The object alone must fit both legs (sampled: a necessary condition, and cheap; the
-        # run is of one object, so the others stand as in the first move throughout).
-        legs = geometry.densify(np.array([first.pick, corner, last.place]), self.tuning.screen_step)
-        if float(self._optimizer(cfg, oid).object_field.clearance_batch(legs).min()) < self.opts.opt_margin:
+        if not self._legs_fit(i, b, corner):
             return False
         # Both legs' rigid carries first (exact, but far cheaper than the approaches): the second
         # leg starts with the object at the corner whatever the first leg's grasp.
@@ -576,6 +582,15 @@ class _Refiner:
                 if cand is not None and self._accept(cand, i, i + 2):
                     return True
         return False
+
+    def _legs_fit(self, i: int, b: int, corner: np.ndarray) -> bool:
+        """Whether the object of cycles ``i..b`` alone fits the two legs through ``corner``
+        (sampled: a necessary condition, and cheap; the run is of one object, so the others
+        stand as in the first move throughout)."""
+        first, last = self.cycles[i], self.cycles[b]
+        legs = geometry.densify(np.array([first.pick, corner, last.place]), self.tuning.screen_step)
+        field = self._optimizer(self._configs[i], first.object_id).object_field
+        return float(field.clearance_batch(legs).min()) >= self.opts.opt_margin
 
     def _second_approach(self, cfg: Scene, oid: str, contact: np.ndarray, start: np.ndarray,
                          planned: np.ndarray) -> Optional[np.ndarray]:
