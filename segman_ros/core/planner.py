@@ -24,7 +24,7 @@ from .phase1 import PhaseOne
 from .phase2.obstacle_removal import remove_obstacles
 from .phases import ObstacleRemoval, Outcome, RelocationSegment
 from .plan import Plan, TrajectoryBuilder
-from .refine import refine_plan
+from .refine import refine_plan, refine_repaired
 from .scene import Agent, Pose2D, Scene
 
 log = logging.getLogger(__name__)
@@ -97,6 +97,8 @@ class Planner:
                 world, tried = _retry_world(scene, options, factor)
                 plan = self._plan(world, tried, seed + seed_step, left, progress, cancel, obstacle_removal)
                 plan = contact_repair.repair(scene, plan, options.clearance, guard.check)
+                if options.refine:
+                    plan = refine_repaired(guard, scene, plan)
                 break
             except PlanningTimeout:
                 if guess:

@@ -75,7 +75,9 @@ class Cycle:
 
 def plan_cycles(plan: Plan, scene: Scene) -> Optional[list[Cycle]]:
     """The plan's cycles, or None when the trajectory is not a sequence of approach, grasp,
-    carry and release with nothing after the last release (then it is left alone)."""
+    carry and release (then it is left alone). A walk after the last release (the contact
+    repair's way off the last contact) is left out: a refined plan ends at its last release, as
+    the planner's own plans do."""
     cycles = []
     start = 0
     for step in plan.steps:
@@ -88,8 +90,6 @@ def plan_cycles(plan: Plan, scene: Scene) -> Optional[list[Cycle]]:
         cycles.append(Cycle(plan.agent[start:g].copy(), step.object_id, step.obstacle_relocation,
                             plan.offsets[g].copy(), plan.agent[g:rel].copy(), scene.object(step.object_id).pose.yaw))
         start = rel
-    if start != len(plan) - 1:
-        return None
     return cycles
 
 
@@ -141,6 +141,22 @@ def refine_plan(ctx: RunContext, scene: Scene, plan: Plan) -> Plan:
         stats.refine_rejected += refiner.rejected
     stats.refine_seconds += time.monotonic() - t0
     return best
+
+
+def refine_repaired(guard: RunContext, scene: Scene, plan: Plan) -> Plan:
+    """``plan``, made for the contact-tight retry's smaller agent and repaired for the real one,
+    refined once more in the real scene, with the margins of the retry's contact attempt (a
+    little overlap, well within what the checker tolerates). The smaller agent's world grows
+    the movable objects, so a goal object that starts against a wall overlaps it there, and the
+    refinement of that world must keep the small moves that free it (and any carry leaving a
+    wall-side pose): the real scene needs none of them. ``guard`` gives the request's seed,
+    deadline and cancellation."""
+    opts = guard.options
+    margin = min(opts.contact_margin, opts.rrt_clearance, opts.collision_margin)
+    left = None if guard.deadline is None else max(0.0, guard.deadline - time.monotonic())
+    ctx = RunContext(opts.replace(rrt_clearance=margin, collision_margin=margin), guard.seed, left,
+                     cancel=guard.cancel, caches=guard.caches)
+    return refine_plan(ctx, scene, plan)
 
 
 class _Refiner:
