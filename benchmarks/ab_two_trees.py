@@ -30,7 +30,10 @@ out = {"tree": segman_ros.__file__.rsplit("/segman_ros/", 1)[0], "scene": name, 
 try:
     plan = planner.plan(scene, opts, seed=seed, time_limit=limit)
     report = checker.check_plan(scene, plan, opts)
-    out.update(ok=bool(report.ok), time=plan.planning_time, pnp=plan.pick_and_place_count)
+    moves = [((st.place_pose.x - st.pick_pose.x) ** 2 + (st.place_pose.y - st.pick_pose.y) ** 2) ** 0.5
+             for st in plan.steps]
+    out.update(ok=bool(report.ok), time=plan.planning_time, pnp=plan.pick_and_place_count,
+               min_move=min(moves, default=None), refine_s=plan.statistics.refine_seconds)
 except PlanningError as exc:
     out.update(ok=False, time=getattr(exc, "planning_time", None), error=exc.message)
 print(json.dumps(out), flush=True)
@@ -74,6 +77,40 @@ def main() -> None:
             pnp = statistics.mean(r["pnp"] for r in ok) if ok else float("nan")
             parts.append(f"{tree}: {len(ok)}/{len(rs)} median {med:.2f} s PnP {pnp:.1f}")
         print(" | ".join(parts))
+    _totals(by, args.tree_a, args.tree_b)
+
+
+def _bound(name: str):
+    """A generated scene's pnp bound (the stored solution's count, from its header), else None."""
+    try:
+        with open(name) as f:
+            for line in f:
+                if line.startswith("# pnp_bound:"):
+                    return int(line.split(":")[1].split()[0])
+    except OSError:
+        pass
+    return None
+
+
+def _totals(by, tree_a: str, tree_b: str) -> None:
+    """Per tree over all runs: solved, PnP mean (runs both trees solved), runs at or below the
+    bound, plans with a move under 5 cm, refinement's share of the planning time; then the
+    median over runs both solved of B's planning time over A's."""
+    pairs = [(ra, rb) for trees in by.values() for ra, rb in zip(trees.get(tree_a, []), trees.get(tree_b, []))]
+    both = [(ra, rb) for ra, rb in pairs if ra["ok"] and rb["ok"]]
+    for k, tree in enumerate((tree_a, tree_b)):
+        rs = [p[k] for p in pairs]
+        ok = [r for r in rs if r["ok"]]
+        bounded = [r for r in ok if _bound(r["scene"]) is not None]
+        at = sum(r["pnp"] <= _bound(r["scene"]) for r in bounded)
+        small = sum(r.get("min_move") is not None and r["min_move"] < 0.05 for r in ok)
+        pnp = statistics.mean(p[k]["pnp"] for p in both) if both else float("nan")
+        share = (sum(r.get("refine_s") or 0.0 for r in ok) / sum(r["time"] for r in ok)) if ok else float("nan")
+        print(f"{tree}: solved {len(ok)}/{len(rs)}, PnP mean {pnp:.2f} (runs both solved), "
+              f"<= bound {at}/{len(bounded)}, a move < 5 cm {small}/{len(ok)}, refine share {100 * share:.1f} %")
+    if both:
+        ratio = statistics.median(rb["time"] / ra["time"] for ra, rb in both if ra["time"] > 0)
+        print(f"median time ratio B/A over {len(both)} runs both solved: {ratio:.3f}")
 
 
 if __name__ == "__main__":

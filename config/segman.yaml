@@ -141,7 +141,8 @@ segman_planner:
       check_speed: 5.0  # Trajectory length the plan checker is taken to walk per second when refinement decides whether a check still fits before its deadline, m/s.
       min_saving: 0.1  # A carry is straightened only when that shortens it by at least this (checking it costs more than a small saving is worth), m.
       corner_tries: 12  # Corners tried per first move when a run of moves of one object that turns once is made two straight carries.
-      corner_snap: 3.0  # Directions of the first and last move within this of an axis are also tried along the axis (corridors of axis-aligned rooms), degrees.
+      corner_snap: 10.0  # Directions of the first and last move within this of an axis are also tried along the axis (corridors of axis-aligned rooms), degrees.
+      rounds: 4  # Rounds of merges, folds and drops, repeated while a round changes something (a merge gives its neighbours another grasp or release, a dropped move leaves an object elsewhere: either can open merges the round before could not make).
     caches:  # Cache sizes (time only, never a plan). Read-only.
       optimizer_structures: 32  # Optimizer problem structures (one per horizon; CasADi/IPOPT solvers, built once).
       optimizer_steps: 8  # Per-step constraint functions of the optimizer (one per obstacle slot count).
