@@ -34,7 +34,8 @@ for seed in seeds:
         moves = [((s.place_pose.x - s.pick_pose.x) ** 2 + (s.place_pose.y - s.pick_pose.y) ** 2) ** 0.5
                  for s in plan.steps]
         print(json.dumps({"seed": seed, "ok": ok, "time": plan.planning_time, "pnp": len(plan.steps),
-                          "short_moves": sum(m < 0.05 for m in moves)}))
+                          "short_moves": sum(m < 0.05 for m in moves),
+                          "refine_s": plan.statistics.refine_seconds}))
     except PlanningError as exc:
         print(json.dumps({"seed": seed, "ok": False, "time": None, "error": type(exc).__name__}))
 '''
@@ -69,6 +70,7 @@ def main() -> int:
     print("| task | A solved | B solved | A median s | B median s | B / A | A PnP mean | B PnP mean | B moves < 5 cm |")
     print("|---|---|---|---|---|---|---|---|---|")
     ratios = []
+    spent = {"a": [0.0, 0.0], "b": [0.0, 0.0]}   # refinement's seconds, planning seconds
     for n, task in enumerate(tasks):
         order = [("a", args.a), ("b", args.b)] if n % 2 == 0 else [("b", args.b), ("a", args.a)]
         res = {name: run(tree, task, seeds) for name, tree in order}
@@ -78,9 +80,14 @@ def main() -> int:
         ratios.append(ratio)
         pnp = {k: statistics.mean([r["pnp"] for r in v if r["ok"]] or [float("nan")]) for k, v in res.items()}
         short = sum(r.get("short_moves", 0) for r in res["b"] if r["ok"])
+        for k, v in res.items():
+            spent[k][0] += sum(r.get("refine_s") or 0.0 for r in v if r["ok"])
+            spent[k][1] += sum(r["time"] for r in v if r["ok"])
         print(f"| {task} | {solved['a']}/{len(seeds)} | {solved['b']}/{len(seeds)} | {med['a']:.2f} | "
               f"{med['b']:.2f} | {ratio:.2f} | {pnp['a']:.1f} | {pnp['b']:.1f} | {short} |", flush=True)
     print(f"B / A: median {statistics.median(ratios):.2f}, worst {max(ratios):.2f}")
+    print("refinement's share of the planning time: " + ", ".join(
+        f"{k.upper()} {100 * r / t:.1f} %" for k, (r, t) in spent.items() if t > 0))
     return 0
 
 
