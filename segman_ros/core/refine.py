@@ -106,9 +106,10 @@ def build_arrays(cycles: list[Cycle], start, last_approach: Optional[np.ndarray]
     return builder
 
 
-def refine_plan(ctx: RunContext, scene: Scene, plan: Plan) -> Plan:
+def refine_plan(ctx: RunContext, scene: Scene, plan: Plan, search: bool = True) -> Plan:
     """The refined plan (``plan`` itself when nothing could be improved). Adds what it did to
-    ``plan.statistics`` either way."""
+    ``plan.statistics`` either way. Without ``search`` new approaches and reconnections are
+    made of straight connections only (no Bi-RRT)."""
     t0 = time.monotonic()
     stats = plan.statistics
     cycles = plan_cycles(plan, scene)
@@ -118,7 +119,7 @@ def refine_plan(ctx: RunContext, scene: Scene, plan: Plan) -> Plan:
         # First every change checked by the planner's own checks, the plan checker once over
         # all of them; should it turn them down, again with every change checked on its own.
         for strict in (False, True):
-            refiner = _Refiner(ctx, scene, list(cycles), strict)
+            refiner = _Refiner(ctx, scene, list(cycles), strict, search)
             try:
                 refiner.run()
                 if not refiner.changed or strict or refiner.changes_ok():
@@ -150,18 +151,21 @@ def refine_repaired(guard: RunContext, scene: Scene, plan: Plan) -> Plan:
     the movable objects, so a goal object that starts against a wall overlaps it there, and the
     refinement of that world must keep the small moves that free it (and any carry leaving a
     wall-side pose): the real scene needs none of them. ``guard`` gives the request's seed,
-    deadline and cancellation."""
+    deadline and cancellation. Its new approaches are straight connections only: where only the
+    contact margins let the real agent through (a corridor exactly as wide as it), a Bi-RRT
+    finds no way in its time, and would only spend it."""
     opts = guard.options
     margin = min(opts.contact_margin, opts.rrt_clearance, opts.collision_margin)
     left = None if guard.deadline is None else max(0.0, guard.deadline - time.monotonic())
     ctx = RunContext(opts.replace(rrt_clearance=margin, collision_margin=margin), guard.seed, left,
                      cancel=guard.cancel, caches=guard.caches)
-    return refine_plan(ctx, scene, plan)
+    return refine_plan(ctx, scene, plan, search=False)
 
 
 class _Refiner:
-    def __init__(self, ctx: RunContext, scene: Scene, cycles: list[Cycle], strict: bool):
+    def __init__(self, ctx: RunContext, scene: Scene, cycles: list[Cycle], strict: bool, search: bool = True):
         self.ctx = ctx
+        self.search = search           # Bi-RRT for new approaches and reconnections
         self.strict = strict           # check every change (else all of them once, at the end)
         self.opts = ctx.options
         self.tuning = ctx.options.refinement
@@ -418,6 +422,8 @@ class _Refiner:
         """The agent's Bi-RRT path in ``cfg``, as phase I plans its approaches (the request's
         generator gives its seeds)."""
         self._time()
+        if not self.search:
+            return None
         if not rrt.ReachMap(chk, cfg, start, near=[goal]).reachable([goal])[0]:
             return None  # no way there on the grid: the Bi-RRT would search until its time is up
         region = rrt.region_of(cfg, chk.footprint)
