@@ -89,3 +89,11 @@ def test_refine_repaired_stays_within_the_deadline():
     guard = RunContext(PlannerOptions(), 0, 1e-9)   # the request's time is up
     refined = refine_repaired(guard, CORRIDOR, plan)
     assert refined is plan and refined.statistics.refine_stopped
+
+
+def test_refine_repaired_counts_its_time_as_refinement():
+    plan = _corridor_plan()
+    refined = refine_repaired(RunContext(PlannerOptions(), 0, 60.0), CORRIDOR, plan)
+    stats = refined.statistics
+    assert stats.refine_merged == 1 and stats.refine_seconds > 0.0
+    assert stats.phase_times["refine"] > 0.0

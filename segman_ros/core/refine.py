@@ -159,7 +159,10 @@ def refine_repaired(guard: RunContext, scene: Scene, plan: Plan) -> Plan:
     left = None if guard.deadline is None else max(0.0, guard.deadline - time.monotonic())
     ctx = RunContext(opts.replace(rrt_clearance=margin, collision_margin=margin), guard.seed, left,
                      cancel=guard.cancel, caches=guard.caches)
-    return refine_plan(ctx, scene, plan, search=False)
+    t0 = time.monotonic()
+    refined = refine_plan(ctx, scene, plan, search=False)
+    refined.statistics.add_phase_time("refine", time.monotonic() - t0)
+    return refined
 
 
 class _Refiner:
