@@ -75,7 +75,9 @@ class Cycle:
 
 def plan_cycles(plan: Plan, scene: Scene) -> Optional[list[Cycle]]:
     """The plan's cycles, or None when the trajectory is not a sequence of approach, grasp,
-    carry and release with nothing after the last release (then it is left alone)."""
+    carry and release (then it is left alone). A walk after the last release (the contact
+    repair's way off the last contact) is left out: a refined plan ends at its last release, as
+    the planner's own plans do."""
     cycles = []
     start = 0
     for step in plan.steps:
@@ -88,8 +90,6 @@ def plan_cycles(plan: Plan, scene: Scene) -> Optional[list[Cycle]]:
         cycles.append(Cycle(plan.agent[start:g].copy(), step.object_id, step.obstacle_relocation,
                             plan.offsets[g].copy(), plan.agent[g:rel].copy(), scene.object(step.object_id).pose.yaw))
         start = rel
-    if start != len(plan) - 1:
-        return None
     return cycles
 
 
@@ -106,9 +106,10 @@ def build_arrays(cycles: list[Cycle], start, last_approach: Optional[np.ndarray]
     return builder
 
 
-def refine_plan(ctx: RunContext, scene: Scene, plan: Plan) -> Plan:
+def refine_plan(ctx: RunContext, scene: Scene, plan: Plan, search: bool = True) -> Plan:
     """The refined plan (``plan`` itself when nothing could be improved). Adds what it did to
-    ``plan.statistics`` either way."""
+    ``plan.statistics`` either way. Without ``search`` new approaches and reconnections are
+    made of straight connections only (no Bi-RRT)."""
     t0 = time.monotonic()
     stats = plan.statistics
     cycles = plan_cycles(plan, scene)
@@ -118,7 +119,7 @@ def refine_plan(ctx: RunContext, scene: Scene, plan: Plan) -> Plan:
         # First every change checked by the planner's own checks, the plan checker once over
         # all of them; should it turn them down, again with every change checked on its own.
         for strict in (False, True):
-            refiner = _Refiner(ctx, scene, list(cycles), strict)
+            refiner = _Refiner(ctx, scene, list(cycles), strict, search)
             try:
                 refiner.run()
                 if not refiner.changed or strict or refiner.changes_ok():
@@ -143,9 +144,31 @@ def refine_plan(ctx: RunContext, scene: Scene, plan: Plan) -> Plan:
     return best
 
 
+def refine_repaired(guard: RunContext, scene: Scene, plan: Plan) -> Plan:
+    """``plan``, made for the contact-tight retry's smaller agent and repaired for the real one,
+    refined once more in the real scene, with the margins of the retry's contact attempt (a
+    little overlap, well within what the checker tolerates). The smaller agent's world grows
+    the movable objects, so a goal object that starts against a wall overlaps it there, and the
+    refinement of that world must keep the small moves that free it (and any carry leaving a
+    wall-side pose): the real scene needs none of them. ``guard`` gives the request's seed,
+    deadline and cancellation. Its new approaches are straight connections only: where only the
+    contact margins let the real agent through (a corridor exactly as wide as it), a Bi-RRT
+    finds no way in its time, and would only spend it."""
+    opts = guard.options
+    margin = min(opts.contact_margin, opts.rrt_clearance, opts.collision_margin)
+    left = None if guard.deadline is None else max(0.0, guard.deadline - time.monotonic())
+    ctx = RunContext(opts.replace(rrt_clearance=margin, collision_margin=margin), guard.seed, left,
+                     cancel=guard.cancel, caches=guard.caches)
+    t0 = time.monotonic()
+    refined = refine_plan(ctx, scene, plan, search=False)
+    refined.statistics.add_phase_time("refine", time.monotonic() - t0)
+    return refined
+
+
 class _Refiner:
-    def __init__(self, ctx: RunContext, scene: Scene, cycles: list[Cycle], strict: bool):
+    def __init__(self, ctx: RunContext, scene: Scene, cycles: list[Cycle], strict: bool, search: bool = True):
         self.ctx = ctx
+        self.search = search           # Bi-RRT for new approaches and reconnections
         self.strict = strict           # check every change (else all of them once, at the end)
         self.opts = ctx.options
         self.tuning = ctx.options.refinement
@@ -402,6 +425,8 @@ class _Refiner:
         """The agent's Bi-RRT path in ``cfg``, as phase I plans its approaches (the request's
         generator gives its seeds)."""
         self._time()
+        if not self.search:
+            return None
         if not rrt.ReachMap(chk, cfg, start, near=[goal]).reachable([goal])[0]:
             return None  # no way there on the grid: the Bi-RRT would search until its time is up
         region = rrt.region_of(cfg, chk.footprint)
@@ -412,13 +437,17 @@ class _Refiner:
 
     # ------------------------------------------------------------------ changes
     def run(self) -> None:
-        self.merge_spans()
-        self.merge_corners()
-        before = (self.merged, self.dropped)
-        self.move_once()
-        self.drop_moves()
-        if (self.merged, self.dropped) != before:  # an object left elsewhere may open new merges
+        # A merge changes the neighbours of what it merged (another grasp, another release) and a
+        # dropped or folded move leaves an object elsewhere: either may open merges a round before
+        # could not make, so the rounds go on while they change something (at most ``rounds``).
+        for _ in range(self.tuning.rounds):
+            before = (self.merged, self.dropped)
             self.merge_spans()
+            self.merge_corners()
+            self.move_once()
+            self.drop_moves()
+            if (self.merged, self.dropped) == before:
+                break
         self.straighten()
 
     def _with_next(self, cycles: list[Cycle], at: int, new: list[Cycle], resume: int) -> Optional[list[Cycle]]:
@@ -529,6 +558,11 @@ class _Refiner:
         for b in range(end, i + 1, -1):   # longest runs first; three moves or more become two
             last = cycles[b]
             for corner in _corners(first.pick, first.place, last.pick, last.place, self.tuning.corner_snap):
+                # Only corners the object alone fits count against the budget (that screen is
+                # cheap): the longest runs' corners mostly lie inside walls, and would use it up
+                # before the runs that turn once are reached.
+                if not self._legs_fit(i, b, corner):
+                    continue
                 if tried >= self.tuning.corner_tries:
                     return False
                 tried += 1
@@ -545,10 +579,7 @@ class _Refiner:
         first, last = cycles[i], cycles[b]
         oid = first.object_id
         cfg = self._configs[i]
-        # The object alone must fit both legs (sampled: a necessary condition, and cheap; the
-        # run is of one object, so the others stand as in the first move throughout).
-        legs = geometry.densify(np.array([first.pick, corner, last.place]), self.tuning.screen_step)
-        if float(self._optimizer(cfg, oid).object_field.clearance_batch(legs).min()) < self.opts.opt_margin:
+        if not self._legs_fit(i, b, corner):
             return False
         # Both legs' rigid carries first (exact, but far cheaper than the approaches): the second
         # leg starts with the object at the corner whatever the first leg's grasp.
@@ -576,6 +607,15 @@ class _Refiner:
                 if cand is not None and self._accept(cand, i, i + 2):
                     return True
         return False
+
+    def _legs_fit(self, i: int, b: int, corner: np.ndarray) -> bool:
+        """Whether the object of cycles ``i..b`` alone fits the two legs through ``corner``
+        (sampled: a necessary condition, and cheap; the run is of one object, so the others
+        stand as in the first move throughout)."""
+        first, last = self.cycles[i], self.cycles[b]
+        legs = geometry.densify(np.array([first.pick, corner, last.place]), self.tuning.screen_step)
+        field = self._optimizer(self._configs[i], first.object_id).object_field
+        return float(field.clearance_batch(legs).min()) >= self.opts.opt_margin
 
     def _second_approach(self, cfg: Scene, oid: str, contact: np.ndarray, start: np.ndarray,
                          planned: np.ndarray) -> Optional[np.ndarray]:
