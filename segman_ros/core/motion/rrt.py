@@ -150,8 +150,11 @@ class ReachMap:
     the window that is not a side of the grid. Nodes outside the window are then outside the
     component, so every answer equals the whole grid's. The growth stops at ``REACH_MAX``
     (a component that spreads over a whole hall): paths that leave that window are missed (in a
-    room of the 15 tasks' size the window is the whole bounds long before).
+    room of the 15 tasks' size the window is the whole bounds long before); ``truncated`` then
+    says that a "not reachable" may be wrong.
     """
+
+    truncated = False   # the start's component left the window at REACH_MAX
 
     def __init__(self, checker: StateChecker, scene: Scene, start, cell: Optional[float] = None,
                  window: Optional[tuple[float, float, float, float]] = None, near=None):
@@ -180,7 +183,12 @@ class ReachMap:
             ib, jb = max(ib, ia + 1), max(jb, ja + 1)
             self._label(checker, grid, xs, ys, int(ia), int(ib), int(ja), int(jb), start)
             whole = ia == 0 and ja == 0 and ib == grid.nx and jb == grid.ny
-            if whole or self.start_label == 0 or half >= REACH_MAX or not self._touches_inner_side():
+            if whole or self.start_label == 0:
+                return
+            if half >= REACH_MAX:
+                self.truncated = self._touches_inner_side()
+                return
+            if not self._touches_inner_side():
                 return
             half *= 2.0
 

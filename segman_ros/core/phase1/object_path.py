@@ -13,6 +13,7 @@ import numpy as np
 from .. import geometry
 from ..context import RunContext
 from ..motion import rrt
+from ..phase2.freegrid import FreeGrid
 from ..scene import Scene
 from .contacts import contact_ring, estimated_grasps
 
@@ -26,6 +27,7 @@ def object_position(scene: Scene) -> np.ndarray:
 
 GOAL_INSET = 1e-3    # m: targets and the path's end lie this far inside the goal region
 TARGET_GRID = 9      # candidate targets per side of the goal region
+FINE_CELL = 0.01     # m: a hall route's finest grid (phase II's and the reach maps' cell)
 
 
 def in_goal(scene: Scene, point, inset: float = 0.0) -> bool:
@@ -63,7 +65,8 @@ def goal_targets(ctx: RunContext, scene: Scene, ring: np.ndarray, quick: bool = 
         # The window must hold the region too (a map grown around the start alone stops short
         # of a goal more than REACH_MAX away).
         reach = rrt.ReachMap(obj, scene, start, near=cand[ok])
-        ok[ok] = reach.reachable(cand[ok])
+        # A truncated map's "no" may be wrong (a hall): those are left to the path planner.
+        ok[ok] = reach.reachable(cand[ok]) | reach.truncated
     counts = np.zeros(len(cand))
     for k in np.flatnonzero(ok):
         counts[k] = np.count_nonzero(agent.all.clearance_batch(cand[k] - ring) >= opts.path_margin)
@@ -100,7 +103,16 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
         checker.reach_slack = opts.reach_slack
         if checker(*start) and checker(*goal):
             break
-    if not rrt.ReachMap(checker, scene, start, near=[goal]).reachable([goal])[0]:
+    reach = rrt.ReachMap(checker, scene, start, near=[goal])
+    if not reach.reachable([goal])[0]:
+        if reach.truncated:
+            # A hall: the reach map's window stopped short of the route. The route comes from
+            # a grid of the whole component, coarse first (a Bi-RRT across a hall of shelves
+            # spends its budget in dead-end aisles).
+            route = hall_route(ctx, scene, checker.footprint, extra, start, goal)
+            if route is not None:
+                out = _centred(ctx, checker, route)
+                return out if target is None else cut_at_goal(scene, out)
         log.debug("object path: the goal is not connected to the object (grid)")
         return None
     region = rrt.region_of(scene, checker.footprint)
@@ -115,10 +127,7 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
                                      ctx.deadline, ctx.check)
         if path is None:
             continue
-        centred = rrt.center_path(path, checker.all, opts.path_margin, opts.phase1.centre_cap,
-                                  opts.path_resolution)
-        dense = geometry.densify(centred, opts.motion_step)
-        out = centred if checker.all.clearance_batch(dense).min() >= opts.path_margin - 0.5 * opts.motion_step else path
+        out = _centred(ctx, checker, path)
         # Several routes: the one with the fewest estimated grasps, then the one turning least.
         s = (0.0, 0.0) if tries == 1 else (estimated_grasps(scene, ctx, out, ring),
                                             path_turning(out, opts.phase1.route_spacing))
@@ -133,6 +142,37 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
         return None
     out = best
     return out if target is None or goal == (scene.goal.x, scene.goal.y) else cut_at_goal(scene, out)
+
+
+def _centred(ctx: RunContext, checker: rrt.StateChecker, path: np.ndarray) -> np.ndarray:
+    """``path`` pushed away from obstacles (``rrt.center_path``) when that keeps it clear."""
+    opts = ctx.options
+    centred = rrt.center_path(path, checker.all, opts.path_margin, opts.phase1.centre_cap,
+                              opts.path_resolution)
+    dense = geometry.densify(centred, opts.motion_step)
+    return centred if checker.all.clearance_batch(dense).min() >= opts.path_margin - 0.5 * opts.motion_step else path
+
+
+def hall_route(ctx: RunContext, scene: Scene, footprint, extra, start, goal) -> Optional[np.ndarray]:
+    """The goal object's route from ``start`` to ``goal`` on free grids of the object's whole
+    component (``footprint``: the object as the checker sees it; ``extra``: temporary blockers),
+    coarse cell first (``phase1.hall_route_cell``), the 1 cm cell when that finds none; shortened
+    by line of sight. None when neither connects them. Every grid path keeps the RRT clearance
+    (``FreeGrid.for_clearance``), so the route is as valid as a Bi-RRT's."""
+    opts = ctx.options
+    others = scene.object_boxes(excluding=(scene.goal_object,)) + list(extra)
+    area = opts.phase2.hall_band_min_area
+    for cell in sorted({max(opts.phase1.hall_route_cell, FINE_CELL), FINE_CELL}, reverse=True):
+        ctx.check()
+        grid = FreeGrid.for_clearance(scene, footprint, others, opts.path_margin, cell=cell,
+                                      caches=ctx.caches, seed_ids=(), band_area=area)
+        s, t = grid.free_node_near(start, 2), grid.free_node_near(goal, 2)
+        if s is None or t is None or grid.labels[s] != grid.labels[t]:
+            continue
+        found = grid.path(s, [t])
+        if found is not None:
+            return np.vstack([start, grid.shortcut(found[0]), goal])
+    return None
 
 
 def path_turning(path: np.ndarray, spacing: float) -> float:
