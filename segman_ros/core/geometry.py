@@ -118,6 +118,18 @@ def points_boxes_signed_distance(points, boxes) -> np.ndarray:
     return outside + np.minimum(np.maximum(qx, qy), 0.0)
 
 
+def _paired_signed_distance(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """Signed distances of ``(N, 2)`` points to their own ``(N, K, 5)`` boxes, shape ``(N, K)``
+    (the formula of ``points_boxes_signed_distance``, so the values are the same)."""
+    c, s = np.cos(boxes[..., 2]), np.sin(boxes[..., 2])
+    dx = points[:, 0:1] - boxes[..., 0]
+    dy = points[:, 1:2] - boxes[..., 1]
+    qx = np.abs(c * dx + s * dy) - boxes[..., 3] / 2.0
+    qy = np.abs(-s * dx + c * dy) - boxes[..., 4] / 2.0
+    outside = np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0))
+    return outside + np.minimum(np.maximum(qx, qy), 0.0)
+
+
 def discs_clearance(points, radius: float, boxes) -> np.ndarray:
     """Smallest signed distance of a disc at each of ``(N, 2)`` points to any box, shape ``(N,)``."""
     b = box_array(boxes)
@@ -260,6 +272,7 @@ def c_space_rects(footprint: Footprint, obstacles) -> tuple[np.ndarray, np.ndarr
 INDEX_MIN = 40       # boxes beyond which a field's scalar query uses its bucket index (the 15 tasks' fields stay below)
 INDEX_BUCKET = 1.0   # m: bucket side of that index
 INDEX_FAR = 1.0      # m: queries are then exact below this clearance (a lower bound beyond)
+PAIRED_CHUNK = 1 << 18   # (point, box) pairs per pass of a bucketed batch query
 
 
 class ClearanceField:
@@ -376,19 +389,33 @@ class ClearanceField:
             # By bucket: each point against the boxes within INDEX_FAR of it (see __init__).
             best[:] = INDEX_FAR
             keys = np.floor(p / INDEX_BUCKET).astype(np.int64)
-            uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
-            inverse = inverse.reshape(-1)
-            order = np.argsort(inverse, kind="stable")
-            cuts = np.searchsorted(inverse[order], np.arange(len(uniq) + 1))
-            for u, (bi, bj) in enumerate(uniq.tolist()):
-                if (bi, bj) not in self._bucket_rows:
-                    self._bucket((bi, bj))
-                ks = self._bucket_rows[(bi, bj)]
-                if not len(ks):
-                    continue
-                idx = order[cuts[u]:cuts[u + 1]]
-                d = (points_boxes_signed_distance(p[idx], self.rects[ks]) - self.radii[ks]).min(axis=1)
-                best[idx] = np.minimum(best[idx], d)
+            # Points grouped by bucket through one flat key (np.unique over rows sorts slowly).
+            flat = (keys[:, 0] - keys[:, 0].min()) * (int(keys[:, 1].max() - keys[:, 1].min()) + 1) \
+                + (keys[:, 1] - keys[:, 1].min())
+            order = np.argsort(flat, kind="stable")
+            cuts = np.flatnonzero(np.r_[True, flat[order][1:] != flat[order][:-1], True])
+            rows = []
+            for u in range(len(cuts) - 1):
+                key = tuple(keys[order[cuts[u]]].tolist())
+                if key not in self._bucket_rows:
+                    self._bucket(key)
+                rows.append(self._bucket_rows[key])
+            width = max(len(r) for r in rows)
+            if width:
+                # Each point against its bucket's boxes, padded to the fullest bucket: one pass
+                # for all buckets (a route across a hall crosses dozens of them).
+                table = np.full((len(rows), width), -1, dtype=np.int64)
+                for u, r in enumerate(rows):
+                    table[u, :len(r)] = r
+                group = np.empty(len(p), dtype=np.int64)
+                group[order] = np.repeat(np.arange(len(rows)), np.diff(cuts))
+                chunk = max(1, PAIRED_CHUNK // width)   # bounds the (points, boxes) temporaries
+                for a in range(0, len(p), chunk):
+                    ks = table[group[a:a + chunk]]
+                    safe = np.maximum(ks, 0)
+                    d = _paired_signed_distance(p[a:a + chunk], self.rects[safe]) - self.radii[safe]
+                    d[ks < 0] = math.inf
+                    best[a:a + chunk] = np.minimum(best[a:a + chunk], d.min(axis=1))
         elif len(self.rects):
             best = (points_boxes_signed_distance(p, self.rects) - self.radii).min(axis=1)
         if self.region is not None:

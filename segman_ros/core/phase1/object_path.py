@@ -104,15 +104,17 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
         if checker(*start) and checker(*goal):
             break
     reach = rrt.ReachMap(checker, scene, start, near=[goal])
+    if reach.truncated:
+        # A hall: the reach map's window stopped short of the object's component (its "no" may
+        # be wrong). The route comes from grids of the whole component, coarse first: a Bi-RRT
+        # across a hall of shelves spends its budget in the dead-end aisles.
+        route = hall_route(ctx, scene, checker.footprint, extra, start, goal)
+        if route is None:
+            log.debug("object path: the goal is not connected to the object (hall grids)")
+            return None
+        out = _centred(ctx, checker, route, max(opts.path_resolution, opts.phase1.hall_route_cell))
+        return out if target is None else cut_at_goal(scene, out)
     if not reach.reachable([goal])[0]:
-        if reach.truncated:
-            # A hall: the reach map's window stopped short of the route. The route comes from
-            # a grid of the whole component, coarse first (a Bi-RRT across a hall of shelves
-            # spends its budget in dead-end aisles).
-            route = hall_route(ctx, scene, checker.footprint, extra, start, goal)
-            if route is not None:
-                out = _centred(ctx, checker, route)
-                return out if target is None else cut_at_goal(scene, out)
         log.debug("object path: the goal is not connected to the object (grid)")
         return None
     region = rrt.region_of(scene, checker.footprint)
@@ -144,11 +146,17 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
     return out if target is None or goal == (scene.goal.x, scene.goal.y) else cut_at_goal(scene, out)
 
 
-def _centred(ctx: RunContext, checker: rrt.StateChecker, path: np.ndarray) -> np.ndarray:
-    """``path`` pushed away from obstacles (``rrt.center_path``) when that keeps it clear."""
+def _centred(ctx: RunContext, checker: rrt.StateChecker, path: np.ndarray,
+             spacing: Optional[float] = None) -> np.ndarray:
+    """``path`` pushed away from obstacles (``rrt.center_path``) when that keeps it clear.
+    ``spacing``: the points pushed are this far apart (default ``path_resolution``), then
+    resampled to ``path_resolution`` (a hall's route is tens of metres: pushing every centimetre
+    of it costs seconds)."""
     opts = ctx.options
     centred = rrt.center_path(path, checker.all, opts.path_margin, opts.phase1.centre_cap,
-                              opts.path_resolution)
+                              opts.path_resolution if spacing is None else spacing)
+    if spacing is not None:
+        centred = rrt.resample(centred, opts.path_resolution)
     dense = geometry.densify(centred, opts.motion_step)
     return centred if checker.all.clearance_batch(dense).min() >= opts.path_margin - 0.5 * opts.motion_step else path
 
