@@ -91,6 +91,7 @@ segman_planner:
       shift_progress: 0.5  # Such a shifted carry must advance this share of the segment's length along it.
       shift_from_iteration: 2  # Outer iteration of a phase I run from which shifted carries are tried (and a carry stuck for want of a reachable contact is handed to phase II).
       hall_route_cell: 0.04  # Cell of the coarse free grid that gives the goal object's route when its reach map stops short of the goal (a hall; the 1 cm grid when the coarse one finds none), m.
+      hall_room_penalty: 4.0  # On that coarse grid a step of the route costs up to this much more where the object has less than an agent's diameter of room (0: the shortest route).
     phase2:  # Phase II internals. Read-only.
       min_move: 0.03  # A relocation that moves its object less than this is dropped, m.
       contact_gap: 1.0e-06  # Gap between the agent and an obstacle it grasps (fcl is unreliable for exactly touching shapes), m.

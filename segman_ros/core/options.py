@@ -168,6 +168,7 @@ class PhaseOneTuning(_OptionsMixin):
     shift_progress: float = _tune(0.5, "Such a shifted carry must advance this share of the segment's length along it.", 0.0, 1.0)
     shift_from_iteration: int = _tune(2, "Outer iteration of a phase I run from which shifted carries are tried (and a carry stuck for want of a reachable contact is handed to phase II).", 1, 1000)
     hall_route_cell: float = _tune(0.04, "Cell of the coarse free grid that gives the goal object's route when its reach map stops short of the goal (a hall; the 1 cm grid when the coarse one finds none), m.", 0.01, 1.0)
+    hall_room_penalty: float = _tune(4.0, "On that coarse grid a step of the route costs up to this much more where the object has less than an agent's diameter of room (0: the shortest route).", 0.0, 100.0)
 
 
 @dataclasses.dataclass(frozen=True)

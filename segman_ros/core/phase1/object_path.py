@@ -13,7 +13,7 @@ import numpy as np
 from .. import geometry
 from ..context import RunContext
 from ..motion import rrt
-from ..phase2.freegrid import FreeGrid
+from ..phase2.freegrid import FreeGrid, roomy_path
 from ..scene import Scene
 from .contacts import contact_ring, estimated_grasps
 
@@ -166,18 +166,28 @@ def hall_route(ctx: RunContext, scene: Scene, footprint, extra, start, goal) -> 
     component (``footprint``: the object as the checker sees it; ``extra``: temporary blockers),
     coarse cell first (``phase1.hall_route_cell``), the 1 cm cell when that finds none; shortened
     by line of sight. None when neither connects them. Every grid path keeps the RRT clearance
-    (``FreeGrid.for_clearance``), so the route is as valid as a Bi-RRT's."""
+    (``FreeGrid.for_clearance``), so the route is as valid as a Bi-RRT's.
+
+    On the coarse grid the route keeps an agent's diameter of room around the object where it
+    can (``freegrid.roomy_path``, ``phase1.hall_room_penalty``): the shortest one runs through
+    any aisle the object fits, where the agent beside it has no contact to carry it on."""
     opts = ctx.options
     others = scene.object_boxes(excluding=(scene.goal_object,)) + list(extra)
     area = opts.phase2.hall_band_min_area
-    for cell in sorted({max(opts.phase1.hall_route_cell, FINE_CELL), FINE_CELL}, reverse=True):
+    coarse = max(opts.phase1.hall_route_cell, FINE_CELL)
+    for cell in sorted({coarse, FINE_CELL}, reverse=True):
         ctx.check()
         grid = FreeGrid.for_clearance(scene, footprint, others, opts.path_margin, cell=cell,
                                       caches=ctx.caches, seed_ids=(), band_area=area)
         s, t = grid.free_node_near(start, 2), grid.free_node_near(goal, 2)
         if s is None or t is None or grid.labels[s] != grid.labels[t]:
             continue
-        found = grid.path(s, [t])
+        if cell == coarse and coarse > FINE_CELL:
+            nodes = roomy_path(grid.labels == grid.labels[s], s, t, 2.0 * scene.agent.radius / cell,
+                               opts.phase1.hall_room_penalty)
+            found = None if nodes is None else (grid.point(*nodes), 0)
+        else:
+            found = grid.path(s, [t])
         if found is not None:
             return np.vstack([start, grid.shortcut(found[0]), goal])
     return None

@@ -234,9 +234,26 @@ class FreeGrid:
         return np.array(out)
 
 
-def _shortest(mask: np.ndarray, start, goals) -> Optional[tuple[tuple[np.ndarray, np.ndarray], int]]:
+def roomy_path(mask: np.ndarray, start, goal, room: float,
+               penalty: float) -> Optional[tuple[np.ndarray, np.ndarray]]:
+    """Cheapest 8-connected path of ``mask``'s nodes from ``start`` to ``goal`` when a step costs
+    its length times ``1 + penalty * max(0, 1 - d / room)`` averaged over its two nodes, ``d``
+    the node's distance (in nodes) to the nearest node outside ``mask``: a path that keeps
+    ``room`` nodes of space around it where it can, the shortest when space is ample everywhere.
+    (i, j) of its nodes, or None when they are not connected (or not in ``mask``)."""
+    if not (mask[start] and mask[goal]):
+        return None
+    d = ndimage.distance_transform_edt(mask)
+    cost = 1.0 + penalty * np.maximum(0.0, 1.0 - d / max(room, 1e-9))
+    found = _shortest(mask, start, [goal], cost)
+    return None if found is None else found[0]
+
+
+def _shortest(mask: np.ndarray, start, goals,
+              cost: Optional[np.ndarray] = None) -> Optional[tuple[tuple[np.ndarray, np.ndarray], int]]:
     """Dijkstra on the 8-connected nodes of ``mask`` from ``start`` to the nearest of ``goals``
-    (all in ``mask``): ((i, j) of the path's nodes, index of the goal) or None."""
+    (all in ``mask``): ((i, j) of the path's nodes, index of the goal) or None. ``cost``: a
+    per-node factor of the step lengths (a step costs its length times its nodes' mean)."""
     nx, ny = mask.shape
     ids = np.full(mask.shape, -1, dtype=np.int32)
     n = int(mask.sum())
@@ -248,7 +265,10 @@ def _shortest(mask: np.ndarray, start, goals) -> Optional[tuple[tuple[np.ndarray
         m = mask[a] & mask[b]
         rows.append(ids[a][m])
         cols.append(ids[b][m])
-        w.append(np.full(len(rows[-1]), math.hypot(di, dj)))
+        if cost is None:
+            w.append(np.full(len(rows[-1]), math.hypot(di, dj)))
+        else:
+            w.append(math.hypot(di, dj) * 0.5 * (cost[a][m] + cost[b][m]))
     graph = coo_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))),
                        shape=(n, n)).tocsr()
     s = int(ids[start])
