@@ -153,3 +153,5 @@ segman_planner:
       reach_maps: 8  # Phase I's agent reach maps (by object position and agent start) within one phase I run.
       search_entries: 256  # Entries of each of phase II's per-search caches (reach, contacts, pair grids, object grids, carry room).
       search_grid_bytes: 268435456  # Bytes of grids each of phase II's per-search grid caches (reach, object grids, pair grids) keeps.
+      hall_grids: 4  # Phase I's free grids of the goal object's route in a hall (by configuration, footprint, blockers, cell): the targets of one configuration share them.
+      hall_grid_bytes: 67108864  # Bytes of those grids the cache keeps.

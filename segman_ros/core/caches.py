@@ -87,7 +87,8 @@ def array_bytes(value: Any) -> int:
 
 class PlannerCaches:
     """The caches that outlive one request (a worker keeps one planner, hence one of these, for
-    its life): the optimizer's problem structures and the grids of the walls."""
+    its life): the optimizer's problem structures, the grids of the walls and phase I's hall
+    route grids."""
 
     def __init__(self, sizes: Optional[CacheSizes] = None):
         sizes = sizes or CacheSizes()
@@ -97,10 +98,11 @@ class PlannerCaches:
         self.contact_solvers = BoundedCache(sizes.contact_solvers)
         self.wall_grids = BoundedCache(sizes.wall_grids)
         self.static_free_grids = BoundedCache(sizes.static_free_grids)
+        self.hall_grids = BoundedCache(sizes.hall_grids, sizes.hall_grid_bytes, array_bytes)
 
     def clear(self) -> None:
         for cache in (self.optimizer_structures, self.optimizer_steps, self.contact_solvers,
-                      self.wall_grids, self.static_free_grids):
+                      self.wall_grids, self.static_free_grids, self.hall_grids):
             cache.clear()
 
 

@@ -251,6 +251,8 @@ class CacheSizes(_OptionsMixin):
     reach_maps: int = _tune(8, "Phase I's agent reach maps (by object position and agent start) within one phase I run.", 1, 10000)
     search_entries: int = _tune(256, "Entries of each of phase II's per-search caches (reach, contacts, pair grids, object grids, carry room).", 1, 1000000)
     search_grid_bytes: int = _tune(268435456, "Bytes of grids each of phase II's per-search grid caches (reach, object grids, pair grids) keeps.", 1048576, 2**40)
+    hall_grids: int = _tune(4, "Phase I's free grids of the goal object's route in a hall (by configuration, footprint, blockers, cell): the targets of one configuration share them.", 1, 10000)
+    hall_grid_bytes: int = _tune(67108864, "Bytes of those grids the cache keeps.", 1048576, 2**40)
 
 
 @dataclasses.dataclass(frozen=True)

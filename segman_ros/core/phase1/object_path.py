@@ -65,8 +65,8 @@ def goal_targets(ctx: RunContext, scene: Scene, ring: np.ndarray, quick: bool = 
         # The window must hold the region too (a map grown around the start alone stops short
         # of a goal more than REACH_MAX away).
         reach = rrt.ReachMap(obj, scene, start, near=cand[ok])
-        # A truncated map's "no" may be wrong (a hall): those are left to the path planner.
-        ok[ok] = reach.reachable(cand[ok]) | reach.truncated
+        # A hall's truncated map may say "no" wrongly: those are left to the path planner.
+        ok[ok] = reach.reachable(cand[ok]) | in_hall(ctx, reach)
     counts = np.zeros(len(cand))
     for k in np.flatnonzero(ok):
         counts[k] = np.count_nonzero(agent.all.clearance_batch(cand[k] - ring) >= opts.path_margin)
@@ -75,6 +75,13 @@ def goal_targets(ctx: RunContext, scene: Scene, ring: np.ndarray, quick: bool = 
         return cand[:1]
     order = sorted(np.flatnonzero(keep), key=lambda k: (-min(counts[k], cap), float(np.hypot(*(cand[k] - cand[0])))))
     return cand[order]
+
+
+def in_hall(ctx: RunContext, reach: rrt.ReachMap) -> bool:
+    """Whether ``reach`` stopped short of its start's component in bounds of more nodes than
+    ``phase2.band_min_nodes`` (a hall, not a room: there the object's route comes from
+    ``hall_route``; a room's map that stops a little short keeps the Bi-RRT)."""
+    return reach.truncated and reach.grid_nx * reach.grid_ny > ctx.options.phase2.band_min_nodes
 
 
 def cut_at_goal(scene: Scene, path: np.ndarray) -> np.ndarray:
@@ -104,9 +111,9 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
         if checker(*start) and checker(*goal):
             break
     reach = rrt.ReachMap(checker, scene, start, near=[goal])
-    if reach.truncated:
-        # A hall: the reach map's window stopped short of the object's component (its "no" may
-        # be wrong). The route comes from grids of the whole component, coarse first: a Bi-RRT
+    if in_hall(ctx, reach):
+        # The reach map's window stopped short of the object's component (its "no" may be
+        # wrong). The route comes from grids of the whole component, coarse first: a Bi-RRT
         # across a hall of shelves spends its budget in the dead-end aisles.
         route = hall_route(ctx, scene, checker.footprint, extra, start, goal)
         if route is None:
@@ -177,8 +184,10 @@ def hall_route(ctx: RunContext, scene: Scene, footprint, extra, start, goal) -> 
     coarse = max(opts.phase1.hall_route_cell, FINE_CELL)
     for cell in sorted({coarse, FINE_CELL}, reverse=True):
         ctx.check()
-        grid = FreeGrid.for_clearance(scene, footprint, others, opts.path_margin, cell=cell,
-                                      caches=ctx.caches, seed_ids=(), band_area=area)
+        key = (scene, footprint, tuple(tuple(b) for b in extra), opts.path_margin, cell, area)
+        grid = ctx.caches.hall_grids.get_or_make(key, lambda: FreeGrid.for_clearance(
+            scene, footprint, others, opts.path_margin, cell=cell, caches=ctx.caches, seed_ids=(),
+            band_area=area))
         s, t = grid.free_node_near(start, 2), grid.free_node_near(goal, 2)
         if s is None or t is None or grid.labels[s] != grid.labels[t]:
             continue
