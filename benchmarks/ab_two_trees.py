@@ -1,6 +1,7 @@
 """Interleaved A/B of two source trees: each (scene, seed) planned by tree A then tree B, one
 process per run (``PYTHONPATH=<tree>``), every plan through the checker; prints one JSON line per
-run and a per-scene summary (solved, median planning time, mean pick-and-place count).
+run and a per-scene summary (solved, median planning time, mean pick-and-place count, the largest
+peak RSS of a run's process; ``--mem-cap`` GB limits each run's address space).
 
     .venv/bin/python benchmarks/ab_two_trees.py /work/main /tmp/snapshot --tasks all --seeds 0 1 2
     .venv/bin/python benchmarks/ab_two_trees.py /work/main /tmp/snapshot --scenes 'out/gen/grid/*.yaml' --time-limit 30
@@ -12,12 +13,13 @@ import collections
 import glob
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
 
 ONE = r'''
-import json, sys
+import json, resource, sys
 import segman_ros
 from segman_ros.core import checker, planner
 from segman_ros.core.errors import PlanningError
@@ -33,6 +35,7 @@ try:
     out.update(ok=bool(report.ok), time=plan.planning_time, pnp=plan.pick_and_place_count)
 except PlanningError as exc:
     out.update(ok=False, time=getattr(exc, "planning_time", None), error=exc.message)
+out["rss_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
 print(json.dumps(out), flush=True)
 '''
 
@@ -45,6 +48,7 @@ def main() -> None:
     ap.add_argument("--scenes", default=None, help="glob of scene files")
     ap.add_argument("--seeds", type=int, nargs="*", default=[0])
     ap.add_argument("--time-limit", type=float, default=120.0)
+    ap.add_argument("--mem-cap", type=float, default=8.0, help="address-space limit of each run, GB")
     args = ap.parse_args()
     names = []
     if args.tasks:
@@ -52,13 +56,18 @@ def main() -> None:
         names += builtin_scene_names() if args.tasks == ["all"] else args.tasks
     if args.scenes:
         names += sorted(glob.glob(args.scenes))
+    cap = int(args.mem_cap * 1e9)
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+
     rows = []
     for name in names:
         for seed in args.seeds:
             for tree in (args.tree_a, args.tree_b):
                 env = dict(os.environ, PYTHONPATH=tree)
                 r = subprocess.run([sys.executable, "-c", ONE, name, str(seed), str(args.time_limit)], env=env,
-                                   capture_output=True, text=True, timeout=args.time_limit + 120)
+                                   preexec_fn=limit, capture_output=True, text=True, timeout=args.time_limit + 120)
                 line = r.stdout.strip().splitlines()[-1] if r.stdout.strip() else json.dumps(
                     {"tree": tree, "scene": name, "seed": seed, "ok": False, "error": r.stderr[-300:]})
                 print(line, flush=True)
@@ -72,7 +81,8 @@ def main() -> None:
             ok = [r for r in rs if r["ok"]]
             med = statistics.median(r["time"] for r in ok) if ok else float("nan")
             pnp = statistics.mean(r["pnp"] for r in ok) if ok else float("nan")
-            parts.append(f"{tree}: {len(ok)}/{len(rs)} median {med:.2f} s PnP {pnp:.1f}")
+            peak = max((r.get("rss_mb") or 0) for r in rs)
+            parts.append(f"{tree}: {len(ok)}/{len(rs)} median {med:.2f} s PnP {pnp:.1f} peak {peak} MB")
         print(" | ".join(parts))
 
 
