@@ -30,6 +30,10 @@ peak 0.8-1.1 GB; the other runs hit the limit, so their medians are the limit an
 exponent cannot be read off yet. 40 m warehouses with 199 boxes, interleaved with main a8da0f4
 (one run each): main 6/10, this branch 5/10; on the five both solved 0.66-1.3x main's time
 (geometric mean 0.87) and 0.79-0.84x its peak RSS.
+
+Figures of 2026-12-15, afternoon (branch wip-wh, the hall route of phase I; seeds 0-1, 30 s):
+Corner in halls of 4, 20, 60, 200 m: 0.25, 0.36, 0.37, 0.36 s, 128-135 MB (exponents 0.10
+time, 0.01 memory). The 40 m warehouses: docs/generate.md ("the object's route from grids").
 """
 from __future__ import annotations
 
