@@ -95,6 +95,8 @@ segman_planner:
       free_max: 0.8  # When no contact the agent can get to carries the object on (the agent shut in behind it), the longest straight carry tried to free the agent, m (0: none).
       free_gain: 1.5  # Such a carry must grow the area the agent can reach at least this many times.
       free_grasps: 4  # Reachable contacts (spread around the object) whose straight carries are tried for that, besides the held grasp.
+      hall_route_cell: 0.04  # Cell of the coarse free grid that gives the goal object's route when its reach map stops short of the goal (a hall; the 1 cm grid when the coarse one finds none), m.
+      hall_room_penalty: 4.0  # On that coarse grid a step of the route costs up to this much more where the object has less than an agent's diameter of room (0: the shortest route).
     phase2:  # Phase II internals. Read-only.
       min_move: 0.03  # A relocation that moves its object less than this is dropped, m.
       contact_gap: 1.0e-06  # Gap between the agent and an obstacle it grasps (fcl is unreliable for exactly touching shapes), m.
@@ -157,3 +159,5 @@ segman_planner:
       reach_maps: 8  # Phase I's agent reach maps (by object position and agent start) within one phase I run.
       search_entries: 256  # Entries of each of phase II's per-search caches (reach, contacts, pair grids, object grids, carry room).
       search_grid_bytes: 268435456  # Bytes of grids each of phase II's per-search grid caches (reach, object grids, pair grids) keeps.
+      hall_grids: 4  # Phase I's free grids of the goal object's route in a hall (by configuration, footprint, blockers, cell): the targets of one configuration share them.
+      hall_grid_bytes: 67108864  # Bytes of those grids the cache keeps.

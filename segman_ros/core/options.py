@@ -170,6 +170,8 @@ class PhaseOneTuning(_OptionsMixin):
     free_max: float = _tune(0.8, "When no contact the agent can get to carries the object on (the agent shut in behind it), the longest straight carry tried to free the agent, m (0: none).", 0.0, 10.0)
     free_gain: float = _tune(1.5, "Such a carry must grow the area the agent can reach at least this many times.", 1.0, 100.0)
     free_grasps: int = _tune(4, "Reachable contacts (spread around the object) whose straight carries are tried for that, besides the held grasp.", 0, 100)
+    hall_route_cell: float = _tune(0.04, "Cell of the coarse free grid that gives the goal object's route when its reach map stops short of the goal (a hall; the 1 cm grid when the coarse one finds none), m.", 0.01, 1.0)
+    hall_room_penalty: float = _tune(4.0, "On that coarse grid a step of the route costs up to this much more where the object has less than an agent's diameter of room (0: the shortest route).", 0.0, 100.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -253,6 +255,8 @@ class CacheSizes(_OptionsMixin):
     reach_maps: int = _tune(8, "Phase I's agent reach maps (by object position and agent start) within one phase I run.", 1, 10000)
     search_entries: int = _tune(256, "Entries of each of phase II's per-search caches (reach, contacts, pair grids, object grids, carry room).", 1, 1000000)
     search_grid_bytes: int = _tune(268435456, "Bytes of grids each of phase II's per-search grid caches (reach, object grids, pair grids) keeps.", 1048576, 2**40)
+    hall_grids: int = _tune(4, "Phase I's free grids of the goal object's route in a hall (by configuration, footprint, blockers, cell): the targets of one configuration share them.", 1, 10000)
+    hall_grid_bytes: int = _tune(67108864, "Bytes of those grids the cache keeps.", 1048576, 2**40)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -13,6 +13,7 @@ import numpy as np
 from .. import geometry
 from ..context import RunContext
 from ..motion import rrt
+from ..phase2.freegrid import FreeGrid, roomy_path
 from ..scene import Scene
 from .contacts import contact_ring, estimated_grasps
 
@@ -26,6 +27,7 @@ def object_position(scene: Scene) -> np.ndarray:
 
 GOAL_INSET = 1e-3    # m: targets and the path's end lie this far inside the goal region
 TARGET_GRID = 9      # candidate targets per side of the goal region
+FINE_CELL = 0.01     # m: a hall route's finest grid (phase II's and the reach maps' cell)
 
 
 def in_goal(scene: Scene, point, inset: float = 0.0) -> bool:
@@ -63,7 +65,8 @@ def goal_targets(ctx: RunContext, scene: Scene, ring: np.ndarray, quick: bool = 
         # The window must hold the region too (a map grown around the start alone stops short
         # of a goal more than REACH_MAX away).
         reach = rrt.ReachMap(obj, scene, start, near=cand[ok])
-        ok[ok] = reach.reachable(cand[ok])
+        # A hall's truncated map may say "no" wrongly: those are left to the path planner.
+        ok[ok] = reach.reachable(cand[ok]) | in_hall(ctx, reach)
     counts = np.zeros(len(cand))
     for k in np.flatnonzero(ok):
         counts[k] = np.count_nonzero(agent.all.clearance_batch(cand[k] - ring) >= opts.path_margin)
@@ -72,6 +75,13 @@ def goal_targets(ctx: RunContext, scene: Scene, ring: np.ndarray, quick: bool = 
         return cand[:1]
     order = sorted(np.flatnonzero(keep), key=lambda k: (-min(counts[k], cap), float(np.hypot(*(cand[k] - cand[0])))))
     return cand[order]
+
+
+def in_hall(ctx: RunContext, reach: rrt.ReachMap) -> bool:
+    """Whether ``reach`` stopped short of its start's component in bounds of more nodes than
+    ``phase2.band_min_nodes`` (a hall, not a room: there the object's route comes from
+    ``hall_route``; a room's map that stops a little short keeps the Bi-RRT)."""
+    return reach.truncated and reach.grid_nx * reach.grid_ny > ctx.options.phase2.band_min_nodes
 
 
 def cut_at_goal(scene: Scene, path: np.ndarray) -> np.ndarray:
@@ -100,7 +110,18 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
         checker.reach_slack = opts.reach_slack
         if checker(*start) and checker(*goal):
             break
-    if not rrt.ReachMap(checker, scene, start, near=[goal]).reachable([goal])[0]:
+    reach = rrt.ReachMap(checker, scene, start, near=[goal])
+    if in_hall(ctx, reach):
+        # The reach map's window stopped short of the object's component (its "no" may be
+        # wrong). The route comes from grids of the whole component, coarse first: a Bi-RRT
+        # across a hall of shelves spends its budget in the dead-end aisles.
+        route = hall_route(ctx, scene, checker.footprint, extra, start, goal)
+        if route is None:
+            log.debug("object path: the goal is not connected to the object (hall grids)")
+            return None
+        out = _centred(ctx, checker, route, max(opts.path_resolution, opts.phase1.hall_route_cell))
+        return out if target is None else cut_at_goal(scene, out)
+    if not reach.reachable([goal])[0]:
         log.debug("object path: the goal is not connected to the object (grid)")
         return None
     region = rrt.region_of(scene, checker.footprint)
@@ -115,10 +136,7 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
                                      ctx.deadline, ctx.check)
         if path is None:
             continue
-        centred = rrt.center_path(path, checker.all, opts.path_margin, opts.phase1.centre_cap,
-                                  opts.path_resolution)
-        dense = geometry.densify(centred, opts.motion_step)
-        out = centred if checker.all.clearance_batch(dense).min() >= opts.path_margin - 0.5 * opts.motion_step else path
+        out = _centred(ctx, checker, path)
         # Several routes: the one with the fewest estimated grasps, then the one turning least.
         s = (0.0, 0.0) if tries == 1 else (estimated_grasps(scene, ctx, out, ring),
                                             path_turning(out, opts.phase1.route_spacing))
@@ -133,6 +151,55 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
         return None
     out = best
     return out if target is None or goal == (scene.goal.x, scene.goal.y) else cut_at_goal(scene, out)
+
+
+def _centred(ctx: RunContext, checker: rrt.StateChecker, path: np.ndarray,
+             spacing: Optional[float] = None) -> np.ndarray:
+    """``path`` pushed away from obstacles (``rrt.center_path``) when that keeps it clear.
+    ``spacing``: the points pushed are this far apart (default ``path_resolution``), then
+    resampled to ``path_resolution`` (a hall's route is tens of metres: pushing every centimetre
+    of it costs seconds)."""
+    opts = ctx.options
+    centred = rrt.center_path(path, checker.all, opts.path_margin, opts.phase1.centre_cap,
+                              opts.path_resolution if spacing is None else spacing)
+    if spacing is not None:
+        centred = rrt.resample(centred, opts.path_resolution)
+    dense = geometry.densify(centred, opts.motion_step)
+    return centred if checker.all.clearance_batch(dense).min() >= opts.path_margin - 0.5 * opts.motion_step else path
+
+
+def hall_route(ctx: RunContext, scene: Scene, footprint, extra, start, goal) -> Optional[np.ndarray]:
+    """The goal object's route from ``start`` to ``goal`` on free grids of the object's whole
+    component (``footprint``: the object as the checker sees it; ``extra``: temporary blockers),
+    coarse cell first (``phase1.hall_route_cell``), the 1 cm cell when that finds none; shortened
+    by line of sight. None when neither connects them. Every grid path keeps the RRT clearance
+    (``FreeGrid.for_clearance``), so the route is as valid as a Bi-RRT's.
+
+    On the coarse grid the route keeps an agent's diameter of room around the object where it
+    can (``freegrid.roomy_path``, ``phase1.hall_room_penalty``): the shortest one runs through
+    any aisle the object fits, where the agent beside it has no contact to carry it on."""
+    opts = ctx.options
+    others = scene.object_boxes(excluding=(scene.goal_object,)) + list(extra)
+    area = opts.phase2.hall_band_min_area
+    coarse = max(opts.phase1.hall_route_cell, FINE_CELL)
+    for cell in sorted({coarse, FINE_CELL}, reverse=True):
+        ctx.check()
+        key = (scene, footprint, tuple(tuple(b) for b in extra), opts.path_margin, cell, area)
+        grid = ctx.caches.hall_grids.get_or_make(key, lambda: FreeGrid.for_clearance(
+            scene, footprint, others, opts.path_margin, cell=cell, caches=ctx.caches, seed_ids=(),
+            band_area=area))
+        s, t = grid.free_node_near(start, 2), grid.free_node_near(goal, 2)
+        if s is None or t is None or grid.labels[s] != grid.labels[t]:
+            continue
+        if cell == coarse and coarse > FINE_CELL:
+            nodes = roomy_path(grid.labels == grid.labels[s], s, t, 2.0 * scene.agent.radius / cell,
+                               opts.phase1.hall_room_penalty)
+            found = None if nodes is None else (grid.point(*nodes), 0)
+        else:
+            found = grid.path(s, [t])
+        if found is not None:
+            return np.vstack([start, grid.shortcut(found[0]), goal])
+    return None
 
 
 def path_turning(path: np.ndarray, spacing: float) -> float:
