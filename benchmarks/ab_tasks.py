@@ -35,7 +35,7 @@ for seed in seeds:
                  for s in plan.steps]
         print(json.dumps({"seed": seed, "ok": ok, "time": plan.planning_time, "pnp": len(plan.steps),
                           "short_moves": sum(m < 0.05 for m in moves),
-                          "refine_s": plan.statistics.refine_seconds}))
+                          "refine_s": getattr(plan.statistics, "refine_seconds", None)}))
     except PlanningError as exc:
         print(json.dumps({"seed": seed, "ok": False, "time": None, "error": type(exc).__name__}))
 '''
