@@ -440,14 +440,20 @@ class _Refiner:
         # A merge changes the neighbours of what it merged (another grasp, another release) and a
         # dropped or folded move leaves an object elsewhere: either may open merges a round before
         # could not make, so the rounds go on while they change something (at most ``rounds``).
+        # A round that only dropped moves is followed by span merges alone (a drop joins the
+        # object's moves on either side into one run); the corner merges and moves-once, the
+        # costly part, found nothing in it and run again only after a merge.
+        spans_only = False
         for _ in range(self.tuning.rounds):
             before = (self.merged, self.dropped)
             self.merge_spans()
-            self.merge_corners()
-            self.move_once()
+            if not spans_only:
+                self.merge_corners()
+                self.move_once()
             self.drop_moves()
             if (self.merged, self.dropped) == before:
                 break
+            spans_only = self.merged == before[0]
         self.straighten()
 
     def _with_next(self, cycles: list[Cycle], at: int, new: list[Cycle], resume: int) -> Optional[list[Cycle]]:
