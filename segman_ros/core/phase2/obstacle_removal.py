@@ -192,9 +192,9 @@ class RemovalProblem:
         self.cell = GRID_CELL
         bare = without_objects(scene, scene.relocatable)
         self.clears = True   # whether taking every movable obstacle away clears the path
-        if self.path_exists(bare) is None:
+        if not self.route_exists(bare):
             self._refine_cell()
-            self.clears = self.path_exists(bare) is not None
+            self.clears = self.route_exists(bare)
         elif not self.reaches_any(scene):
             self._refine_cell()
 
@@ -334,6 +334,14 @@ class RemovalProblem:
         pick = None if carry is None else self._pick_path(scene)
         return None if pick is None else np.vstack([pick, carry])
 
+    def route_exists(self, scene: Scene) -> bool:
+        """Whether ``path_exists`` would find the path, from the grids' components alone (no
+        shortest path: the choice of the problem's cell only asks yes or no)."""
+        self.ctx.check()
+        if self.kind != Outcome.AGENT_BLOCKED and self._object_route(scene)[0] is None:
+            return False
+        return len(self.contacts(scene, self.goal).deltas) > 0   # contacts keep the agent's component
+
     def _pick_path(self, scene: Scene) -> Optional[np.ndarray]:
         c = self.contacts(scene, self.goal)
         if not len(c.deltas):
@@ -359,6 +367,18 @@ class RemovalProblem:
         return self._object_grids.get_or_make((scene, inflate, cell), make)
 
     def _object_path(self, scene: Scene) -> Optional[np.ndarray]:
+        grid, s, t, end = self._object_route(scene)
+        if grid is None:
+            return None
+        o = np.array([scene.object(self.goal).pose.x, scene.object(self.goal).pose.y])
+        found = grid.path(s, [t])
+        if found is None:  # pragma: no cover - same component
+            return None
+        return np.vstack([o, grid.shortcut(found[0]), end])
+
+    def _object_route(self, scene: Scene):
+        """The goal object's grid, start node, end node and end point of its path to the goal
+        (the nodes in one component), or Nones."""
         body = scene.object(self.goal)
         o = np.array([body.pose.x, body.pose.y])
         g = np.array([scene.goal.x, scene.goal.y])
@@ -370,26 +390,21 @@ class RemovalProblem:
             grid = self._object_grid(scene, True, coarse)
             s, t = grid.free_node_near(o, 1), grid.free_node_near(g, 1)
             if s is not None and t is not None and grid.labels[s] == grid.labels[t]:
-                found = grid.path(s, [t])
-                if found is not None:
-                    return np.vstack([o, grid.shortcut(found[0]), g])
+                return grid, s, t, g
         for inflate in (True, False):
             grid = self._object_grid(scene, inflate)
             s, t = grid.free_node_near(o, 2), grid.free_node_near(g, 2)
             if s is not None and t is not None:
                 break
         if s is None:
-            return None
+            return None, None, None, None
         end = g
         if t is None or grid.labels[s] != grid.labels[t]:
             t = self._goal_node(grid, scene, g, grid.labels[s])
             if t is None:
-                return None
+                return None, None, None, None
             end = grid.point(*t)[0]
-        found = grid.path(s, [t])
-        if found is None:  # pragma: no cover - same component
-            return None
-        return np.vstack([o, grid.shortcut(found[0]), end])
+        return grid, s, t, end
 
     @staticmethod
     def _goal_node(grid: FreeGrid, scene: Scene, g: np.ndarray, label: int) -> Optional[tuple[int, int]]:
