@@ -1,5 +1,6 @@
 """Refinement turns a run of moves round a corner into two straight carries: along the first
 corridor, then into the second, pushing or pulling."""
+import dataclasses
 import math
 
 import numpy as np
@@ -7,10 +8,12 @@ import pytest
 
 from segman_ros.core import refine
 from segman_ros.core.checker import check_plan
+from segman_ros.core.context import RunContext
 from segman_ros.core.options import PlannerOptions
+from segman_ros.core.plan import Statistics
 from segman_ros.core.planner import Planner
 from segman_ros.core.quality import plan_quality
-from segman_ros.core.scene import scene_from_dict
+from segman_ros.core.scene import resolve_scene, scene_from_dict
 
 # A ring corridor exactly as wide as the agent round a 1.2 m block; the object starts in the
 # bottom corridor and must end up the right one. The agent pushes it to the corner, goes round
@@ -53,3 +56,33 @@ def test_touch_distance_of_a_box(direction, expected):
     box = [(0.0, 0.0, 0.0, 0.3, 0.3)]
     t = refine._touch_distance(box, np.zeros(2), np.array(direction), 0.2)
     assert t == pytest.approx(expected, abs=1e-6)
+
+
+def test_corner_search_stops_at_its_bound_of_tries():
+    # Maze Hard's turn needs every one of its carries: the corner merges all fail, and without a
+    # bound they try well over 10 carries per pick-and-place. With one try per pick-and-place
+    # they stop early; either way the refined plan is valid and no longer than the plan.
+    scene = resolve_scene("maze_hard")
+    plan = Planner().plan(scene, PlannerOptions(refine=False), seed=0, time_limit=120)
+    for per_move, bounded in ((1, True), (0, False)):
+        base = PlannerOptions()
+        options = base.replace(refinement=base.refinement.replace(tries_per_move=per_move))
+        tries = []
+        refiner_run = refine._Refiner.run
+
+        def run(self, _run=refiner_run):
+            _run(self)
+            tries.append(self.tries)
+        try:
+            refine._Refiner.run = run
+            refined = refine.refine_plan(RunContext(options, 0, None), scene, dataclasses.replace(
+                plan, statistics=Statistics()))
+        finally:
+            refine._Refiner.run = refiner_run
+        assert refined.statistics.refine_bounded is bounded
+        assert check_plan(scene, refined, options).ok
+        assert len(refined.steps) <= len(plan.steps)
+        if bounded:   # the bound is checked before every corner tried: one over it at most
+            assert max(tries) <= len(plan.steps) + 2 * 3
+        else:
+            assert max(tries) > 10 * len(plan.steps)

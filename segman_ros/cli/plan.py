@@ -103,7 +103,8 @@ def _summary(plan, report, quality) -> str:
     if "refine" in s.phase_times:
         lines.append(f"  refinement: {s.refine_merged} pick-and-places merged, {s.refine_dropped} dropped, "
                      f"{s.refine_straightened} carries straightened, {s.refine_rejected} changes turned down, "
-                     f"{s.refine_seconds:.2f} s" + (" (stopped before the deadline)" if s.refine_stopped else ""))
+                     f"{s.refine_seconds:.2f} s" + (" (stopped before the deadline)" if s.refine_stopped else "")
+                     + (" (stopped at its bound of tries)" if s.refine_bounded else ""))
     for k, step in enumerate(plan.steps, start=1):
         what = "relocate" if step.obstacle_relocation else "move"
         lines.append(f"  {k:2d}. {what} {step.object_id}: ({step.pick_pose.x:+.3f}, {step.pick_pose.y:+.3f}) -> "

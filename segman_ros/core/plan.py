@@ -69,6 +69,7 @@ class Statistics:
     refine_straightened: int = 0  # carries replaced by straight rigid legs (refinement)
     refine_rejected: int = 0      # refinement candidates the plan checker turned down
     refine_stopped: bool = False  # refinement stopped early, at its deadline reserve
+    refine_bounded: bool = False  # corner merges and folds stopped at their bound (refinement.tries_per_move)
     refine_seconds: float = 0.0
     phase_times: dict[str, float] = dataclasses.field(default_factory=dict)
 

@@ -106,11 +106,14 @@ def build_arrays(cycles: list[Cycle], start, last_approach: Optional[np.ndarray]
     return builder
 
 
-def refine_plan(ctx: RunContext, scene: Scene, plan: Plan, search: bool = True) -> Plan:
+def refine_plan(ctx: RunContext, scene: Scene, plan: Plan, search: bool = True, bounded: bool = True) -> Plan:
     """The refined plan (``plan`` itself when nothing could be improved). Adds what it did to
     ``plan.statistics`` either way. Without ``search`` new approaches and reconnections are
-    made of straight connections only (no Bi-RRT)."""
+    made of straight connections only (no Bi-RRT). ``bounded``: at most
+    ``refinement.tries_per_move`` candidate carries per pick-and-place."""
     t0 = time.monotonic()
+    per_move = ctx.options.refinement.tries_per_move
+    max_tries = per_move * len(plan.steps) if bounded and per_move > 0 else None
     stats = plan.statistics
     cycles = plan_cycles(plan, scene)
     best = plan
@@ -119,9 +122,10 @@ def refine_plan(ctx: RunContext, scene: Scene, plan: Plan, search: bool = True) 
         # First every change checked by the planner's own checks, the plan checker once over
         # all of them; should it turn them down, again with every change checked on its own.
         for strict in (False, True):
-            refiner = _Refiner(ctx, scene, list(cycles), strict, search)
+            refiner = _Refiner(ctx, scene, list(cycles), strict, search, max_tries)
             try:
                 refiner.run()
+                stats.refine_bounded = stats.refine_bounded or refiner.bounded
                 if not refiner.changed or strict or refiner.changes_ok():
                     break
             except _OutOfTime:
@@ -160,14 +164,19 @@ def refine_repaired(guard: RunContext, scene: Scene, plan: Plan) -> Plan:
     ctx = RunContext(opts.replace(rrt_clearance=margin, collision_margin=margin), guard.seed, left,
                      cancel=guard.cancel, caches=guard.caches)
     t0 = time.monotonic()
-    refined = refine_plan(ctx, scene, plan, search=False)
+    refined = refine_plan(ctx, scene, plan, search=False, bounded=False)
     refined.statistics.add_phase_time("refine", time.monotonic() - t0)
     return refined
 
 
 class _Refiner:
-    def __init__(self, ctx: RunContext, scene: Scene, cycles: list[Cycle], strict: bool, search: bool = True):
+    def __init__(self, ctx: RunContext, scene: Scene, cycles: list[Cycle], strict: bool, search: bool = True,
+                 max_tries: Optional[int] = None):
         self.ctx = ctx
+        self.max_tries = max_tries     # candidate carries of the corner merges and folds, at most
+        self.tries = 0
+        self._counting = False         # whether ``_rigid`` calls count as such tries
+        self.bounded = False           # the bound was reached
         self.search = search           # Bi-RRT for new approaches and reconnections
         self.strict = strict           # check every change (else all of them once, at the end)
         self.opts = ctx.options
@@ -187,6 +196,13 @@ class _Refiner:
             self.ctx.check()  # raises PlanningCanceled: a canceled request stays canceled
         if self.stop_at is not None and time.monotonic() > self.stop_at:
             raise _OutOfTime()
+
+    def _spent(self) -> bool:
+        """Whether the corner merges and folds have tried their bound of candidate carries (then
+        they start no further change)."""
+        if self.max_tries is not None and self.tries >= self.max_tries:
+            self.bounded = True
+        return self.bounded
 
     def _configurations(self, cycles: list[Cycle]) -> list[Scene]:
         """The scene before each cycle (and after the last), the agent where the cycle starts."""
@@ -294,6 +310,7 @@ class _Refiner:
         """The agent's carry moving ``oid`` rigidly (offset ``delta``) along straight legs that
         follow ``obj_path``: the farthest point clear by a straight carry first, halving the
         reach; None when a leg between neighbouring points is not clear."""
+        self.tries += self._counting
         opt = self._optimizer(cfg, oid)
         pts = _dedupe(obj_path)
         margin = self.opts.opt_margin
@@ -443,14 +460,16 @@ class _Refiner:
         # A round that only dropped moves is followed by span merges alone (a drop joins the
         # object's moves on either side into one run); the corner merges and moves-once, the
         # costly part, found nothing in it and run again only after a merge.
+        # Within a round the changes that pay most come first (span merges, drops), the costly
+        # searches after them (corners, folds: bounded by ``max_tries``).
         spans_only = False
         for _ in range(self.tuning.rounds):
             before = (self.merged, self.dropped)
             self.merge_spans()
+            self.drop_moves()
             if not spans_only:
                 self.merge_corners()
                 self.move_once()
-            self.drop_moves()
             if (self.merged, self.dropped) == before:
                 break
             spans_only = self.merged == before[0]
@@ -469,10 +488,11 @@ class _Refiner:
             rest = [dataclasses.replace(rest[0], approach=approach, changed=rest[0].changed or "approach")] + rest[1:]
         return cycles[:at] + new + rest
 
-    def _sweep(self, change) -> None:
-        """``change(i)`` at every cycle, staying at ``i`` while it changes something there."""
+    def _sweep(self, change, bounded: bool = False) -> None:
+        """``change(i)`` at every cycle, staying at ``i`` while it changes something there
+        (``bounded``: until the bound of tries is spent)."""
         i = 0
-        while i < len(self.cycles):
+        while i < len(self.cycles) and not (bounded and self._spent()):
             if not change(i):
                 i += 1
 
@@ -554,7 +574,11 @@ class _Refiner:
     def merge_corners(self) -> None:
         """A run of three or more moves of one object that turns once (along a corridor, then into
         another): two straight carries meeting where the first move's line crosses the last's."""
-        self._sweep(self._corner_at)
+        self._counting = True
+        try:
+            self._sweep(self._corner_at, bounded=True)
+        finally:
+            self._counting = False
 
     def _corner_at(self, i: int) -> bool:
         cycles = self.cycles
@@ -569,7 +593,7 @@ class _Refiner:
                 # before the runs that turn once are reached.
                 if not self._legs_fit(i, b, corner):
                     continue
-                if tried >= self.tuning.corner_tries:
+                if tried >= self.tuning.corner_tries or self._spent():
                     return False
                 tried += 1
                 if self._two_legs(i, b, corner):
@@ -656,8 +680,15 @@ class _Refiner:
     def move_once(self) -> None:
         """An object moved at cycles a and b (other objects' cycles between): carry it to its
         second place at a, drop b."""
+        self._counting = True
+        try:
+            self._move_once_all()
+        finally:
+            self._counting = False
+
+    def _move_once_all(self) -> None:
         a = 0
-        while a < len(self.cycles):
+        while a < len(self.cycles) and not self._spent():
             done = False
             oid = self.cycles[a].object_id
             for b in range(a + 2, len(self.cycles)):
@@ -744,7 +775,7 @@ class _Refiner:
         return True
 
     def straighten(self) -> None:
-        for k in range(len(self.cycles)):
+        for k in range(len(self.cycles)):   # one try per carry: not bounded
             c = self.cycles[k]
             obj = c.carry + c.delta
             if len(obj) < 3:
