@@ -150,7 +150,7 @@ segman_planner:
       corner_tries: 12  # Corners tried per first move when a run of moves of one object that turns once is made two straight carries.
       corner_snap: 10.0  # Directions of the first and last move within this of an axis are also tried along the axis (corridors of axis-aligned rooms), degrees.
       rounds: 4  # Rounds of merges, folds and drops, repeated while a round changes something (a merge gives its neighbours another grasp or release, a dropped move leaves an object elsewhere: either can open merges the round before could not make).
-      tries_per_move: 4  # Candidate carries the corner merges and folds (the costly searches, after the span merges and drops of a round) try per pick-and-place of the plan, then they stop: their cost grows with the plan, not with its square, and a count keeps same seed, same plan. Not for the contact-tight retry's repaired plans. 0: no bound.
+      tries_per_move: 1  # Candidate carries the corner merges, and the folds, each try per pick-and-place of the plan (the costly searches, after the span merges and drops of a round), then they stop: their cost grows with the plan, not with its square, and a count keeps same seed, same plan. Not for the contact-tight retry's repaired plans. 0: no bound.
     caches:  # Cache sizes (time only, never a plan). Read-only.
       optimizer_structures: 32  # Optimizer problem structures (one per horizon; CasADi/IPOPT solvers, built once).
       optimizer_steps: 8  # Per-step constraint functions of the optimizer (one per obstacle slot count).

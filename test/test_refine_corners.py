@@ -68,17 +68,17 @@ def test_corner_search_stops_at_its_bound_of_tries():
         base = PlannerOptions()
         options = base.replace(refinement=base.refinement.replace(tries_per_move=per_move))
         tries = []
-        refiner_run = refine._Refiner.run
+        corners = refine._Refiner.merge_corners
 
-        def run(self, _run=refiner_run):
-            _run(self)
+        def merge_corners(self, _corners=corners):
+            _corners(self)
             tries.append(self.tries)
         try:
-            refine._Refiner.run = run
+            refine._Refiner.merge_corners = merge_corners
             refined = refine.refine_plan(RunContext(options, 0, None), scene, dataclasses.replace(
                 plan, statistics=Statistics()))
         finally:
-            refine._Refiner.run = refiner_run
+            refine._Refiner.merge_corners = corners
         assert refined.statistics.refine_bounded is bounded
         assert check_plan(scene, refined, options).ok
         assert len(refined.steps) <= len(plan.steps)

@@ -173,7 +173,7 @@ class _Refiner:
     def __init__(self, ctx: RunContext, scene: Scene, cycles: list[Cycle], strict: bool, search: bool = True,
                  max_tries: Optional[int] = None):
         self.ctx = ctx
-        self.max_tries = max_tries     # candidate carries of the corner merges and folds, at most
+        self.max_tries = max_tries     # candidate carries of the corner merges, and of the folds, at most
         self.tries = 0
         self._counting = False         # whether ``_rigid`` calls count as such tries
         self.bounded = False           # the bound was reached
@@ -198,11 +198,11 @@ class _Refiner:
             raise _OutOfTime()
 
     def _spent(self) -> bool:
-        """Whether the corner merges and folds have tried their bound of candidate carries (then
-        they start no further change)."""
-        if self.max_tries is not None and self.tries >= self.max_tries:
-            self.bounded = True
-        return self.bounded
+        """Whether the running search (corner merges or folds) has tried its bound of candidate
+        carries (then it starts no further change)."""
+        spent = self.max_tries is not None and self.tries >= self.max_tries
+        self.bounded = self.bounded or spent
+        return spent
 
     def _configurations(self, cycles: list[Cycle]) -> list[Scene]:
         """The scene before each cycle (and after the last), the agent where the cycle starts."""
@@ -574,7 +574,7 @@ class _Refiner:
     def merge_corners(self) -> None:
         """A run of three or more moves of one object that turns once (along a corridor, then into
         another): two straight carries meeting where the first move's line crosses the last's."""
-        self._counting = True
+        self._counting, self.tries = True, 0
         try:
             self._sweep(self._corner_at, bounded=True)
         finally:
@@ -680,7 +680,7 @@ class _Refiner:
     def move_once(self) -> None:
         """An object moved at cycles a and b (other objects' cycles between): carry it to its
         second place at a, drop b."""
-        self._counting = True
+        self._counting, self.tries = True, 0
         try:
             self._move_once_all()
         finally:
