@@ -38,6 +38,12 @@ segman_planner:
     prescreen_depth: 0.05  # A subgoal whose best rigid carry along the path penetrates deeper than this gets no optimizer call, m.
     resample_factor: 2  # A path whose subgoals keep failing is resampled this many times finer.
     contact_margin: -0.0009  # rrt_clearance and collision_margin of the contact-tight retry's last attempt, which plans for the real agent (then repairs for contact): for an agent that starts in, or must grasp from, a pocket of movable objects exactly as wide as itself, which a smaller agent does not open (the objects grow by as much), m.
+    lattice_search: true  # In the contact-tight retry, after its first attempt fails: the lattice carry search (core/lattice), exact carries in contact on a lattice, for scenes whose walls and objects are all axis-aligned boxes (others are skipped with the reason); its plans are checked and carry statistics.lattice_states > 0.
+    lattice_share: 0.5  # With a time limit, the share of the time left the lattice carry search may use.
+    lattice_step: 0.5  # Lattice step of the lattice carry search as a fraction of the agent's radius (the lattice is anchored at the agent's start: corridor centre lines a multiple of it away are on the lattice).
+    lattice_goal_weight: 1.0  # Pick-and-places the lattice carry search counts per metre of the goal object's lattice distance to its goal region when it orders states (0: fewest carries first, breadth-first; larger: greedier).
+    lattice_max_states: 20000  # States the lattice carry search expands at most before it gives up.
+    lattice_reach: 4.0  # Longest displacement of one carry of the lattice carry search along either axis, m (its carry window's half size; smaller for scenes smaller than it).
     optimizer_step_length: 0.1  # Longest move of the agent per optimizer time step (shorter where clearance is small), m.
     optimizer_max_steps: 60  # Most time steps in one optimizer problem.
     optimizer_max_iterations: 200  # IPOPT iteration limit per solve.

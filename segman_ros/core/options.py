@@ -322,6 +322,23 @@ class PlannerOptions(_OptionsMixin):
         -0.0009, "rrt_clearance and collision_margin of the contact-tight retry's last attempt, which plans for the real "
         "agent (then repairs for contact): for an agent that starts in, or must grasp from, a pocket of movable objects "
         "exactly as wide as itself, which a smaller agent does not open (the objects grow by as much), m.", -0.0009, 0.0)
+    lattice_search: bool = _opt(
+        True, "In the contact-tight retry, after its first attempt fails: the lattice carry search (core/lattice), exact "
+        "carries in contact on a lattice, for scenes whose walls and objects are all axis-aligned boxes (others are "
+        "skipped with the reason); its plans are checked and carry statistics.lattice_states > 0.")
+    lattice_share: float = _opt(
+        0.5, "With a time limit, the share of the time left the lattice carry search may use.", 0.05, 1.0)
+    lattice_step: float = _opt(
+        0.5, "Lattice step of the lattice carry search as a fraction of the agent's radius (the lattice is anchored at "
+        "the agent's start: corridor centre lines a multiple of it away are on the lattice).", 0.05, 1.0)
+    lattice_goal_weight: float = _opt(
+        1.0, "Pick-and-places the lattice carry search counts per metre of the goal object's lattice distance to its goal "
+        "region when it orders states (0: fewest carries first, breadth-first; larger: greedier).", 0.0, 100.0)
+    lattice_max_states: int = _opt(
+        20000, "States the lattice carry search expands at most before it gives up.", 1, 10000000)
+    lattice_reach: float = _opt(
+        4.0, "Longest displacement of one carry of the lattice carry search along either axis, m (its carry window's "
+        "half size; smaller for scenes smaller than it).", 0.1, 100.0)
 
     # --- trajectory optimizer (KOMO-style, CasADi + IPOPT)
     optimizer_step_length: float = _opt(0.1, "Longest move of the agent per optimizer time step (shorter where clearance is small), m.", 0.005, 1.0)

@@ -70,6 +70,7 @@ class Statistics:
     refine_rejected: int = 0      # refinement candidates the plan checker turned down
     refine_stopped: bool = False  # refinement stopped early, at its deadline reserve
     refine_seconds: float = 0.0
+    lattice_states: int = 0       # states the lattice carry search expanded; > 0: the plan is its
     phase_times: dict[str, float] = dataclasses.field(default_factory=dict)
 
     def add_rrt_call(self, seconds: float) -> None:

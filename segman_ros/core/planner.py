@@ -19,6 +19,7 @@ from . import contact_repair
 from .caches import PlannerCaches
 from .context import ProgressInfo, RunContext
 from .errors import InvalidRequestError, NoSolutionError, PlanningError, PlanningTimeout
+from .lattice import search as lattice
 from .options import PlannerOptions
 from .phase1 import PhaseOne
 from .phase2.obstacle_removal import remove_obstacles
@@ -41,11 +42,18 @@ RETRY_SCHEDULE = ((1.0, 0), (2.0, 0), (1.0, 1), (0.0, 0))
 # further seeds. The planner is randomised (routes, contacts), and in generated grid puzzles whose
 # corridors are all as wide as the agent another seed often finds the way one did not.
 RESTARTS = ((1.0, 2), (2.0, 1), (1.0, 3), (2.0, 2), (1.0, 4), (2.0, 3), (1.0, 5), (2.0, 4))
+# The lattice carry search's entry (``lattice_search``), right after the first smaller agent: in
+# corridors exactly as wide as the agent the repair of that agent's plan is where most fail.
+LATTICE = "lattice"
 
 
-def retry_schedule(options: PlannerOptions) -> tuple[tuple[float, int], ...]:
-    """The contact-tight retry's attempts: ``RETRY_SCHEDULE``, then ``tight_restarts`` restarts."""
-    return RETRY_SCHEDULE + RESTARTS[:options.tight_restarts]
+def retry_schedule(options: PlannerOptions) -> tuple[tuple, ...]:
+    """The contact-tight retry's attempts: ``RETRY_SCHEDULE`` (the lattice carry search after its
+    first), then ``tight_restarts`` restarts."""
+    schedule = RETRY_SCHEDULE + RESTARTS[:options.tight_restarts]
+    if options.lattice_search:
+        schedule = schedule[:1] + ((LATTICE, 0),) + schedule[1:]
+    return schedule
 
 
 class Planner:
@@ -101,6 +109,7 @@ class Planner:
             raise _whole(first, time_limit)
         log.info("no plan with the margins (%s); planning again for a smaller agent", first.message)
         shown = None   # the failure to report for kind "tight": the last smaller agent's
+        lattice_note = None   # why the lattice carry search found nothing, added to what is reported
         schedule = retry_schedule(options)
         for attempt, (factor, seed_step) in enumerate(schedule):
             # Every attempt but the last gets a share of the time left: the attempts differ in
@@ -108,11 +117,14 @@ class Planner:
             # smaller) must not take the time of the next (20 mm smaller: solved in seconds).
             share = left
             if left is not None and attempt + 1 < len(schedule):
-                share = left * options.tight_attempt_share
+                share = left * (options.lattice_share if factor == LATTICE else options.tight_attempt_share)
             try:
-                world, tried = _retry_world(scene, options, factor)
-                plan = self._plan(world, tried, seed + seed_step, share, progress, cancel, obstacle_removal)
-                plan = contact_repair.repair(scene, plan, options.clearance, guard.check)
+                if factor == LATTICE:
+                    plan = self._lattice(scene, options, seed, share, progress, cancel)
+                else:
+                    world, tried = _retry_world(scene, options, factor)
+                    plan = self._plan(world, tried, seed + seed_step, share, progress, cancel, obstacle_removal)
+                    plan = contact_repair.repair(scene, plan, options.clearance, guard.check)
                 if options.refine:
                     plan = refine_repaired(guard, scene, plan)
                 break
@@ -127,13 +139,17 @@ class Planner:
                     raise _whole(first, time_limit) from None
                 if shown is not None:   # an earlier attempt's failure says more than a timeout
                     shown.planning_time = time.monotonic() - t0
-                    raise shown from first
+                    raise _noted(shown, lattice_note) from first
                 timeout.planning_time = time.monotonic() - t0
                 raise _whole(timeout, time_limit) from None
             except NoSolutionError as second:
                 second.planning_time = time.monotonic() - t0
                 left = None if time_limit is None else time_limit - second.planning_time
-                if factor > 0.0 or shown is None:
+                if factor == LATTICE:
+                    log.info("the lattice carry search found no plan (%s)", second.message)
+                    lattice_note = second.message
+                    shown = shown or second
+                elif factor > 0.0 or shown is None:
                     # Its numbers may be the smaller agent's: say so.
                     mm = 1000 * factor * options.contact_shrink
                     how = (f"for an agent {mm:.0f} mm smaller" if factor > 0 else
@@ -147,10 +163,23 @@ class Planner:
                         first.planning_time = second.planning_time
                         raise _whole(first, time_limit) from None
                     shown.planning_time = second.planning_time
-                    raise shown from first
+                    raise _noted(shown, lattice_note) from first
                 log.info("contact-tight attempt %d failed (%s)", attempt, second.message)
         plan.seed = seed
         plan.planning_time = time.monotonic() - t0
+        return plan
+
+    def _lattice(self, scene: Scene, options: PlannerOptions, seed: int, time_limit: Optional[float],
+                 progress, cancel) -> Plan:
+        """The lattice carry search's attempt (its plans are checked against ``scene``)."""
+        ctx = RunContext(options, seed, time_limit, progress, cancel, caches=self.caches)
+        ctx.enter("lattice")
+        try:
+            plan = lattice.plan(scene, options, ctx)
+        finally:
+            ctx.close()
+        log.info("the lattice carry search planned %d pick-and-places", plan.pick_and_place_count)
+        plan.statistics.phase_times.update(ctx.stats.phase_times)
         return plan
 
     def _plan(self, scene: Scene, options: PlannerOptions, seed: int, time_limit: Optional[float],
@@ -320,6 +349,14 @@ def _retry_world(scene: Scene, options: PlannerOptions, factor: float) -> tuple[
         return _smaller_agent(scene, factor * options.contact_shrink), options
     margin = min(options.contact_margin, options.rrt_clearance, options.collision_margin)
     return scene, options.replace(rrt_clearance=margin, collision_margin=margin)
+
+
+def _noted(failure: NoSolutionError, note: Optional[str]) -> NoSolutionError:
+    """``failure`` with the lattice carry search's reason added (when it ran and is not the one reported)."""
+    if note and note != failure.message:
+        failure.message = f"{failure.message}; {note}"
+        failure.args = (failure.message,)
+    return failure
 
 
 def _whole(first: PlanningError, time_limit: Optional[float]) -> PlanningError:

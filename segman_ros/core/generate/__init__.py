@@ -12,11 +12,11 @@ from typing import Optional
 
 import numpy as np
 
+from ..lattice.world import World
 from ..options import PlannerOptions
 from ..plan import Plan
 from ..scene import Scene, validate_scene
 from .scramble import GenerationError, scramble, solution_plan, to_scene
-from .world import World
 
 FAMILIES = ("grid", "rooms", "maze", "clutter", "warehouse")
 

@@ -7,8 +7,8 @@ from typing import Any, Optional
 
 import numpy as np
 
+from ..lattice.world import EPS, point_box_dist
 from .scramble import ScrambleSpec
-from .world import EPS, point_box_dist
 
 
 @dataclasses.dataclass

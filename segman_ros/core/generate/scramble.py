@@ -22,10 +22,11 @@ from typing import Optional
 import numpy as np
 
 from .. import checker
+from ..lattice.search import add_move
+from ..lattice.world import EPS, Move, World, bfs, simplify
 from ..options import PlannerOptions
 from ..plan import Plan, Statistics, TrajectoryBuilder
 from ..scene import Agent, Body, Bounds, Box, GoalRegion, Pose2D, Scene
-from .world import EPS, Move, World, simplify
 
 
 class GenerationError(RuntimeError):
@@ -75,10 +76,7 @@ def ws_enum(ws):
 
 def _move_plan(world: World, move: Move) -> Plan:
     b = TrajectoryBuilder(move.walk[0])
-    b.move(move.walk)
-    b.grasp(move.body, move.offset, move.body != world.goal_object, Pose2D(*move.start))
-    b.move(move.carry)
-    b.release(Pose2D(*move.end))
+    add_move(b, move, world.goal_object)
     return _plan_from(b, "move", world.goal_object)
 
 
@@ -120,7 +118,6 @@ def _try_move(world: World, body: str, rng: np.random.Generator, spec: ScrambleS
     a_conn = world.connect(world.agent, node)
     if a_conn is None:
         return None
-    from .world import bfs
     dist, pred = bfs(node, hedge, vedge, a_conn[0])
     contacts = world.contacts(body)
     order = rng.permutation(len(contacts))
@@ -177,7 +174,6 @@ def _goal_distance(world: World, goal: tuple) -> np.ndarray:
     """Hop distances on the walk lattice (walls only) from the goal centre, shape (nx, ny); a node
     the disc cannot take gets the smallest finite value of its 3 x 3 neighbourhood (a box pushed
     against a wall has its centre there); inf where neither is known."""
-    from .world import bfs
     node, he, ve = world._wall_masks
     lat = world.lat
     gi = min(max(int(round((goal[0] - lat.x0) / lat.h)), 0), lat.nx - 1)
@@ -320,7 +316,6 @@ def scramble(world: World, goal: tuple, rng: np.random.Generator, spec: Scramble
     # the agent walks off somewhere reachable
     node, hedge, vedge = world.walk_masks()
     a_conn = world.connect(world.agent, node)
-    from .world import bfs
     reach = []
     if a_conn is not None:
         dist, pred = bfs(node, hedge, vedge, a_conn[0])
