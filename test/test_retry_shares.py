@@ -12,7 +12,8 @@ from segman_ros.core.scene import load_builtin_scene
 
 def _scripted(monkeypatch, outcomes):
     """Planner._plan replaced by a script of outcomes (an exception to raise, or "plan");
-    returns the time limits the attempts were given."""
+    returns the time limits the attempts were given. The lattice carry search is off: its
+    attempt is not a scripted one (test_lattice_search.py tests it)."""
     limits = []
 
     def fake_plan(self, scene, options, seed, time_limit, progress, cancel, removal):
@@ -31,7 +32,7 @@ def test_an_attempt_that_uses_its_share_hands_over_to_the_next(monkeypatch):
     # The first attempt (the margins) fails in phase II, so the retry runs as a guess.
     limits = _scripted(monkeypatch, [NoSolutionError("no subset", phase="obstacle_removal"),
                                      PlanningTimeout("share used", phase="manipulation"), "plan"])
-    options = PlannerOptions(tight_first_share=1.0, tight_attempt_share=0.5, refine=False)
+    options = PlannerOptions(tight_first_share=1.0, tight_attempt_share=0.5, refine=False, lattice_search=False)
     plan = planner.Planner().plan(load_builtin_scene("corner"), options, seed=3, time_limit=40.0)
     assert plan.seed == 3
     assert len(limits) == 3
@@ -44,10 +45,10 @@ def test_an_attempt_that_uses_its_share_hands_over_to_the_next(monkeypatch):
 
 def test_the_last_attempt_gets_all_that_is_left_and_a_timeout_names_the_request_limit(monkeypatch):
     timeout = PlanningTimeout("no plan within the time limit of 1.2 s", phase="obstacle_removal")
-    n = len(planner.retry_schedule(PlannerOptions()))
+    n = len(planner.retry_schedule(PlannerOptions(lattice_search=False)))
     limits = _scripted(monkeypatch, [NoSolutionError("walls", phase="obstacle_removal")]
                        + [PlanningTimeout("share used", phase="manipulation")] * (n - 1) + [timeout])
-    options = PlannerOptions(tight_first_share=1.0, tight_attempt_share=0.5, refine=False)
+    options = PlannerOptions(tight_first_share=1.0, tight_attempt_share=0.5, refine=False, lattice_search=False)
     with pytest.raises(NoSolutionError) as failure:   # a guess: the first failure is reported
         planner.Planner().plan(load_builtin_scene("corner"), options, seed=0, time_limit=16.0)
     assert failure.value.message == "walls"
@@ -60,7 +61,7 @@ def test_the_last_attempt_gets_all_that_is_left_and_a_timeout_names_the_request_
 def test_share_one_gives_each_attempt_all_the_time_left(monkeypatch):
     limits = _scripted(monkeypatch, [NoSolutionError("no subset", phase="obstacle_removal"),
                                      NoSolutionError("stuck", phase="manipulation"), "plan"])
-    options = PlannerOptions(tight_first_share=1.0, tight_attempt_share=1.0, refine=False)
+    options = PlannerOptions(tight_first_share=1.0, tight_attempt_share=1.0, refine=False, lattice_search=False)
     planner.Planner().plan(load_builtin_scene("corner"), options, seed=0, time_limit=30.0)
     assert 25.0 < limits[1] <= 30.0
     assert limits[2] == pytest.approx(limits[1], abs=0.05)

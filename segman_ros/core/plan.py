@@ -83,6 +83,8 @@ class Statistics:
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d["phase_times"] = dict(self.phase_times)
+        if not self.lattice_states:
+            del d["lattice_states"]   # written for the lattice search's plans only: others' JSON is as before
         return d
 
     @staticmethod

@@ -173,7 +173,7 @@ class Planner:
                  progress, cancel) -> Plan:
         """The lattice carry search's attempt (its plans are checked against ``scene``)."""
         ctx = RunContext(options, seed, time_limit, progress, cancel, caches=self.caches)
-        ctx.enter("lattice")
+        ctx.enter("manipulation")   # a phase FAILED_PHASES names (a cancel reports it)
         try:
             plan = lattice.plan(scene, options, ctx)
         finally:
