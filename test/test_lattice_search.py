@@ -25,13 +25,13 @@ def _scene(name, bounds, walls, objects, agent, goal, relocatable=None):
     return scene_from_dict(d)
 
 
-def loop_scene(yaw=None):
+def loop_scene(yaw=None, agent=(0.2, 0.2)):
     """A ring of agent-wide corridors round one block. The object sits in the bottom corridor
     and must end half way up the right one: pushed into the bottom-right corner, it can go up
     only pulled from above, so the agent must walk round the ring (through the top corridor)."""
     # turned by 90 degrees the block is the same; turned by 30 a thinner bar fits in its place
     block = {None: (1.0, 0.6, 1.2, 0.4), 90.0: (1.0, 0.6, 0.4, 1.2, 90.0)}.get(yaw, (1.0, 0.6, 1.0, 0.2, yaw))
-    return _scene("loop", (0.0, 2.0, 0.0, 1.2), [block], {"obj": (1.0, 0.2)}, (0.2, 0.2), (1.8, 0.6))
+    return _scene("loop", (0.0, 2.0, 0.0, 1.2), [block], {"obj": (1.0, 0.2)}, agent, (1.8, 0.6))
 
 
 def crossing_scene():
@@ -62,6 +62,16 @@ def test_the_agent_walks_round_the_loop_to_pull_the_object_up():
     assert max(plan.agent[first_release:second_grasp, 1]) > 0.8
     end = plan.object_path("obj", (1.0, 0.2))[-1]
     assert abs(end[0] - 1.8) <= 0.12 and abs(end[1] - 0.6) <= 0.12
+
+
+def test_the_lattice_is_anchored_on_the_corridor_centre_lines_not_the_start():
+    # the agent starts 0.05 m off the lattice the wall edges give: anchored at the start, the
+    # lattice would miss the centre lines of the side corridors
+    scene = loop_scene(agent=(0.55, 0.2))
+    world = search.scene_world(scene, PlannerOptions())
+    assert min(abs(x - 0.2) for x in world.lat.xs) < 1e-9
+    plan = _plan(scene)
+    assert checker.check_plan(scene, plan, PlannerOptions()).ok and plan.pick_and_place_count == 2
 
 
 def test_a_box_in_the_crossing_is_carried_away_first():

@@ -11,11 +11,12 @@ carry of any length costs one pick-and-place. States are expanded best first by 
 carries plus ``lattice_goal_weight`` times the goal object's distance to its goal region (its
 own lattice, walls and fixed objects only), which steers the search to few, long carries.
 
-The lattice: step ``lattice_step`` times the agent's radius, anchored at the agent's start. In an
-agent-wide corridor the agent starts on the centre line, so the centre lines of the corridors
-whose walls lie a multiple of ``h`` from it are on the lattice; those that are not (walls at
-arbitrary offsets) are missed, and the search then reports that the goal is unreachable on the
-lattice. Every plan goes through the plan checker against the real scene before it is returned.
+The lattice: step ``lattice_step`` times the agent's radius, anchored (``_anchor``) where the
+agent touches the most wall edges, the agent's start when it is among those (in an agent-wide
+corridor the agent starts on the centre line). Corridors whose walls lie at other offsets are
+off the lattice: an agent-wide one is then closed to the search, which may report the goal
+unreachable on the lattice although it is not. Every plan goes through the plan checker against
+the real scene before it is returned.
 """
 from __future__ import annotations
 
@@ -90,8 +91,33 @@ def scene_world(scene: Scene, options: PlannerOptions) -> World:
     h = options.lattice_step * r
     b = scene.bounds
     start = (scene.agent.pose.x, scene.agent.pose.y)
-    return World((b.x_min, b.x_max, b.y_min, b.y_max), r, h, start, walls,
+    anchor = (_anchor(start[0], [b.x_min, b.x_max] + [w[0] + s * w[2] for w in walls for s in (-1, 1)], r, h),
+              _anchor(start[1], [b.y_min, b.y_max] + [w[1] + s * w[3] for w in walls for s in (-1, 1)], r, h))
+    return World((b.x_min, b.x_max, b.y_min, b.y_max), r, h, anchor, walls,
                  {i: bodies[i] for i in movable}, scene.goal_object, start)
+
+
+def _anchor(start: float, edges: list, r: float, h: float) -> float:
+    """The lattice's offset along one axis: where the agent touches the most wall edges (edge
+    +- r modulo h), so that the centre lines of corridors exactly as wide as the agent, and the
+    touching positions of wider ones, lie on the lattice; the agent's start when it is among the
+    best (in an agent-wide corridor it is on a centre line). Walls at offsets that no one
+    lattice step fits (edges at arbitrary positions) leave some corridors off the lattice."""
+    def phase(v: float) -> float:
+        p = math.fmod(v - start, h)
+        p = p + h if p < 0 else p
+        return 0.0 if min(p, h - p) < 1e-9 else p
+
+    counts: dict = {}
+    for e in edges:
+        for v in (e - r, e + r):
+            p = phase(v)
+            key = next((k for k in counts if abs(k - p) < 1e-9), p)
+            counts[key] = counts.get(key, 0) + 1
+    best = max(counts.values(), default=0)
+    if counts.get(0.0, 0) == best:
+        return start
+    return start + min(k for k, c in counts.items() if c == best)
 
 
 # ----------------------------------------------------------------------------- the search
