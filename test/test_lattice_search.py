@@ -139,3 +139,12 @@ def test_a_failed_lattice_attempt_is_named_in_the_reported_failure(monkeypatch):
         planner.Planner().plan(loop_scene(yaw=30.0), PlannerOptions(refine=False), seed=0, time_limit=60.0)
     assert "lattice carry search skipped: wall 'w0' is turned" in failure.value.message
     assert math.isfinite(failure.value.planning_time)
+
+
+def test_it_honours_the_cancel_and_its_time_share():
+    from segman_ros.core.errors import PlanningCanceled
+    options = PlannerOptions()
+    with pytest.raises(PlanningCanceled):
+        search.plan(crossing_scene(), options, RunContext(options, 0, None, cancel=lambda: True))
+    with pytest.raises(NoSolutionError, match=r"budget exhausted after 0 states \(its time share"):
+        search.plan(crossing_scene(), options, RunContext(options, 0, 1e-9))

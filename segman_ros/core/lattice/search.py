@@ -122,7 +122,7 @@ def _anchor(start: float, edges: list, r: float, h: float) -> float:
 
 # ----------------------------------------------------------------------------- the search
 
-@dataclasses.dataclass
+@dataclasses.dataclass(slots=True)
 class _Node:
     offsets: tuple          # per movable body: (i, j) lattice steps from its start
     agent: tuple            # where the agent stands (after the last release)
