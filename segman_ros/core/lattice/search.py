@@ -36,7 +36,7 @@ from ..errors import NoSolutionError
 from ..options import PlannerOptions
 from ..plan import Plan, Statistics, TrajectoryBuilder
 from ..scene import Pose2D, Scene
-from .world import EPS, Move, World, _axis_clear_box, _grid_graph, bfs, simplify
+from .world import Move, World, _axis_clear_box, _grid_graph, bfs, simplify
 
 log = logging.getLogger(__name__)
 
@@ -54,6 +54,10 @@ def add_move(builder: TrajectoryBuilder, move: Move, goal_object: str) -> None:
 
 # ----------------------------------------------------------------------------- the scene's world
 
+class _Skip(Exception):
+    """The scene is not one the lattice search models (the message says why)."""
+
+
 def _axis_box(box, what: str) -> tuple:
     """(cx, cy, hx, hy) of a world box (x, y, yaw, sx, sy) turned by a multiple of 90 degrees."""
     x, y, yaw, sx, sy = box
@@ -63,10 +67,6 @@ def _axis_box(box, what: str) -> tuple:
     if quarter % 2:
         sx, sy = sy, sx
     return (float(x), float(y), float(sx) / 2, float(sy) / 2)
-
-
-class _Skip(Exception):
-    """The scene is not one the lattice search models (the message says why)."""
 
 
 def scene_world(scene: Scene, options: PlannerOptions) -> World:
@@ -343,4 +343,4 @@ def plan(scene: Scene, options: PlannerOptions, ctx: RunContext) -> Plan:
     return result
 
 
-__all__ = ["EPS", "LatticeSearch", "add_move", "plan", "scene_world", "skip_reason"]
+__all__ = ["LatticeSearch", "add_move", "plan", "scene_world", "skip_reason"]

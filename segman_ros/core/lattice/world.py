@@ -1,4 +1,5 @@
-"""The generator's own model of a puzzle: axis-aligned boxes, a disc agent and lattice searches.
+"""An exact model of a puzzle: axis-aligned boxes, a disc agent and lattice searches; the puzzle
+generator's (``core/generate``) and the lattice carry search's (``search.py``).
 
 Nothing here uses the planner's collision model or its whole-bounds grids. Every test is exact
 (closed-form distances between a disc or a swept disc and an axis-aligned box, interval overlap
@@ -7,7 +8,8 @@ for boxes), and touching is allowed: a position is valid when nothing penetrates
 is passable.
 
 Searches run on a lattice of step ``h`` anchored where the family puts its corridor centre lines
-(so a zero-slack corridor has lattice points on its centre line):
+(so a zero-slack corridor has lattice points on its centre line; the lattice carry search derives
+the anchor from the wall edges):
 
 * the agent's walks: one lattice over the bounds (a few hundred thousand booleans even for a 40 m
   hall at 0.1 m: nothing like the planner's 1 cm grids), nodes and the edges between neighbours
