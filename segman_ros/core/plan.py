@@ -71,6 +71,7 @@ class Statistics:
     refine_stopped: bool = False  # refinement stopped early, at its deadline reserve
     refine_bounded: bool = False  # corner merges and folds stopped at their bound (refinement.tries_per_move)
     refine_seconds: float = 0.0
+    lattice_states: int = 0       # states the lattice carry search expanded; > 0: the plan is its
     phase_times: dict[str, float] = dataclasses.field(default_factory=dict)
 
     def add_rrt_call(self, seconds: float) -> None:
@@ -83,6 +84,8 @@ class Statistics:
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d["phase_times"] = dict(self.phase_times)
+        if not self.lattice_states:
+            del d["lattice_states"]   # written for the lattice search's plans only: others' JSON is as before
         return d
 
     @staticmethod
