@@ -44,6 +44,8 @@ segman_planner:
     lattice_goal_weight: 1.0  # Pick-and-places the lattice carry search counts per metre of the goal object's lattice distance to its goal region when it orders states (0: fewest carries first, breadth-first; larger: greedier).
     lattice_max_states: 20000  # States the lattice carry search expands at most before it gives up.
     lattice_reach: 4.0  # Longest displacement of one carry of the lattice carry search along either axis, m (its carry window's half size; smaller for scenes smaller than it).
+    lattice_first: false  # Before the hybrid planner: the lattice carry search, at most lattice_first_windows carry windows; its plan when it finds one (often fewer pick-and-places: exact carries in contact, any length), else the hybrid planner as without it, with the time left. Off by default: where the search fails it only adds its time.
+    lattice_first_windows: 50  # Carry windows the lattice_first search searches at most (one per contact the agent reaches in a state: the search's work; a count, so same seed, same plan).
     optimizer_step_length: 0.1  # Longest move of the agent per optimizer time step (shorter where clearance is small), m.
     optimizer_max_steps: 60  # Most time steps in one optimizer problem.
     optimizer_max_iterations: 200  # IPOPT iteration limit per solve.

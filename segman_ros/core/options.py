@@ -340,6 +340,13 @@ class PlannerOptions(_OptionsMixin):
     lattice_reach: float = _opt(
         4.0, "Longest displacement of one carry of the lattice carry search along either axis, m (its carry window's "
         "half size; smaller for scenes smaller than it).", 0.1, 100.0)
+    lattice_first: bool = _opt(
+        False, "Before the hybrid planner: the lattice carry search, at most lattice_first_windows carry windows; its plan when "
+        "it finds one (often fewer pick-and-places: exact carries in contact, any length), else the hybrid planner as "
+        "without it, with the time left. Off by default: where the search fails it only adds its time.")
+    lattice_first_windows: int = _opt(
+        50, "Carry windows the lattice_first search searches at most (one per contact the agent reaches in a state: "
+        "the search's work; a count, so same seed, same plan).", 1, 10000000)
 
     # --- trajectory optimizer (KOMO-style, CasADi + IPOPT)
     optimizer_step_length: float = _opt(0.1, "Longest move of the agent per optimizer time step (shorter where clearance is small), m.", 0.005, 1.0)

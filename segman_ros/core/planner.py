@@ -88,8 +88,14 @@ class Planner:
         guard.phase = "manipulation"
         # The first attempt (the margins) gets a share of the time when the contact-tight retry
         # may follow: a door exactly as wide as the agent can cost it the whole limit.
+        if options.lattice_first:
+            plan = self._lattice_first(scene, options, seed, time_limit, progress, cancel, guard)
+            if plan is not None:
+                plan.planning_time = time.monotonic() - t0
+                return plan
+        avail = None if time_limit is None else time_limit - (time.monotonic() - t0)
         capped = options.tight_retry and time_limit is not None and options.tight_first_share < 1.0
-        first_limit = time_limit * options.tight_first_share if capped else time_limit
+        first_limit = avail * options.tight_first_share if capped else avail
         try:
             return self._plan(scene, options, seed, first_limit, progress, cancel, obstacle_removal)
         except PlanningTimeout as timeout:
@@ -169,13 +175,31 @@ class Planner:
         plan.planning_time = time.monotonic() - t0
         return plan
 
+    def _lattice_first(self, scene: Scene, options: PlannerOptions, seed: int, time_limit: Optional[float],
+                       progress, cancel, guard: RunContext) -> Optional[Plan]:
+        """The lattice carry search before the hybrid planner (``lattice_first``): its refined
+        plan, or None when the scene is not modelled or it finds none within its states."""
+        why = lattice.skip_reason(scene, options)
+        if why is not None:
+            log.info("lattice_first: skipped (%s)", why)
+            return None
+        try:
+            plan = self._lattice(scene, options, seed, time_limit, progress, cancel, options.lattice_first_windows)
+        except NoSolutionError as exc:
+            log.info("lattice_first: no plan (%s); the hybrid planner follows", exc.message)
+            return None
+        if options.refine:
+            plan = refine_repaired(guard, scene, plan)
+        plan.seed = seed
+        return plan
+
     def _lattice(self, scene: Scene, options: PlannerOptions, seed: int, time_limit: Optional[float],
-                 progress, cancel) -> Plan:
+                 progress, cancel, max_windows: int = 0) -> Plan:
         """The lattice carry search's attempt (its plans are checked against ``scene``)."""
         ctx = RunContext(options, seed, time_limit, progress, cancel, caches=self.caches)
         ctx.enter("manipulation")   # a phase FAILED_PHASES names (a cancel reports it)
         try:
-            plan = lattice.plan(scene, options, ctx)
+            plan = lattice.plan(scene, options, ctx, max_windows)
         finally:
             ctx.close()
         log.info("the lattice carry search planned %d pick-and-places", plan.pick_and_place_count)

@@ -144,6 +144,8 @@ class LatticeSearch:
         self.goal_index = w.index(scene.goal_object)
         self.goal_hops = self._goal_hops()
         self.expanded = 0
+        self.windows = 0          # carry windows searched (the work of a state: one per reachable contact)
+        self.max_windows = 0      # 0: no bound; else the search gives up beyond it (lattice_first)
         self.rejected: Optional[str] = None
 
     # -- the goal object's distance to its goal region (walls and fixed objects only)
@@ -231,6 +233,9 @@ class LatticeSearch:
                     q_conn = w.connect(q, node)
                     if q_conn is None or not np.isfinite(dist[q_conn[0]]):
                         continue
+                    self.windows += 1
+                    if self.max_windows and self.windows > self.max_windows:
+                        raise self._exhausted(f"{self.max_windows} carry windows searched")
                     D, cdist, _, start = w.carry_window(body, q, self.reach)
                     if cdist is None:
                         continue
@@ -327,14 +332,16 @@ def skip_reason(scene: Scene, options: PlannerOptions) -> Optional[str]:
     return None
 
 
-def plan(scene: Scene, options: PlannerOptions, ctx: RunContext) -> Plan:
+def plan(scene: Scene, options: PlannerOptions, ctx: RunContext, max_windows: int = 0) -> Plan:
     """A checked plan of exact lattice carries for ``scene``; raises ``NoSolutionError`` saying
-    why there is none (the scene is not modelled, the budget ran out, the goal is unreachable)."""
+    why there is none (the scene is not modelled, the budget ran out, the goal is unreachable).
+    ``max_windows``: give up after searching that many carry windows (0: no such bound)."""
     t0 = time.monotonic()
     try:
         search = LatticeSearch(scene, options, ctx)
     except _Skip as exc:
         raise NoSolutionError(f"lattice carry search skipped: {exc}", phase="manipulation", cause="lattice") from None
+    search.max_windows = max_windows
     try:
         result = search.run()
     finally:
