@@ -33,7 +33,10 @@ def test_agent_shut_in_behind_the_object_frees_itself(seed):
 @pytest.mark.slow
 def test_without_the_freeing_carry_the_agent_stays_shut_in():
     # The same scene without the straight carry that frees the agent: phase I runs out of outer
-    # iterations stuck just past the door (what the planner did before).
-    options = PlannerOptions().with_values({"phase1.free_max": 0.0})
+    # iterations stuck just past the door (what the planner did before). The lattice carry search
+    # of the contact-tight retry plans this scene too: it is off here, the test is of phase I.
+    options = PlannerOptions().with_values({"phase1.free_max": 0.0, "lattice_search": False})
     with pytest.raises(NoSolutionError, match="no reachable contact"):
         planner.plan(_door_scene(), options, seed=0, time_limit=60)
+    plan = planner.plan(_door_scene(), PlannerOptions().with_values({"phase1.free_max": 0.0}), seed=0, time_limit=60)
+    assert plan.statistics.lattice_states > 0

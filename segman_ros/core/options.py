@@ -8,6 +8,7 @@ description.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import os
 from typing import Any, Callable
@@ -96,7 +97,7 @@ class _OptionsMixin:
         nested: dict[str, Any] = {}
         for key, raw in values.items():
             if key not in fields:
-                raise InvalidOverrideError(f"unknown option '{shown(key)}' (known: {', '.join(sorted(fields))})")
+                raise InvalidOverrideError(_unknown("option", key, fields))
             parts = key.split(".")
             node = nested
             for part in parts[:-1]:
@@ -408,9 +409,16 @@ class PlannerOptions(_OptionsMixin):
         """Apply ``key: text`` overrides (as in a request); raise ``InvalidOverrideError``."""
         for key in overrides:
             if key not in FIELDS:
-                raise InvalidOverrideError(
-                    f"unknown planner option '{shown(key)}' (known: {', '.join(sorted(FIELDS))})")
+                raise InvalidOverrideError(_unknown("planner option", key, FIELDS))
         return self.with_values(dict(overrides))
+
+
+def _unknown(what: str, key: str, fields) -> str:
+    """The message for an unknown option: the known names nearest to it, not all of them (there
+    are some two hundred; config/segman.yaml lists every one with its meaning)."""
+    near = difflib.get_close_matches(str(key)[:200], sorted(fields), n=5, cutoff=0.5)
+    return (f"unknown {what} '{shown(key)}' (known: {', '.join(near) + '; ' if near else ''}"
+            f"all {len(fields)} in config/segman.yaml)")
 
 
 # Every planner option by dotted name (groups flattened); the ROS node declares one parameter each.
@@ -420,7 +428,7 @@ FIELDS = leaf_fields(PlannerOptions)
 def parse_option(key: str, value: Any) -> Any:
     """Convert and range-check one option value given as text or a native value."""
     if key not in FIELDS:
-        raise InvalidOverrideError(f"unknown planner option '{shown(key)}' (known: {', '.join(sorted(FIELDS))})")
+        raise InvalidOverrideError(_unknown("planner option", key, FIELDS))
     return _parse(key, FIELDS[key], value)
 
 
