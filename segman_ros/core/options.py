@@ -157,7 +157,7 @@ class PhaseOneTuning(_OptionsMixin):
     escape_max: float = _tune(0.25, "Largest distance of an escape target from the object, m.", 0.0, 10.0)
     lift_extra: float = _tune(0.003, "A goal object that starts touching something is first carried this far beyond the optimizer's margin off it, m.", 0.0, 0.1)
     region_targets: int = _tune(6, "Targets inside the goal region tried for an object path when the region's centre has none.", 1, 82)
-    route_candidates: int = _tune(1, "Object paths planned for the request's first auxiliary path; the one with the fewest estimated grasps is kept, then the one that turns least.", 1, 20)
+    route_candidates: int = _tune(4, "Object paths planned for the request's first auxiliary path; the one with the fewest estimated grasps is kept, then the one that turns least.", 1, 20)
     route_spacing: float = _tune(0.1, "Spacing the candidate object paths are resampled to before their turning is summed (shorter wiggles do not count), m.", 0.001, 10.0)
     route_step: float = _tune(0.02, "Spacing of the points of a candidate object path where its grasps are estimated, m.", 0.001, 1.0)
     route_ring_stride: int = _tune(4, "Every this many contacts of the ring are the grasps of that estimate.", 1, 1000)
@@ -172,6 +172,11 @@ class PhaseOneTuning(_OptionsMixin):
     free_grasps: int = _tune(4, "Reachable contacts (spread around the object) whose straight carries are tried for that, besides the held grasp.", 0, 100)
     hall_route_cell: float = _tune(0.04, "Cell of the coarse free grid that gives the goal object's route when its reach map stops short of the goal (a hall; the 1 cm grid when the coarse one finds none), m.", 0.01, 1.0)
     hall_room_penalty: float = _tune(4.0, "On that coarse grid a step of the route costs up to this much more where the object has less than an agent's diameter of room (0: the shortest route).", 0.0, 100.0)
+    route_cell: float = _tune(0.02, "The alternatives to the first object path (route_candidates - 1 of them) are searched on the object's reach map sampled this far apart, m.", 0.01, 1.0)
+    route_nodes: int = _tune(250000, "... on at most this many nodes of it (sampled more sparsely in a larger component: a hall).", 1000, 100000000)
+    route_room_penalty: float = _tune(1.0, "A step of an alternative route costs up to this much more where the object has less than an agent's diameter of room.", 0.0, 100.0)
+    route_reach: float = _tune(0.5, "Each obstacle within this of the first object path gives an alternative route passing it on its other side (the nearest first), m.", 0.0, 100.0)
+    route_stretch: float = _tune(1.6, "Alternative routes longer than this times the first object path are not looked at.", 1.0, 100.0)
 
 
 @dataclasses.dataclass(frozen=True)

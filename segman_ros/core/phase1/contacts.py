@@ -282,20 +282,65 @@ class ContactChooser:
         return np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(window)) * step
 
 
-def estimated_grasps(scene: Scene, ctx: RunContext, path: np.ndarray, ring: np.ndarray) -> float:
+def agent_clearance_table(scene: Scene, ctx: RunContext, lo, hi):
+    """The agent's clearance (walls and objects but the goal object) at points within the
+    rectangle ``lo``-``hi``, interpolated bilinearly on the 1 cm grid of the agent's checker
+    (its walls grid, the objects added as a reach map adds them): for estimating many routes
+    at once (``estimated_grasps``), thousands of points each. Points outside count as blocked."""
+    agent = rrt.scene_checker(scene, None, [scene.goal_object], ctx.options.path_margin, caches=ctx.caches)
+    grid = agent.grid
+    cell = grid.cell
+    i0, j0 = (int(max(0, math.floor((lo[k] - o) / cell) - 1)) for k, o in ((0, grid.x0), (1, grid.y0)))
+    i1 = int(min(grid.nx, math.ceil((hi[0] - grid.x0) / cell) + 2))
+    j1 = int(min(grid.ny, math.ceil((hi[1] - grid.y0) / cell) + 2))
+    values = grid.window(i0, i1, j0, j1)
+    xs = grid.x0 + np.arange(i0, i1) * cell
+    ys = grid.y0 + np.arange(j0, j1) * cell
+    for box, r in zip(agent.dynamic.rects.tolist(), agent.dynamic.radii.tolist()):
+        reach = math.hypot(box[3], box[4]) / 2 + r + ctx.options.path_margin + cell
+        a0, a1 = np.searchsorted(xs, [box[0] - reach, box[0] + reach])
+        b0, b1 = np.searchsorted(ys, [box[1] - reach, box[1] + reach])
+        if a1 <= a0 or b1 <= b0:
+            continue
+        gx, gy = np.meshgrid(xs[a0:a1], ys[b0:b1], indexing="ij")
+        d = geometry.points_boxes_signed_distance(np.column_stack([gx.ravel(), gy.ravel()]), [box])
+        d = d.reshape(gx.shape) - r
+        values[a0:a1, b0:b1] = np.minimum(values[a0:a1, b0:b1], d)
+    nx, ny = values.shape
+
+    def clearance(points: np.ndarray) -> np.ndarray:
+        u = (points[:, 0] - xs[0]) / cell
+        v = (points[:, 1] - ys[0]) / cell
+        inside = (u >= 0) & (v >= 0) & (u <= nx - 1) & (v <= ny - 1)
+        a = np.clip(np.floor(u).astype(int), 0, max(0, nx - 2))
+        b = np.clip(np.floor(v).astype(int), 0, max(0, ny - 2))
+        fu, fv = np.clip(u - a, 0.0, 1.0), np.clip(v - b, 0.0, 1.0)
+        a1, b1 = np.minimum(a + 1, nx - 1), np.minimum(b + 1, ny - 1)
+        out = ((values[a, b] * (1 - fu) + values[a1, b] * fu) * (1 - fv)
+               + (values[a, b1] * (1 - fu) + values[a1, b1] * fu) * fv)
+        return np.where(inside, out, -math.inf)
+
+    return clearance
+
+
+def estimated_grasps(scene: Scene, ctx: RunContext, path: np.ndarray, ring: np.ndarray,
+                     clearance=None) -> float:
     """A quick estimate of the grasps carrying the goal object along ``path`` needs: the fewest
     rigid carries (grasps from ``ring``, every ``phase1.route_ring_stride``-th) that cover the path
     resampled ``phase1.route_step`` apart, the agent clear of walls and other objects by the path
     margin, pushing or from the side only (a pull leaves the agent ahead of the object: in a
     corridor it must go round to get behind it again). Reachability is not asked (the estimate
-    ranks routes; it does not plan them). ``inf`` when some stretch has no such carry."""
+    ranks routes; it does not plan them). ``inf`` when some stretch has no such carry.
+    ``clearance``: the agent's clearance at points (``agent_clearance_table``; default exact)."""
     t = ctx.options.phase1
     pts = rrt.resample(np.asarray(path, dtype=float), t.route_step)
     deltas = ring[::max(1, t.route_ring_stride)]
     if len(pts) < 2 or len(deltas) == 0:
         return 0.0
-    agent = rrt.scene_checker(scene, None, [scene.goal_object], ctx.options.path_margin, caches=ctx.caches)
-    clear = agent.all.clearance_batch((pts[:, None, :] - deltas[None, :, :]).reshape(-1, 2))
+    if clearance is None:
+        clearance = rrt.scene_checker(scene, None, [scene.goal_object], ctx.options.path_margin,
+                                      caches=ctx.caches).all.clearance_batch
+    clear = clearance((pts[:, None, :] - deltas[None, :, :]).reshape(-1, 2))
     clear = clear.reshape(len(pts), len(deltas)) >= ctx.options.path_margin
     heading = np.diff(pts, axis=0)
     heading = np.vstack([heading, heading[-1:]])

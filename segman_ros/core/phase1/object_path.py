@@ -15,7 +15,7 @@ from ..context import RunContext
 from ..motion import rrt
 from ..phase2.freegrid import FreeGrid, roomy_path
 from ..scene import Scene
-from .contacts import contact_ring, estimated_grasps
+from .contacts import agent_clearance_table, contact_ring, estimated_grasps
 
 log = logging.getLogger(__name__)
 
@@ -125,32 +125,204 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
         log.debug("object path: the goal is not connected to the object (grid)")
         return None
     region = rrt.region_of(scene, checker.footprint)
-    best, score = None, (math.inf, math.inf)
-    # Only the request's first route is chosen among candidates (it decides the plan's shape;
-    # later ones follow a failure, and each candidate costs Bi-RRT calls).
-    first = blocker is None and step == opts.rrt_step_sizes[0] and ctx.stats.outer_iterations <= 1
-    tries = opts.phase1.route_candidates if first else 1
-    ring = contact_ring(scene, oid, opts.phase1.contact_spacing) if tries > 1 else None
-    for _ in range(tries):
-        path = rrt.plan_with_retries(checker, start, goal, region, step, opts, ctx.rng, ctx.stats,
-                                     ctx.deadline, ctx.check)
-        if path is None:
-            continue
-        out = _centred(ctx, checker, path)
-        # Several routes: the one with the fewest estimated grasps, then the one turning least.
-        s = (0.0, 0.0) if tries == 1 else (estimated_grasps(scene, ctx, out, ring),
-                                            path_turning(out, opts.phase1.route_spacing))
-        if s < score:
-            best, score = out, s
-        if score[0] <= opts.phase1.route_enough or s[0] == math.inf:
-            # Few enough (the candidates after it cost their Bi-RRT calls and rarely do better),
-            # or a route the estimate cannot judge (a turn only pulls or re-grasps pass, a
-            # blocked one): the first such is kept as a single candidate would be.
-            break
-    if best is None:
+    path = rrt.plan_with_retries(checker, start, goal, region, step, opts, ctx.rng, ctx.stats,
+                                 ctx.deadline, ctx.check)
+    if path is None:
         return None
-    out = best
+    out = _centred(ctx, checker, path)
+    # Only the request's first route is chosen among candidates (it decides the plan's shape;
+    # later ones follow a failure).
+    if blocker is None and step == opts.rrt_step_sizes[0] and ctx.stats.outer_iterations <= 1 \
+            and opts.phase1.route_candidates > 1:
+        out = _chosen_route(ctx, scene, checker, reach, out)
     return out if target is None or goal == (scene.goal.x, scene.goal.y) else cut_at_goal(scene, out)
+
+
+def _chosen_route(ctx: RunContext, scene: Scene, checker: rrt.StateChecker, reach: rrt.ReachMap,
+                  first: np.ndarray) -> np.ndarray:
+    """The Bi-RRT route ``first`` or one of the grid's alternatives to it (``alternative_routes``):
+    the fewest estimated grasps, then the least turning; ``first`` on a tie. The alternatives are
+    looked at only when ``first`` is estimated above ``route_enough`` and finite (a route the
+    estimate cannot judge, a turn only pulls or re-grasps pass, keeps the single route), and
+    found one at a time until one is estimated at ``route_enough`` or fewer. They draw nothing
+    from the request's generator: a kept ``first`` leaves the plan as with a single candidate."""
+    t = ctx.options.phase1
+    ring = contact_ring(scene, scene.goal_object, t.contact_spacing)
+    # Every route lies in the object's component: one table of the agent's clearance serves all.
+    ci, cj = np.nonzero(reach.labels == reach.start_label)
+    if len(ci) == 0:
+        return first
+    span = float(np.hypot(*ring.T).max()) + reach.cell
+    lo = np.array([reach.x0 + ci.min() * reach.cell, reach.y0 + cj.min() * reach.cell]) - span
+    hi = np.array([reach.x0 + ci.max() * reach.cell, reach.y0 + cj.max() * reach.cell]) + span
+    table = agent_clearance_table(scene, ctx, np.minimum(lo, first.min(axis=0) - span),
+                                  np.maximum(hi, first.max(axis=0) + span))
+    score = (estimated_grasps(scene, ctx, first, ring, table), path_turning(first, t.route_spacing))
+    if score[0] <= t.route_enough or score[0] == math.inf:
+        return first
+    best, first_grasps = first, score[0]
+    for route in alternative_routes(ctx, scene, checker, reach, first, t.route_candidates - 1):
+        s = (estimated_grasps(scene, ctx, route, ring, table), path_turning(route, t.route_spacing))
+        # An alternative must need fewer grasps than the Bi-RRT's route (the estimate is coarse).
+        if s[0] < first_grasps and s < score:
+            best, score = route, s
+        if score[0] <= t.route_enough:
+            break
+    if best is first:
+        return first
+    # The winner is pushed off obstacles as a Bi-RRT path is; it must keep the path's clearance.
+    out = _centred(ctx, checker, best)
+    dense = geometry.densify(out, ctx.options.motion_step)
+    ok = checker.all.clearance_batch(dense).min() >= ctx.options.path_margin - 0.5 * ctx.options.motion_step
+    log.debug("object path: a route of %s estimated grasps (the Bi-RRT's %s)%s", score[0], first_grasps,
+              "" if ok else ", not clear: the Bi-RRT's kept")
+    return out if ok else first
+
+
+def alternative_routes(ctx: RunContext, scene: Scene, checker: rrt.StateChecker, reach: rrt.ReachMap,
+                       first: np.ndarray, count: int):
+    """Up to ``count`` routes of the object from ``first``'s start to its end, each passing one
+    obstacle near ``first`` (within ``phase1.route_reach``, nearest first) on its other side,
+    yielded one by one; one is skipped when it passes every such obstacle on the same sides as
+    an earlier one, or is over ``route_stretch`` times as long as ``first``.
+
+    On the reach map's component sampled every ``route_cell`` (an obstacle is a component of
+    the rest that keeps off the map's edges), a step costs its length, up to
+    ``route_room_penalty`` times more where the object has less than an agent's diameter of
+    room (as a hall's route). The side a path passes an obstacle on is the parity of its
+    crossings of a ray from the obstacle down to the map's edge: the route is the cheapest path
+    on two copies of the grid whose steps across that ray change copy, from the start in the
+    first to the end in the copy ``first``'s parity does not give. Lightly smoothed; the caller
+    checks the clearance of the one it keeps. No random draws."""
+    from scipy import ndimage
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    t = ctx.options.phase1
+    if count <= 0 or reach.start_label == 0:
+        return
+    mask = reach.labels == reach.start_label
+    # Sample the component every `factor` nodes (at most route_nodes nodes: a hall's map is large).
+    factor = max(1, int(round(t.route_cell / reach.cell)), int(math.ceil(math.sqrt(mask.size / t.route_nodes))))
+    grid = mask[::factor, ::factor]
+    cell = reach.cell * factor
+    nx, ny = grid.shape
+    n = int(grid.sum())
+    if n < 2:
+        return
+    ids = np.full(grid.shape, -1, dtype=np.int64)
+    ids[grid] = np.arange(n)
+    xs, ys = np.nonzero(grid)
+    points = np.column_stack([reach.x0 + xs * cell, reach.y0 + ys * cell])
+
+    def node_near(p) -> int:
+        d = np.hypot(*(points - p).T)
+        k = int(np.argmin(d))
+        return k if d[k] <= 2.5 * cell else -1
+
+    s, g = node_near(first[0]), node_near(first[-1])
+    if s < 0 or g < 0 or s == g:
+        return
+    # Obstacles: blocked components clear of the window's edges, nearest to the first route first.
+    labels, count_blocked = ndimage.label(~grid)
+    edge = set(np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])).tolist())
+    dense = geometry.densify(first, 0.5 * cell)
+    fi = np.clip(np.round((dense[:, 0] - reach.x0) / cell).astype(int), 0, nx - 1)
+    fj = np.clip(np.round((dense[:, 1] - reach.y0) / cell).astype(int), 0, ny - 1)
+    on_first = np.zeros(grid.shape, dtype=bool)
+    on_first[fi, fj] = True
+    off_first = ndimage.distance_transform_edt(~on_first) * cell
+    near = []
+    for k in range(1, count_blocked + 1):
+        if k in edge:
+            continue
+        d = float(off_first[labels == k].min())
+        if d <= t.route_reach:
+            near.append((d, k))
+    near.sort()
+    if not near:
+        return
+    rays = []
+    for _, k in near:
+        bi, bj = np.nonzero(labels == k)
+        low = int(np.argmin(bj + 1e-6 * bi))
+        ri, rj = int(bi[low]), int(bj[low])
+        # The ray runs down between columns ri and ri + 1 (or ri - 1 and ri) from below the
+        # obstacle's lowest node, where its neighbour in that row is the obstacle too.
+        side = 1 if ri + 1 < nx and labels[ri + 1, rj] == k else -1
+        rays.append((ri + (0.5 if side > 0 else -0.5), rj))
+    room = ndimage.distance_transform_edt(grid) * cell
+    node_cost = (1.0 + t.route_room_penalty * np.maximum(0.0, 1.0 - room / (2.0 * scene.agent.radius)))[grid]
+    a_ids, b_ids, weights = [], [], []
+    for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+        a = (slice(0, nx - di), slice(max(0, -dj), ny - max(0, dj)))
+        b = (slice(di, nx), slice(max(0, dj), ny - max(0, -dj)))
+        m = grid[a] & grid[b]
+        ia, ib = ids[a][m], ids[b][m]
+        a_ids.append(ia)
+        b_ids.append(ib)
+        weights.append(math.hypot(di, dj) * cell * 0.5 * (node_cost[ia] + node_cost[ib]))
+    a_ids, b_ids, weights = np.concatenate(a_ids), np.concatenate(b_ids), np.concatenate(weights)
+
+    def crossings(ray, pi, pj) -> np.ndarray:
+        """For steps (pi[:-1], pj[:-1]) -> (pi[1:], pj[1:]) in node units: whether each crosses ``ray``."""
+        cx, cy = ray
+        i0, i1, j0, j1 = pi[:-1], pi[1:], pj[:-1], pj[1:]
+        across = (i0 - cx) * (i1 - cx) < 0
+        at = j0 + (j1 - j0) * (cx - i0) / np.where(i1 != i0, i1 - i0, 1)
+        return across & (at < cy)
+
+    def parities(pi, pj) -> tuple:
+        return tuple(int(crossings(r, pi, pj).sum() % 2) for r in rays)
+
+    first_pi = (first[:, 0] - reach.x0) / cell
+    first_pj = (first[:, 1] - reach.y0) / cell
+    own = parities(first_pi, first_pj)
+    seen = {own}
+    longest = t.route_stretch * float(np.hypot(*np.diff(first, axis=0).T).sum())
+    found = 0
+    for r, ray in enumerate(rays):
+        ctx.check()
+        # Steps between neighbouring columns cross the half-integer ray at their middle.
+        cx, cy = ray
+        flip = ((xs[a_ids] - cx) * (xs[b_ids] - cx) < 0) & (0.5 * (ys[a_ids] + ys[b_ids]) < cy)
+        keep = ~flip
+        rows = np.concatenate([a_ids[keep], a_ids[keep] + n, a_ids[flip], a_ids[flip] + n])
+        cols = np.concatenate([b_ids[keep], b_ids[keep] + n, b_ids[flip] + n, b_ids[flip]])
+        w = np.concatenate([weights[keep], weights[keep], weights[flip], weights[flip]])
+        graph = coo_matrix((w, (rows, cols)), shape=(2 * n, 2 * n)).tocsr()
+        target = g + n * (1 - own[r])
+        _, pred = dijkstra(graph, directed=False, indices=s, return_predecessors=True)
+        if pred[target] < 0:
+            continue
+        nodes = [target]
+        while nodes[-1] != s:
+            nodes.append(int(pred[nodes[-1]]))
+        nodes = np.array(nodes[::-1]) % n
+        route = np.vstack([first[0], points[nodes], first[-1]])
+        if float(np.hypot(*np.diff(route, axis=0).T).sum()) > longest:
+            continue
+        sides = parities((route[:, 0] - reach.x0) / cell, (route[:, 1] - reach.y0) / cell)
+        if sides in seen:
+            continue
+        seen.add(sides)
+        found += 1
+        yield _smoothed(route)
+        if found >= count:
+            return
+
+
+def _smoothed(route: np.ndarray, width: int = 2) -> np.ndarray:
+    """``route`` with its interior points averaged over ``width`` neighbours each side (an
+    8-connected grid path's staircase would count as turns), its ends kept."""
+    if len(route) <= 2 * width + 2:
+        return route
+    kernel = np.ones(2 * width + 1) / (2 * width + 1)
+    out = route.copy()
+    for k in range(2):
+        padded = np.concatenate([np.full(width, route[0, k]), route[:, k], np.full(width, route[-1, k])])
+        out[1:-1, k] = np.convolve(padded, kernel, mode="valid")[1:-1]
+    return out
 
 
 def _centred(ctx: RunContext, checker: rrt.StateChecker, path: np.ndarray,
