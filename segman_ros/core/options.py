@@ -177,6 +177,7 @@ class PhaseOneTuning(_OptionsMixin):
     route_room_penalty: float = _tune(1.0, "A step of an alternative route costs up to this much more where the object has less than an agent's diameter of room.", 0.0, 100.0)
     route_reach: float = _tune(0.5, "Each obstacle within this of the first object path gives an alternative route passing it on its other side (the nearest first), m.", 0.0, 100.0)
     route_stretch: float = _tune(1.6, "Alternative routes longer than this times the first object path are not looked at.", 1.0, 100.0)
+    route_centre_spacing: float = _tune(0.1, "An alternative route that is kept is pushed off obstacles at points this far apart (a straightened grid path needs less of it than a Bi-RRT's), m.", 0.005, 1.0)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -171,7 +171,7 @@ def _chosen_route(ctx: RunContext, scene: Scene, checker: rrt.StateChecker, reac
     if best is first:
         return first
     # The winner is pushed off obstacles as a Bi-RRT path is; it must keep the path's clearance.
-    out = _centred(ctx, checker, best)
+    out = _centred(ctx, checker, best, t.route_centre_spacing)
     dense = geometry.densify(out, ctx.options.motion_step)
     ok = checker.all.clearance_batch(dense).min() >= ctx.options.path_margin - 0.5 * ctx.options.motion_step
     log.debug("object path: a route of %s estimated grasps (the Bi-RRT's %s)%s", score[0], first_grasps,
@@ -307,22 +307,50 @@ def alternative_routes(ctx: RunContext, scene: Scene, checker: rrt.StateChecker,
             continue
         seen.add(sides)
         found += 1
-        yield _smoothed(route)
+        yield _straightened(route, np.where(grid, room, -1.0), reach.x0, reach.y0, cell,
+                            ctx.options.phase1.centre_cap)
         if found >= count:
             return
 
 
-def _smoothed(route: np.ndarray, width: int = 2) -> np.ndarray:
-    """``route`` with its interior points averaged over ``width`` neighbours each side (an
-    8-connected grid path's staircase would count as turns), its ends kept."""
-    if len(route) <= 2 * width + 2:
-        return route
-    kernel = np.ones(2 * width + 1) / (2 * width + 1)
-    out = route.copy()
-    for k in range(2):
-        padded = np.concatenate([np.full(width, route[0, k]), route[:, k], np.full(width, route[-1, k])])
-        out[1:-1, k] = np.convolve(padded, kernel, mode="valid")[1:-1]
-    return out
+def _straightened(route: np.ndarray, room: np.ndarray, x0: float, y0: float, cell: float,
+                  cap: float) -> np.ndarray:
+    """``route`` (a grid path and its two ends) shortened by line of sight (greedy: from each
+    kept point the furthest one seen), as a person would draw it down a corridor: the
+    8-connected staircase would steer the carries from side to side. ``room``: each node's
+    distance to the nearest blocked one (negative: blocked); a shortcut passes no closer to
+    obstacles than its ends do or ``cap`` (it does not cut a corner the route kept off)."""
+    nx, ny = room.shape
+
+    def node(p):
+        return (int(np.clip(round((p[0] - x0) / cell), 0, nx - 1)), int(np.clip(round((p[1] - y0) / cell), 0, ny - 1)))
+
+    def seen(p, q) -> bool:
+        n = max(2, int(math.ceil(np.hypot(*(q - p)) / (0.5 * cell))) + 1)
+        pts = p + np.linspace(0.0, 1.0, n)[:, None] * (q - p)
+        i = np.round((pts[:, 0] - x0) / cell).astype(int)
+        j = np.round((pts[:, 1] - y0) / cell).astype(int)
+        if not ((i >= 0) & (i < nx) & (j >= 0) & (j < ny)).all():
+            return False
+        need = min(room[node(p)], room[node(q)], cap) - cell
+        return bool((room[i, j] >= max(need, 0.0)).all())
+
+    out, k, last = [route[0]], 0, len(route) - 1
+    while k < last:
+        step, good = 1, k + 1
+        while good + step <= last and seen(route[k], route[good + step]):
+            good += step
+            step *= 2
+        lo, hi = good, min(last, good + step)
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if seen(route[k], route[mid]):
+                lo = mid
+            else:
+                hi = mid
+        out.append(route[lo])
+        k = lo
+    return rrt.resample(np.array(out), cell) if len(out) > 1 else route
 
 
 def _centred(ctx: RunContext, checker: rrt.StateChecker, path: np.ndarray,
