@@ -97,11 +97,12 @@ segman_planner:
       free_grasps: 4  # Reachable contacts (spread around the object) whose straight carries are tried for that, besides the held grasp.
       hall_route_cell: 0.04  # Cell of the coarse free grid that gives the goal object's route when its reach map stops short of the goal (a hall; the 1 cm grid when the coarse one finds none), m.
       hall_room_penalty: 4.0  # On that coarse grid a step of the route costs up to this much more where the object has less than an agent's diameter of room (0: the shortest route).
-      route_cell: 0.02  # The alternatives to the first object path (route_candidates - 1 of them) are searched on the object's reach map sampled this far apart, m.
+      route_cell: 0.03  # The alternatives to the first object path (route_candidates - 1 of them) are searched on the object's reach map sampled this far apart, m.
       route_nodes: 250000  # ... on at most this many nodes of it (sampled more sparsely in a larger component: a hall).
       route_room_penalty: 1.0  # A step of an alternative route costs up to this much more where the object has less than an agent's diameter of room.
       route_reach: 0.5  # Each obstacle within this of the first object path gives an alternative route passing it on its other side (the nearest first), m.
       route_stretch: 1.6  # Alternative routes longer than this times the first object path are not looked at.
+      route_centre_iterations: 30  # Iterations of the elastic band that pushes an alternative route off obstacles before it is estimated (a straightened grid route needs fewer than a Bi-RRT's 80).
     phase2:  # Phase II internals. Read-only.
       min_move: 0.03  # A relocation that moves its object less than this is dropped, m.
       contact_gap: 1.0e-06  # Gap between the agent and an obstacle it grasps (fcl is unreliable for exactly touching shapes), m.

@@ -172,12 +172,12 @@ class PhaseOneTuning(_OptionsMixin):
     free_grasps: int = _tune(4, "Reachable contacts (spread around the object) whose straight carries are tried for that, besides the held grasp.", 0, 100)
     hall_route_cell: float = _tune(0.04, "Cell of the coarse free grid that gives the goal object's route when its reach map stops short of the goal (a hall; the 1 cm grid when the coarse one finds none), m.", 0.01, 1.0)
     hall_room_penalty: float = _tune(4.0, "On that coarse grid a step of the route costs up to this much more where the object has less than an agent's diameter of room (0: the shortest route).", 0.0, 100.0)
-    route_cell: float = _tune(0.02, "The alternatives to the first object path (route_candidates - 1 of them) are searched on the object's reach map sampled this far apart, m.", 0.01, 1.0)
+    route_cell: float = _tune(0.03, "The alternatives to the first object path (route_candidates - 1 of them) are searched on the object's reach map sampled this far apart, m.", 0.01, 1.0)
     route_nodes: int = _tune(250000, "... on at most this many nodes of it (sampled more sparsely in a larger component: a hall).", 1000, 100000000)
     route_room_penalty: float = _tune(1.0, "A step of an alternative route costs up to this much more where the object has less than an agent's diameter of room.", 0.0, 100.0)
     route_reach: float = _tune(0.5, "Each obstacle within this of the first object path gives an alternative route passing it on its other side (the nearest first), m.", 0.0, 100.0)
     route_stretch: float = _tune(1.6, "Alternative routes longer than this times the first object path are not looked at.", 1.0, 100.0)
-    route_centre_spacing: float = _tune(0.1, "An alternative route that is kept is pushed off obstacles at points this far apart (a straightened grid path needs less of it than a Bi-RRT's), m.", 0.005, 1.0)
+    route_centre_iterations: int = _tune(30, "Iterations of the elastic band that pushes an alternative route off obstacles before it is estimated (a straightened grid route needs fewer than a Bi-RRT's 80).", 1, 1000)
 
 
 @dataclasses.dataclass(frozen=True)

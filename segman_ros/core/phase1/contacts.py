@@ -282,45 +282,55 @@ class ContactChooser:
         return np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(window)) * step
 
 
-def agent_clearance_table(scene: Scene, ctx: RunContext, lo, hi):
-    """The agent's clearance (walls and objects but the goal object) at points within the
-    rectangle ``lo``-``hi``, interpolated bilinearly on the 1 cm grid of the agent's checker
-    (its walls grid, the objects added as a reach map adds them): for estimating many routes
-    at once (``estimated_grasps``), thousands of points each. Points outside count as blocked."""
-    agent = rrt.scene_checker(scene, None, [scene.goal_object], ctx.options.path_margin, caches=ctx.caches)
-    grid = agent.grid
-    cell = grid.cell
-    i0, j0 = (int(max(0, math.floor((lo[k] - o) / cell) - 1)) for k, o in ((0, grid.x0), (1, grid.y0)))
-    i1 = int(min(grid.nx, math.ceil((hi[0] - grid.x0) / cell) + 2))
-    j1 = int(min(grid.ny, math.ceil((hi[1] - grid.y0) / cell) + 2))
-    values = grid.window(i0, i1, j0, j1)
-    xs = grid.x0 + np.arange(i0, i1) * cell
-    ys = grid.y0 + np.arange(j0, j1) * cell
-    for box, r in zip(agent.dynamic.rects.tolist(), agent.dynamic.radii.tolist()):
-        reach = math.hypot(box[3], box[4]) / 2 + r + ctx.options.path_margin + cell
-        a0, a1 = np.searchsorted(xs, [box[0] - reach, box[0] + reach])
-        b0, b1 = np.searchsorted(ys, [box[1] - reach, box[1] + reach])
-        if a1 <= a0 or b1 <= b0:
-            continue
-        gx, gy = np.meshgrid(xs[a0:a1], ys[b0:b1], indexing="ij")
-        d = geometry.points_boxes_signed_distance(np.column_stack([gx.ravel(), gy.ravel()]), [box])
-        d = d.reshape(gx.shape) - r
-        values[a0:a1, b0:b1] = np.minimum(values[a0:a1, b0:b1], d)
-    nx, ny = values.shape
+class ClearanceTable:
+    """The clearance of ``checker``'s footprint (walls and its obstacles) at points within the
+    rectangle ``lo``-``hi``, interpolated bilinearly on the checker's 1 cm walls grid with its
+    obstacles added as a reach map adds them: for the thousands of points of many routes at
+    once (``estimated_grasps``, centring route candidates). ``clearance_batch`` as a
+    ``ClearanceField``'s; points outside the rectangle count as blocked."""
 
-    def clearance(points: np.ndarray) -> np.ndarray:
-        u = (points[:, 0] - xs[0]) / cell
-        v = (points[:, 1] - ys[0]) / cell
+    def __init__(self, checker: rrt.StateChecker, lo, hi, margin: float):
+        grid = checker.grid
+        cell = self.cell = grid.cell
+        i0 = int(max(0, math.floor((lo[0] - grid.x0) / cell) - 1))
+        j0 = int(max(0, math.floor((lo[1] - grid.y0) / cell) - 1))
+        i1 = int(min(grid.nx, math.ceil((hi[0] - grid.x0) / cell) + 2))
+        j1 = int(min(grid.ny, math.ceil((hi[1] - grid.y0) / cell) + 2))
+        values = grid.window(i0, i1, j0, j1)
+        xs = grid.x0 + np.arange(i0, i1) * cell
+        ys = grid.y0 + np.arange(j0, j1) * cell
+        for box, r in zip(checker.dynamic.rects.tolist(), checker.dynamic.radii.tolist()):
+            reach = math.hypot(box[3], box[4]) / 2 + r + margin + cell
+            a0, a1 = np.searchsorted(xs, [box[0] - reach, box[0] + reach])
+            b0, b1 = np.searchsorted(ys, [box[1] - reach, box[1] + reach])
+            if a1 <= a0 or b1 <= b0:
+                continue
+            gx, gy = np.meshgrid(xs[a0:a1], ys[b0:b1], indexing="ij")
+            d = geometry.points_boxes_signed_distance(np.column_stack([gx.ravel(), gy.ravel()]), [box])
+            values[a0:a1, b0:b1] = np.minimum(values[a0:a1, b0:b1], d.reshape(gx.shape) - r)
+        self.values, self.x0, self.y0 = values, float(xs[0]), float(ys[0])
+
+    def clearance_batch(self, points) -> np.ndarray:
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        values = self.values
+        nx, ny = values.shape
+        u = (p[:, 0] - self.x0) / self.cell
+        v = (p[:, 1] - self.y0) / self.cell
         inside = (u >= 0) & (v >= 0) & (u <= nx - 1) & (v <= ny - 1)
-        a = np.clip(np.floor(u).astype(int), 0, max(0, nx - 2))
-        b = np.clip(np.floor(v).astype(int), 0, max(0, ny - 2))
-        fu, fv = np.clip(u - a, 0.0, 1.0), np.clip(v - b, 0.0, 1.0)
-        a1, b1 = np.minimum(a + 1, nx - 1), np.minimum(b + 1, ny - 1)
+        a = np.minimum(np.maximum(u.astype(int), 0), max(0, nx - 2))
+        b = np.minimum(np.maximum(v.astype(int), 0), max(0, ny - 2))
+        fu, fv = u - a, v - b
+        a1, b1 = a + 1, b + 1
         out = ((values[a, b] * (1 - fu) + values[a1, b] * fu) * (1 - fv)
                + (values[a, b1] * (1 - fu) + values[a1, b1] * fu) * fv)
-        return np.where(inside, out, -math.inf)
+        out[~inside] = -math.inf
+        return out
 
-    return clearance
+
+def agent_clearance_table(scene: Scene, ctx: RunContext, lo, hi) -> ClearanceTable:
+    """A ``ClearanceTable`` of the agent among the walls and the objects but the goal object."""
+    agent = rrt.scene_checker(scene, None, [scene.goal_object], ctx.options.path_margin, caches=ctx.caches)
+    return ClearanceTable(agent, lo, hi, ctx.options.path_margin)
 
 
 def estimated_grasps(scene: Scene, ctx: RunContext, path: np.ndarray, ring: np.ndarray,

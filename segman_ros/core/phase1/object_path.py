@@ -15,7 +15,7 @@ from ..context import RunContext
 from ..motion import rrt
 from ..phase2.freegrid import FreeGrid, roomy_path
 from ..scene import Scene
-from .contacts import agent_clearance_table, contact_ring, estimated_grasps
+from .contacts import ClearanceTable, agent_clearance_table, contact_ring, estimated_grasps
 
 log = logging.getLogger(__name__)
 
@@ -155,13 +155,17 @@ def _chosen_route(ctx: RunContext, scene: Scene, checker: rrt.StateChecker, reac
     span = float(np.hypot(*ring.T).max()) + reach.cell
     lo = np.array([reach.x0 + ci.min() * reach.cell, reach.y0 + cj.min() * reach.cell]) - span
     hi = np.array([reach.x0 + ci.max() * reach.cell, reach.y0 + cj.max() * reach.cell]) + span
-    table = agent_clearance_table(scene, ctx, np.minimum(lo, first.min(axis=0) - span),
-                                  np.maximum(hi, first.max(axis=0) + span))
+    box_lo, box_hi = np.minimum(lo, first.min(axis=0) - span), np.maximum(hi, first.max(axis=0) + span)
+    table = agent_clearance_table(scene, ctx, box_lo, box_hi).clearance_batch
     score = (estimated_grasps(scene, ctx, first, ring, table), path_turning(first, t.route_spacing))
     if score[0] <= t.route_enough or score[0] == math.inf:
         return first
+    # The alternatives are centred as the Bi-RRT's route was (on a table of the object's
+    # clearance: the exact field costs tens of milliseconds a route) before they are estimated.
+    field = ClearanceTable(checker, box_lo, box_hi, ctx.options.path_margin)
     best, first_grasps = first, score[0]
     for route in alternative_routes(ctx, scene, checker, reach, first, t.route_candidates - 1):
+        route = _centred(ctx, checker, route, field=field, iterations=t.route_centre_iterations)
         s = (estimated_grasps(scene, ctx, route, ring, table), path_turning(route, t.route_spacing))
         # An alternative must need fewer grasps than the Bi-RRT's route (the estimate is coarse).
         if s[0] < first_grasps and s < score:
@@ -170,13 +174,12 @@ def _chosen_route(ctx: RunContext, scene: Scene, checker: rrt.StateChecker, reac
             break
     if best is first:
         return first
-    # The winner is pushed off obstacles as a Bi-RRT path is; it must keep the path's clearance.
-    out = _centred(ctx, checker, best, t.route_centre_spacing)
-    dense = geometry.densify(out, ctx.options.motion_step)
+    # The route kept must keep the object path's clearance (checked exactly).
+    dense = geometry.densify(best, ctx.options.motion_step)
     ok = checker.all.clearance_batch(dense).min() >= ctx.options.path_margin - 0.5 * ctx.options.motion_step
     log.debug("object path: a route of %s estimated grasps (the Bi-RRT's %s)%s", score[0], first_grasps,
               "" if ok else ", not clear: the Bi-RRT's kept")
-    return out if ok else first
+    return best if ok else first
 
 
 def alternative_routes(ctx: RunContext, scene: Scene, checker: rrt.StateChecker, reach: rrt.ReachMap,
@@ -323,7 +326,8 @@ def _straightened(route: np.ndarray, room: np.ndarray, x0: float, y0: float, cel
     nx, ny = room.shape
 
     def node(p):
-        return (int(np.clip(round((p[0] - x0) / cell), 0, nx - 1)), int(np.clip(round((p[1] - y0) / cell), 0, ny - 1)))
+        i, j = int(round((p[0] - x0) / cell)), int(round((p[1] - y0) / cell))
+        return min(nx - 1, max(0, i)), min(ny - 1, max(0, j))
 
     def seen(p, q) -> bool:
         n = max(2, int(math.ceil(np.hypot(*(q - p)) / (0.5 * cell))) + 1)
@@ -354,18 +358,20 @@ def _straightened(route: np.ndarray, room: np.ndarray, x0: float, y0: float, cel
 
 
 def _centred(ctx: RunContext, checker: rrt.StateChecker, path: np.ndarray,
-             spacing: Optional[float] = None) -> np.ndarray:
+             spacing: Optional[float] = None, field=None, iterations: int = 80) -> np.ndarray:
     """``path`` pushed away from obstacles (``rrt.center_path``) when that keeps it clear.
     ``spacing``: the points pushed are this far apart (default ``path_resolution``), then
     resampled to ``path_resolution`` (a hall's route is tens of metres: pushing every centimetre
-    of it costs seconds)."""
+    of it costs seconds). ``field``: the clearance it is pushed on and checked with (default the
+    checker's exact one); ``iterations``: of the elastic band (``rrt.center_path``)."""
     opts = ctx.options
-    centred = rrt.center_path(path, checker.all, opts.path_margin, opts.phase1.centre_cap,
-                              opts.path_resolution if spacing is None else spacing)
+    field = checker.all if field is None else field
+    centred = rrt.center_path(path, field, opts.path_margin, opts.phase1.centre_cap,
+                              opts.path_resolution if spacing is None else spacing, iterations)
     if spacing is not None:
         centred = rrt.resample(centred, opts.path_resolution)
     dense = geometry.densify(centred, opts.motion_step)
-    return centred if checker.all.clearance_batch(dense).min() >= opts.path_margin - 0.5 * opts.motion_step else path
+    return centred if field.clearance_batch(dense).min() >= opts.path_margin - 0.5 * opts.motion_step else path
 
 
 def hall_route(ctx: RunContext, scene: Scene, footprint, extra, start, goal) -> Optional[np.ndarray]:
