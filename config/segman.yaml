@@ -82,7 +82,7 @@ segman_planner:
       escape_max: 0.25  # Largest distance of an escape target from the object, m.
       lift_extra: 0.003  # A goal object that starts touching something is first carried this far beyond the optimizer's margin off it, m.
       region_targets: 6  # Targets inside the goal region tried for an object path when the region's centre has none.
-      route_candidates: 4  # Object paths planned for the request's first auxiliary path; the one with the fewest estimated grasps is kept, then the one that turns least.
+      route_candidates: 3  # Object paths planned for the request's first auxiliary path; the one with the fewest estimated grasps is kept, then the one that turns least.
       route_spacing: 0.1  # Spacing the candidate object paths are resampled to before their turning is summed (shorter wiggles do not count), m.
       route_step: 0.02  # Spacing of the points of a candidate object path where its grasps are estimated, m.
       route_ring_stride: 4  # Every this many contacts of the ring are the grasps of that estimate.
@@ -103,6 +103,9 @@ segman_planner:
       route_reach: 0.5  # Each obstacle within this of the first object path gives an alternative route passing it on its other side (the nearest first), m.
       route_stretch: 1.6  # Alternative routes longer than this times the first object path are not looked at.
       route_centre_iterations: 30  # Iterations of the elastic band that pushes an alternative route off obstacles before it is estimated (a straightened grid route needs fewer than a Bi-RRT's 80).
+      route_time_share: 0.05  # The alternative routes stop when they have taken this share of the time the request had left when they began (a large room's grid; the 15 tasks never reach it).
+      route_gain: 2  # An alternative route is kept only when it is estimated to need at least this many grasps fewer than the first object path.
+      route_shorter: 0.02  # ... or when it is estimated to need one fewer and is this share shorter.
     phase2:  # Phase II internals. Read-only.
       min_move: 0.03  # A relocation that moves its object less than this is dropped, m.
       contact_gap: 1.0e-06  # Gap between the agent and an obstacle it grasps (fcl is unreliable for exactly touching shapes), m.

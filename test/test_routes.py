@@ -90,8 +90,10 @@ def _block_room_parts(candidates: int, seed: int = 0):
     from segman_ros.core.scene import scene_from_yaml
 
     scene = scene_from_yaml(ROOM)
-    # route_enough 0: the alternatives are looked at whatever the first route's estimate.
-    options = PlannerOptions().with_values({"phase1.route_candidates": candidates, "phase1.route_enough": 0})
+    # route_enough 0: the alternatives are looked at whatever the first route's estimate;
+    # route_gain 1: one estimated grasp fewer is enough to keep one (the room is symmetric).
+    options = PlannerOptions().with_values({"phase1.route_candidates": candidates, "phase1.route_enough": 0,
+                                            "phase1.route_gain": 1})
     ctx = RunContext(options, seed, 30.0)
     checker = rrt.scene_checker(scene, "obj", [], options.path_margin, caches=ctx.caches)
     reach = rrt.ReachMap(checker, scene, (-1.0, 0.0), near=[(1.0, 0.0)])

@@ -157,7 +157,7 @@ class PhaseOneTuning(_OptionsMixin):
     escape_max: float = _tune(0.25, "Largest distance of an escape target from the object, m.", 0.0, 10.0)
     lift_extra: float = _tune(0.003, "A goal object that starts touching something is first carried this far beyond the optimizer's margin off it, m.", 0.0, 0.1)
     region_targets: int = _tune(6, "Targets inside the goal region tried for an object path when the region's centre has none.", 1, 82)
-    route_candidates: int = _tune(4, "Object paths planned for the request's first auxiliary path; the one with the fewest estimated grasps is kept, then the one that turns least.", 1, 20)
+    route_candidates: int = _tune(3, "Object paths planned for the request's first auxiliary path; the one with the fewest estimated grasps is kept, then the one that turns least.", 1, 20)
     route_spacing: float = _tune(0.1, "Spacing the candidate object paths are resampled to before their turning is summed (shorter wiggles do not count), m.", 0.001, 10.0)
     route_step: float = _tune(0.02, "Spacing of the points of a candidate object path where its grasps are estimated, m.", 0.001, 1.0)
     route_ring_stride: int = _tune(4, "Every this many contacts of the ring are the grasps of that estimate.", 1, 1000)
@@ -178,6 +178,9 @@ class PhaseOneTuning(_OptionsMixin):
     route_reach: float = _tune(0.5, "Each obstacle within this of the first object path gives an alternative route passing it on its other side (the nearest first), m.", 0.0, 100.0)
     route_stretch: float = _tune(1.6, "Alternative routes longer than this times the first object path are not looked at.", 1.0, 100.0)
     route_centre_iterations: int = _tune(30, "Iterations of the elastic band that pushes an alternative route off obstacles before it is estimated (a straightened grid route needs fewer than a Bi-RRT's 80).", 1, 1000)
+    route_time_share: float = _tune(0.05, "The alternative routes stop when they have taken this share of the time the request had left when they began (a large room's grid; the 15 tasks never reach it).", 0.0, 1.0)
+    route_gain: int = _tune(2, "An alternative route is kept only when it is estimated to need at least this many grasps fewer than the first object path.", 1, 1000)
+    route_shorter: float = _tune(0.02, "... or when it is estimated to need one fewer and is this share shorter.", 0.0, 1.0)
 
 
 @dataclasses.dataclass(frozen=True)

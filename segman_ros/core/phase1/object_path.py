@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import logging
 import math
+import time
 from typing import Optional
 
 import numpy as np
@@ -141,7 +142,8 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
 def _chosen_route(ctx: RunContext, scene: Scene, checker: rrt.StateChecker, reach: rrt.ReachMap,
                   first: np.ndarray) -> np.ndarray:
     """The Bi-RRT route ``first`` or one of the grid's alternatives to it (``alternative_routes``):
-    the fewest estimated grasps, then the least turning; ``first`` on a tie. The alternatives are
+    the fewest estimated grasps, then the least turning; an alternative only when it needs
+    ``route_gain`` fewer than ``first``, or one fewer and is ``route_shorter`` shorter. The alternatives are
     looked at only when ``first`` is estimated above ``route_enough`` and finite (a route the
     estimate cannot judge, a turn only pulls or re-grasps pass, keeps the single route), and
     found one at a time until one is estimated at ``route_enough`` or fewer. They draw nothing
@@ -163,12 +165,21 @@ def _chosen_route(ctx: RunContext, scene: Scene, checker: rrt.StateChecker, reac
     # The alternatives are centred as the Bi-RRT's route was (on a table of the object's
     # clearance: the exact field costs tens of milliseconds a route) before they are estimated.
     field = ClearanceTable(checker, box_lo, box_hi, ctx.options.path_margin)
-    best, first_grasps = first, score[0]
-    for route in alternative_routes(ctx, scene, checker, reach, first, t.route_candidates - 1):
+    best, first_grasps, first_length = first, score[0], _length(first)
+    # A bound on the alternatives' time (a large room's grid): they never take the request's.
+    now = time.monotonic()
+    until = now + t.route_time_share * max(0.0, ctx.deadline - now) if ctx.deadline is not None else math.inf
+    for route in alternative_routes(ctx, scene, checker, reach, first, t.route_candidates - 1, until):
+        if time.monotonic() > until:
+            break
         route = _centred(ctx, checker, route, field=field, iterations=t.route_centre_iterations)
         s = (estimated_grasps(scene, ctx, route, ring, table), path_turning(route, t.route_spacing))
-        # An alternative must need fewer grasps than the Bi-RRT's route (the estimate is coarse).
-        if s[0] < first_grasps and s < score:
+        # The estimate is coarse (a grasp either way is often noise), and a route straighter
+        # than the Bi-RRT's can cost the carries more time: an alternative must need route_gain
+        # fewer grasps, or one fewer and be route_shorter shorter.
+        fewer = s[0] <= first_grasps - t.route_gain
+        shorter = s[0] <= first_grasps - 1 and _length(route) <= (1.0 - t.route_shorter) * first_length
+        if (fewer or shorter) and (best is first or s < score):
             best, score = route, s
         if score[0] <= t.route_enough:
             break
@@ -182,8 +193,12 @@ def _chosen_route(ctx: RunContext, scene: Scene, checker: rrt.StateChecker, reac
     return best if ok else first
 
 
+def _length(path: np.ndarray) -> float:
+    return float(np.hypot(*np.diff(path, axis=0).T).sum())
+
+
 def alternative_routes(ctx: RunContext, scene: Scene, checker: rrt.StateChecker, reach: rrt.ReachMap,
-                       first: np.ndarray, count: int):
+                       first: np.ndarray, count: int, until: float = math.inf):
     """Up to ``count`` routes of the object from ``first``'s start to its end, each passing one
     obstacle near ``first`` (within ``phase1.route_reach``, nearest first) on its other side,
     yielded one by one; one is skipped when it passes every such obstacle on the same sides as
@@ -196,7 +211,8 @@ def alternative_routes(ctx: RunContext, scene: Scene, checker: rrt.StateChecker,
     crossings of a ray from the obstacle down to the map's edge: the route is the cheapest path
     on two copies of the grid whose steps across that ray change copy, from the start in the
     first to the end in the copy ``first``'s parity does not give. Lightly smoothed; the caller
-    checks the clearance of the one it keeps. No random draws."""
+    checks the clearance of the one it keeps. ``until``: no search starts after this
+    (``time.monotonic``). No random draws."""
     from scipy import ndimage
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
@@ -286,6 +302,8 @@ def alternative_routes(ctx: RunContext, scene: Scene, checker: rrt.StateChecker,
     found = 0
     for r, ray in enumerate(rays):
         ctx.check()
+        if time.monotonic() > until:
+            return
         # Steps between neighbouring columns cross the half-integer ray at their middle.
         cx, cy = ray
         flip = ((xs[a_ids] - cx) * (xs[b_ids] - cx) < 0) & (0.5 * (ys[a_ids] + ys[b_ids]) < cy)
