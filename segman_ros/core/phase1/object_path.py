@@ -172,6 +172,8 @@ def _chosen_route(ctx: RunContext, scene: Scene, checker: rrt.StateChecker, reac
     for route in alternative_routes(ctx, scene, checker, reach, first, t.route_candidates - 1, until):
         if time.monotonic() > until:
             break
+        if estimated_grasps(scene, ctx, route, ring, table) == math.inf:
+            continue   # no carry passes it even before centring (centring has not saved one yet)
         route = _centred(ctx, checker, route, field=field, iterations=t.route_centre_iterations)
         s = (estimated_grasps(scene, ctx, route, ring, table), path_turning(route, t.route_spacing))
         # The estimate is coarse (a grasp either way is often noise), and a route straighter
@@ -348,8 +350,8 @@ def _straightened(route: np.ndarray, room: np.ndarray, x0: float, y0: float, cel
         return min(nx - 1, max(0, i)), min(ny - 1, max(0, j))
 
     def seen(p, q) -> bool:
-        n = max(2, int(math.ceil(np.hypot(*(q - p)) / (0.5 * cell))) + 1)
-        pts = p + np.linspace(0.0, 1.0, n)[:, None] * (q - p)
+        n = max(2, int(math.ceil(math.hypot(q[0] - p[0], q[1] - p[1]) / (0.5 * cell))) + 1)
+        pts = p + (np.arange(n) / (n - 1))[:, None] * (q - p)
         i = np.round((pts[:, 0] - x0) / cell).astype(int)
         j = np.round((pts[:, 1] - y0) / cell).astype(int)
         if not ((i >= 0) & (i < nx) & (j >= 0) & (j < ny)).all():
