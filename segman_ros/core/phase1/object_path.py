@@ -199,6 +199,94 @@ def _length(path: np.ndarray) -> float:
     return float(np.hypot(*np.diff(path, axis=0).T).sum())
 
 
+class RouteGraph:
+    """The reach map's component (``mask``, nodes ``cell`` apart from ``x0``, ``y0``) sampled
+    every ``factor`` nodes as a graph whose steps cost their length, up to ``penalty`` times
+    more where the object has less than ``room`` of space; its obstacles (blocked components
+    clear of the window's edges); and the cheapest paths that pass one of them on a given side,
+    kept as they are asked for (a pure function of the graph: cached across requests in one
+    configuration, as the walls grids are)."""
+
+    def __init__(self, mask: np.ndarray, x0: float, y0: float, cell: float, factor: int,
+                 penalty: float, room: float):
+        from scipy import ndimage
+
+        self.grid = grid = np.ascontiguousarray(mask[::factor, ::factor])
+        self.cell = cell = cell * factor
+        self.x0, self.y0 = x0, y0
+        self.nx, self.ny = nx, ny = grid.shape
+        self.n = n = int(grid.sum())
+        ids = np.full(grid.shape, -1, dtype=np.int64)
+        ids[grid] = np.arange(n)
+        self.ids = ids
+        self.xs, self.ys = np.nonzero(grid)
+        self.points = np.column_stack([x0 + self.xs * cell, y0 + self.ys * cell])
+        self.labels, self.obstacles = ndimage.label(~grid)
+        lab = self.labels
+        self.edge = set(np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]])).tolist())
+        self.room = np.where(grid, ndimage.distance_transform_edt(grid) * cell, -1.0)
+        node_cost = (1.0 + penalty * np.maximum(0.0, 1.0 - self.room / room))[grid]
+        a_ids, b_ids, weights = [], [], []
+        for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
+            a = (slice(0, nx - di), slice(max(0, -dj), ny - max(0, dj)))
+            b = (slice(di, nx), slice(max(0, dj), ny - max(0, -dj)))
+            m = grid[a] & grid[b]
+            ia, ib = ids[a][m], ids[b][m]
+            a_ids.append(ia)
+            b_ids.append(ib)
+            weights.append(math.hypot(di, dj) * cell * 0.5 * (node_cost[ia] + node_cost[ib]))
+        self.a_ids, self.b_ids = np.concatenate(a_ids), np.concatenate(b_ids)
+        self.weights = np.concatenate(weights)
+        self._paths: dict = {}
+
+    def node_near(self, p) -> int:
+        """The node nearest to ``p`` within 2.5 cells (-1: none)."""
+        if self.n == 0:
+            return -1
+        d = np.hypot(*(self.points - p).T)
+        k = int(np.argmin(d))
+        return k if d[k] <= 2.5 * self.cell else -1
+
+    def ray(self, k: int) -> tuple:
+        """A ray from obstacle ``k`` down to the window's edge, in node units (x, y of its top):
+        between columns ri and ri + 1 (or ri - 1 and ri) from below the obstacle's lowest node,
+        where its neighbour in that row is the obstacle too."""
+        bi, bj = np.nonzero(self.labels == k)
+        low = int(np.argmin(bj + 1e-6 * bi))
+        ri, rj = int(bi[low]), int(bj[low])
+        side = 1 if ri + 1 < self.nx and self.labels[ri + 1, rj] == k else -1
+        return ri + (0.5 if side > 0 else -0.5), rj
+
+    def path(self, s: int, g: int, ray: tuple, odd: bool) -> Optional[np.ndarray]:
+        """Nodes of the cheapest path from ``s`` to ``g`` crossing ``ray`` an odd number of times
+        or an even one: the cheapest path on two copies of the grid whose steps across the ray
+        change copy, to ``g`` in the second copy or the first. None when there is none."""
+        key = (s, g, ray, odd)
+        if key not in self._paths:
+            from scipy.sparse import coo_matrix
+            from scipy.sparse.csgraph import dijkstra
+
+            a_ids, b_ids, n, xs, ys = self.a_ids, self.b_ids, self.n, self.xs, self.ys
+            cx, cy = ray
+            # Steps between neighbouring columns cross the half-integer ray at their middle.
+            flip = ((xs[a_ids] - cx) * (xs[b_ids] - cx) < 0) & (0.5 * (ys[a_ids] + ys[b_ids]) < cy)
+            keep = ~flip
+            rows = np.concatenate([a_ids[keep], a_ids[keep] + n, a_ids[flip], a_ids[flip] + n])
+            cols = np.concatenate([b_ids[keep], b_ids[keep] + n, b_ids[flip] + n, b_ids[flip]])
+            w = np.concatenate([self.weights[keep], self.weights[keep], self.weights[flip], self.weights[flip]])
+            graph = coo_matrix((w, (rows, cols)), shape=(2 * n, 2 * n)).tocsr()
+            target = g + n * int(odd)
+            _, pred = dijkstra(graph, directed=False, indices=s, return_predecessors=True)
+            nodes = None
+            if pred[target] >= 0:
+                walk = [target]
+                while walk[-1] != s:
+                    walk.append(int(pred[walk[-1]]))
+                nodes = np.array(walk[::-1]) % n
+            self._paths[key] = nodes
+        return self._paths[key]
+
+
 def alternative_routes(ctx: RunContext, scene: Scene, checker: rrt.StateChecker, reach: rrt.ReachMap,
                        first: np.ndarray, count: int, until: float = math.inf):
     """Up to ``count`` routes of the object from ``first``'s start to its end, each passing one
@@ -206,18 +294,13 @@ def alternative_routes(ctx: RunContext, scene: Scene, checker: rrt.StateChecker,
     yielded one by one; one is skipped when it passes every such obstacle on the same sides as
     an earlier one, or is over ``route_stretch`` times as long as ``first``.
 
-    On the reach map's component sampled every ``route_cell`` (an obstacle is a component of
-    the rest that keeps off the map's edges), a step costs its length, up to
-    ``route_room_penalty`` times more where the object has less than an agent's diameter of
-    room (as a hall's route). The side a path passes an obstacle on is the parity of its
-    crossings of a ray from the obstacle down to the map's edge: the route is the cheapest path
-    on two copies of the grid whose steps across that ray change copy, from the start in the
-    first to the end in the copy ``first``'s parity does not give. Lightly smoothed; the caller
-    checks the clearance of the one it keeps. ``until``: no search starts after this
-    (``time.monotonic``). No random draws."""
+    On the reach map's component sampled every ``route_cell`` (``RouteGraph``) a step costs its
+    length, up to ``route_room_penalty`` times more where the object has less than an agent's
+    diameter of room (as a hall's route). The side a path passes an obstacle on is the parity of
+    its crossings of a ray from the obstacle down to the map's edge (``RouteGraph.path``).
+    Straightened; the caller checks the clearance of the one it keeps. ``until``: no search
+    starts after this (``time.monotonic``). No random draws."""
     from scipy import ndimage
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import dijkstra
 
     t = ctx.options.phase1
     if count <= 0 or reach.start_label == 0:
@@ -225,113 +308,59 @@ def alternative_routes(ctx: RunContext, scene: Scene, checker: rrt.StateChecker,
     mask = reach.labels == reach.start_label
     # Sample the component every `factor` nodes (at most route_nodes nodes: a hall's map is large).
     factor = max(1, int(round(t.route_cell / reach.cell)), int(math.ceil(math.sqrt(mask.size / t.route_nodes))))
-    grid = mask[::factor, ::factor]
-    cell = reach.cell * factor
-    nx, ny = grid.shape
-    n = int(grid.sum())
-    if n < 2:
-        return
-    ids = np.full(grid.shape, -1, dtype=np.int64)
-    ids[grid] = np.arange(n)
-    xs, ys = np.nonzero(grid)
-    points = np.column_stack([reach.x0 + xs * cell, reach.y0 + ys * cell])
-
-    def node_near(p) -> int:
-        d = np.hypot(*(points - p).T)
-        k = int(np.argmin(d))
-        return k if d[k] <= 2.5 * cell else -1
-
-    s, g = node_near(first[0]), node_near(first[-1])
+    room = 2.0 * scene.agent.radius
+    key = ("routes", mask.tobytes(), mask.shape, reach.x0, reach.y0, reach.cell, factor, t.route_room_penalty, room)
+    graph = ctx.caches.hall_grids.get_or_make(key, lambda: RouteGraph(
+        mask, reach.x0, reach.y0, reach.cell, factor, t.route_room_penalty, room))
+    s, g = graph.node_near(first[0]), graph.node_near(first[-1])
     if s < 0 or g < 0 or s == g:
         return
-    # Obstacles: blocked components clear of the window's edges, nearest to the first route first.
-    labels, count_blocked = ndimage.label(~grid)
-    edge = set(np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])).tolist())
+    cell, nx, ny = graph.cell, graph.nx, graph.ny
+    # The obstacles nearest to the first route first.
     dense = geometry.densify(first, 0.5 * cell)
     fi = np.clip(np.round((dense[:, 0] - reach.x0) / cell).astype(int), 0, nx - 1)
     fj = np.clip(np.round((dense[:, 1] - reach.y0) / cell).astype(int), 0, ny - 1)
-    on_first = np.zeros(grid.shape, dtype=bool)
+    on_first = np.zeros((nx, ny), dtype=bool)
     on_first[fi, fj] = True
     off_first = ndimage.distance_transform_edt(~on_first) * cell
-    near = []
-    for k in range(1, count_blocked + 1):
-        if k in edge:
-            continue
-        d = float(off_first[labels == k].min())
-        if d <= t.route_reach:
-            near.append((d, k))
-    near.sort()
-    if not near:
+    ks = np.array([k for k in range(1, graph.obstacles + 1) if k not in graph.edge])
+    if len(ks) == 0:
         return
-    rays = []
-    for _, k in near:
-        bi, bj = np.nonzero(labels == k)
-        low = int(np.argmin(bj + 1e-6 * bi))
-        ri, rj = int(bi[low]), int(bj[low])
-        # The ray runs down between columns ri and ri + 1 (or ri - 1 and ri) from below the
-        # obstacle's lowest node, where its neighbour in that row is the obstacle too.
-        side = 1 if ri + 1 < nx and labels[ri + 1, rj] == k else -1
-        rays.append((ri + (0.5 if side > 0 else -0.5), rj))
-    room = ndimage.distance_transform_edt(grid) * cell
-    node_cost = (1.0 + t.route_room_penalty * np.maximum(0.0, 1.0 - room / (2.0 * scene.agent.radius)))[grid]
-    a_ids, b_ids, weights = [], [], []
-    for di, dj in ((1, 0), (0, 1), (1, 1), (1, -1)):
-        a = (slice(0, nx - di), slice(max(0, -dj), ny - max(0, dj)))
-        b = (slice(di, nx), slice(max(0, dj), ny - max(0, -dj)))
-        m = grid[a] & grid[b]
-        ia, ib = ids[a][m], ids[b][m]
-        a_ids.append(ia)
-        b_ids.append(ib)
-        weights.append(math.hypot(di, dj) * cell * 0.5 * (node_cost[ia] + node_cost[ib]))
-    a_ids, b_ids, weights = np.concatenate(a_ids), np.concatenate(b_ids), np.concatenate(weights)
-
-    def crossings(ray, pi, pj) -> np.ndarray:
-        """For steps (pi[:-1], pj[:-1]) -> (pi[1:], pj[1:]) in node units: whether each crosses ``ray``."""
-        cx, cy = ray
-        i0, i1, j0, j1 = pi[:-1], pi[1:], pj[:-1], pj[1:]
-        across = (i0 - cx) * (i1 - cx) < 0
-        at = j0 + (j1 - j0) * (cx - i0) / np.where(i1 != i0, i1 - i0, 1)
-        return across & (at < cy)
+    dist = np.asarray(ndimage.minimum(off_first, graph.labels, ks), dtype=float)
+    rays = [graph.ray(int(k)) for k in ks[np.argsort(dist, kind="stable")] if dist[ks == k][0] <= t.route_reach]
+    if not rays:
+        return
 
     def parities(pi, pj) -> tuple:
-        return tuple(int(crossings(r, pi, pj).sum() % 2) for r in rays)
+        """Per ray: the parity of the crossings of the polyline (pi, pj) (node units)."""
+        i0, i1, j0, j1 = pi[:-1], pi[1:], pj[:-1], pj[1:]
+        out = []
+        for cx, cy in rays:
+            across = (i0 - cx) * (i1 - cx) < 0
+            at = j0 + (j1 - j0) * (cx - i0) / np.where(i1 != i0, i1 - i0, 1)
+            out.append(int((across & (at < cy)).sum() % 2))
+        return tuple(out)
 
-    first_pi = (first[:, 0] - reach.x0) / cell
-    first_pj = (first[:, 1] - reach.y0) / cell
-    own = parities(first_pi, first_pj)
+    own = parities((first[:, 0] - reach.x0) / cell, (first[:, 1] - reach.y0) / cell)
     seen = {own}
-    longest = t.route_stretch * float(np.hypot(*np.diff(first, axis=0).T).sum())
+    longest = t.route_stretch * _length(first)
     found = 0
     for r, ray in enumerate(rays):
         ctx.check()
         if time.monotonic() > until:
             return
-        # Steps between neighbouring columns cross the half-integer ray at their middle.
-        cx, cy = ray
-        flip = ((xs[a_ids] - cx) * (xs[b_ids] - cx) < 0) & (0.5 * (ys[a_ids] + ys[b_ids]) < cy)
-        keep = ~flip
-        rows = np.concatenate([a_ids[keep], a_ids[keep] + n, a_ids[flip], a_ids[flip] + n])
-        cols = np.concatenate([b_ids[keep], b_ids[keep] + n, b_ids[flip] + n, b_ids[flip]])
-        w = np.concatenate([weights[keep], weights[keep], weights[flip], weights[flip]])
-        graph = coo_matrix((w, (rows, cols)), shape=(2 * n, 2 * n)).tocsr()
-        target = g + n * (1 - own[r])
-        _, pred = dijkstra(graph, directed=False, indices=s, return_predecessors=True)
-        if pred[target] < 0:
+        nodes = graph.path(s, g, ray, odd=not own[r])
+        if nodes is None:
             continue
-        nodes = [target]
-        while nodes[-1] != s:
-            nodes.append(int(pred[nodes[-1]]))
-        nodes = np.array(nodes[::-1]) % n
-        route = np.vstack([first[0], points[nodes], first[-1]])
-        if float(np.hypot(*np.diff(route, axis=0).T).sum()) > longest:
+        route = np.vstack([first[0], graph.points[nodes], first[-1]])
+        if _length(route) > longest:
             continue
         sides = parities((route[:, 0] - reach.x0) / cell, (route[:, 1] - reach.y0) / cell)
         if sides in seen:
             continue
         seen.add(sides)
         found += 1
-        yield _straightened(route, np.where(grid, room, -1.0), reach.x0, reach.y0, cell,
-                            ctx.options.phase1.centre_cap)
+        yield _straightened(route, graph.room, reach.x0, reach.y0, cell, t.centre_cap)
         if found >= count:
             return
 
