@@ -358,14 +358,12 @@ def estimated_grasps(scene: Scene, ctx: RunContext, path: np.ndarray, ring: np.n
     unit = deltas / np.maximum(np.hypot(*deltas.T), 1e-12)[:, None]
     pushing = heading @ unit.T >= 0.0          # (points, deltas): the object ahead of or beside the agent
     n = len(pts)
-    # furthest[i]: the last point a grasp taken at i carries to (i itself when none).
-    furthest = np.arange(n)
-    run_end = np.full(len(deltas), n - 1)
-    for i in range(n - 1, -1, -1):
-        run_end = np.where(clear[i], run_end, i - 1)
-        ok = clear[i] & pushing[i]
-        if ok.any():
-            furthest[i] = max(i, int(run_end[ok].max()))
+    # furthest[i]: the last point a grasp taken at i carries to (i itself when none); a grasp's
+    # run from i ends before the first point from i on where it is not clear.
+    blocked_at = np.where(clear, n, np.arange(n)[:, None])
+    run_end = np.minimum.accumulate(blocked_at[::-1], axis=0)[::-1] - 1
+    reach = np.where(clear & pushing, run_end, -1).max(axis=1)
+    furthest = np.maximum(np.arange(n), reach)
     # Jump game: a grasp ends anywhere up to its furthest point, where the next may start.
     best = np.maximum.accumulate(furthest)
     grasps, at = 0, 0
