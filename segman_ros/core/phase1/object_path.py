@@ -142,12 +142,14 @@ def auxiliary_path(ctx: RunContext, scene: Scene, step: float, blocker=None,
 def _chosen_route(ctx: RunContext, scene: Scene, checker: rrt.StateChecker, reach: rrt.ReachMap,
                   first: np.ndarray) -> np.ndarray:
     """The Bi-RRT route ``first`` or one of the grid's alternatives to it (``alternative_routes``):
-    the fewest estimated grasps, then the least turning; an alternative only when it needs
-    ``route_gain`` fewer than ``first``, or one fewer and is ``route_shorter`` shorter. The alternatives are
-    looked at only when ``first`` is estimated above ``route_enough`` and finite (a route the
-    estimate cannot judge, a turn only pulls or re-grasps pass, keeps the single route), and
-    found one at a time until one is estimated at ``route_enough`` or fewer. They draw nothing
-    from the request's generator: a kept ``first`` leaves the plan as with a single candidate."""
+    the fewest estimated grasps (``estimated_grasps`` on a table of the agent's clearance), then
+    the least turning; an alternative only when it needs ``route_gain`` fewer than ``first``, or
+    one fewer and is ``route_shorter`` shorter. The alternatives are looked at only when
+    ``first`` is estimated above ``route_enough`` and finite (a route the estimate cannot
+    judge, a turn only pulls or re-grasps pass, keeps the single route), found one at a time
+    until one is estimated at ``route_enough`` or fewer, within ``route_time_share`` of the
+    time the request has left. They draw nothing from the request's generator: a kept
+    ``first`` leaves the plan as with a single candidate."""
     t = ctx.options.phase1
     ring = contact_ring(scene, scene.goal_object, t.contact_spacing)
     # Every route lies in the object's component: one table of the agent's clearance serves all.
