@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 
+from segman_ros.core.caches import PlannerCaches
 from segman_ros.core.context import RunContext
 from segman_ros.core.options import PlannerOptions
 from segman_ros.core.phase1.contacts import contact_ring, estimated_grasps
@@ -85,7 +86,7 @@ objects:
 """
 
 
-def _block_room_parts(candidates: int, seed: int = 0):
+def _block_room_parts(candidates: int, seed: int = 0, caches=None):
     from segman_ros.core.motion import rrt
     from segman_ros.core.scene import scene_from_yaml
 
@@ -94,7 +95,7 @@ def _block_room_parts(candidates: int, seed: int = 0):
     # route_gain 1: one estimated grasp fewer is enough to keep one (the room is symmetric).
     options = PlannerOptions().with_values({"phase1.route_candidates": candidates, "phase1.route_enough": 0,
                                             "phase1.route_gain": 1})
-    ctx = RunContext(options, seed, 30.0)
+    ctx = RunContext(options, seed, 30.0, caches=caches)
     checker = rrt.scene_checker(scene, "obj", [], options.path_margin, caches=ctx.caches)
     reach = rrt.ReachMap(checker, scene, (-1.0, 0.0), near=[(1.0, 0.0)])
     return scene, ctx, checker, reach
@@ -127,7 +128,8 @@ def test_the_kept_route_has_the_fewest_estimated_grasps_and_the_same_seed_the_sa
         first = auxiliary_path(ctx, scene, ctx.options.rrt_step_sizes[0])
         scene, ctx4, _, _ = _block_room_parts(4, seed)
         kept = auxiliary_path(ctx4, scene, ctx4.options.rrt_step_sizes[0])
-        _, again_ctx, _, _ = _block_room_parts(4, seed)
+        # Again with caches of its own (the route graph is cached): the same route.
+        _, again_ctx, _, _ = _block_room_parts(4, seed, caches=PlannerCaches())
         assert np.array_equal(kept, auxiliary_path(again_ctx, scene, again_ctx.options.rrt_step_sizes[0]))
         alternatives = list(alternative_routes(ctx, scene, checker, reach, first, 3))
         grasps = [_estimate(scene, r) for r in [first] + alternatives]
