@@ -282,20 +282,75 @@ class ContactChooser:
         return np.where(blocked.any(axis=1), blocked.argmax(axis=1), len(window)) * step
 
 
-def estimated_grasps(scene: Scene, ctx: RunContext, path: np.ndarray, ring: np.ndarray) -> float:
+class ClearanceTable:
+    """The clearance of ``checker``'s footprint (walls and its obstacles) at points within the
+    rectangle ``lo``-``hi``, interpolated bilinearly on the checker's 1 cm walls grid with its
+    obstacles added as a reach map adds them: for the thousands of points of many routes at
+    once (``estimated_grasps``, centring route candidates). ``clearance_batch`` as a
+    ``ClearanceField``'s; points outside the rectangle count as blocked."""
+
+    def __init__(self, checker: rrt.StateChecker, lo, hi, margin: float):
+        grid = checker.grid
+        cell = self.cell = grid.cell
+        i0 = int(max(0, math.floor((lo[0] - grid.x0) / cell) - 1))
+        j0 = int(max(0, math.floor((lo[1] - grid.y0) / cell) - 1))
+        i1 = int(min(grid.nx, math.ceil((hi[0] - grid.x0) / cell) + 2))
+        j1 = int(min(grid.ny, math.ceil((hi[1] - grid.y0) / cell) + 2))
+        values = grid.window(i0, i1, j0, j1)
+        xs = grid.x0 + np.arange(i0, i1) * cell
+        ys = grid.y0 + np.arange(j0, j1) * cell
+        for box, r in zip(checker.dynamic.rects.tolist(), checker.dynamic.radii.tolist()):
+            reach = math.hypot(box[3], box[4]) / 2 + r + margin + cell
+            a0, a1 = np.searchsorted(xs, [box[0] - reach, box[0] + reach])
+            b0, b1 = np.searchsorted(ys, [box[1] - reach, box[1] + reach])
+            if a1 <= a0 or b1 <= b0:
+                continue
+            gx, gy = np.meshgrid(xs[a0:a1], ys[b0:b1], indexing="ij")
+            d = geometry.points_boxes_signed_distance(np.column_stack([gx.ravel(), gy.ravel()]), [box])
+            values[a0:a1, b0:b1] = np.minimum(values[a0:a1, b0:b1], d.reshape(gx.shape) - r)
+        self.values, self.x0, self.y0 = values, float(xs[0]), float(ys[0])
+
+    def clearance_batch(self, points) -> np.ndarray:
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        values = self.values
+        nx, ny = values.shape
+        u = (p[:, 0] - self.x0) / self.cell
+        v = (p[:, 1] - self.y0) / self.cell
+        inside = (u >= 0) & (v >= 0) & (u <= nx - 1) & (v <= ny - 1)
+        a = np.minimum(np.maximum(u.astype(int), 0), max(0, nx - 2))
+        b = np.minimum(np.maximum(v.astype(int), 0), max(0, ny - 2))
+        fu, fv = u - a, v - b
+        a1, b1 = a + 1, b + 1
+        out = ((values[a, b] * (1 - fu) + values[a1, b] * fu) * (1 - fv)
+               + (values[a, b1] * (1 - fu) + values[a1, b1] * fu) * fv)
+        out[~inside] = -math.inf
+        return out
+
+
+def agent_clearance_table(scene: Scene, ctx: RunContext, lo, hi) -> ClearanceTable:
+    """A ``ClearanceTable`` of the agent among the walls and the objects but the goal object."""
+    agent = rrt.scene_checker(scene, None, [scene.goal_object], ctx.options.path_margin, caches=ctx.caches)
+    return ClearanceTable(agent, lo, hi, ctx.options.path_margin)
+
+
+def estimated_grasps(scene: Scene, ctx: RunContext, path: np.ndarray, ring: np.ndarray,
+                     clearance=None) -> float:
     """A quick estimate of the grasps carrying the goal object along ``path`` needs: the fewest
     rigid carries (grasps from ``ring``, every ``phase1.route_ring_stride``-th) that cover the path
     resampled ``phase1.route_step`` apart, the agent clear of walls and other objects by the path
     margin, pushing or from the side only (a pull leaves the agent ahead of the object: in a
     corridor it must go round to get behind it again). Reachability is not asked (the estimate
-    ranks routes; it does not plan them). ``inf`` when some stretch has no such carry."""
+    ranks routes; it does not plan them). ``inf`` when some stretch has no such carry.
+    ``clearance``: the agent's clearance at points (``agent_clearance_table``; default exact)."""
     t = ctx.options.phase1
     pts = rrt.resample(np.asarray(path, dtype=float), t.route_step)
     deltas = ring[::max(1, t.route_ring_stride)]
     if len(pts) < 2 or len(deltas) == 0:
         return 0.0
-    agent = rrt.scene_checker(scene, None, [scene.goal_object], ctx.options.path_margin, caches=ctx.caches)
-    clear = agent.all.clearance_batch((pts[:, None, :] - deltas[None, :, :]).reshape(-1, 2))
+    if clearance is None:
+        clearance = rrt.scene_checker(scene, None, [scene.goal_object], ctx.options.path_margin,
+                                      caches=ctx.caches).all.clearance_batch
+    clear = clearance((pts[:, None, :] - deltas[None, :, :]).reshape(-1, 2))
     clear = clear.reshape(len(pts), len(deltas)) >= ctx.options.path_margin
     heading = np.diff(pts, axis=0)
     heading = np.vstack([heading, heading[-1:]])
@@ -303,14 +358,12 @@ def estimated_grasps(scene: Scene, ctx: RunContext, path: np.ndarray, ring: np.n
     unit = deltas / np.maximum(np.hypot(*deltas.T), 1e-12)[:, None]
     pushing = heading @ unit.T >= 0.0          # (points, deltas): the object ahead of or beside the agent
     n = len(pts)
-    # furthest[i]: the last point a grasp taken at i carries to (i itself when none).
-    furthest = np.arange(n)
-    run_end = np.full(len(deltas), n - 1)
-    for i in range(n - 1, -1, -1):
-        run_end = np.where(clear[i], run_end, i - 1)
-        ok = clear[i] & pushing[i]
-        if ok.any():
-            furthest[i] = max(i, int(run_end[ok].max()))
+    # furthest[i]: the last point a grasp taken at i carries to (i itself when none); a grasp's
+    # run from i ends before the first point from i on where it is not clear.
+    blocked_at = np.where(clear, n, np.arange(n)[:, None])
+    run_end = np.minimum.accumulate(blocked_at[::-1], axis=0)[::-1] - 1
+    reach = np.where(clear & pushing, run_end, -1).max(axis=1)
+    furthest = np.maximum(np.arange(n), reach)
     # Jump game: a grasp ends anywhere up to its furthest point, where the next may start.
     best = np.maximum.accumulate(furthest)
     grasps, at = 0, 0
