@@ -400,8 +400,7 @@ class PlannerOptions(_OptionsMixin):
         """Apply ``key: text`` overrides (as in a request); raise ``InvalidOverrideError``."""
         for key in overrides:
             if key not in FIELDS:
-                raise InvalidOverrideError(
-                    f"unknown planner option '{shown(key)}' (known: {', '.join(sorted(FIELDS))})")
+                raise InvalidOverrideError(_unknown_option(key))
         return self.with_values(dict(overrides))
 
 
@@ -409,10 +408,31 @@ class PlannerOptions(_OptionsMixin):
 FIELDS = leaf_fields(PlannerOptions)
 
 
+KNOWN_LISTED_CHARS = 1500   # the known names an unknown option's error lists (an error_msg stays short)
+
+
+def _unknown_option(key: str) -> str:
+    """The error for an unknown planner option: the nearest names first, then the others in order
+    while the list is shorter than KNOWN_LISTED_CHARS."""
+    import difflib
+
+    names = sorted(FIELDS)
+    near = difflib.get_close_matches(str(key), names, n=5)
+    listed, size = [], 0
+    for name in near + [n for n in names if n not in near]:
+        if size + len(name) + 2 > KNOWN_LISTED_CHARS:
+            break
+        listed.append(name)
+        size += len(name) + 2
+    more = len(names) - len(listed)
+    tail = f", and {more} more (config/segman.yaml lists them all)" if more else ""
+    return f"unknown planner option '{shown(key)}' (known: {', '.join(listed)}{tail})"
+
+
 def parse_option(key: str, value: Any) -> Any:
     """Convert and range-check one option value given as text or a native value."""
     if key not in FIELDS:
-        raise InvalidOverrideError(f"unknown planner option '{shown(key)}' (known: {', '.join(sorted(FIELDS))})")
+        raise InvalidOverrideError(_unknown_option(key))
     return _parse(key, FIELDS[key], value)
 
 
