@@ -148,3 +148,15 @@ def test_it_honours_the_cancel_and_its_time_share():
         search.plan(crossing_scene(), options, RunContext(options, 0, None, cancel=lambda: True))
     with pytest.raises(NoSolutionError, match=r"budget exhausted after 0 states \(its time share"):
         search.plan(crossing_scene(), options, RunContext(options, 0, 1e-9))
+
+
+@pytest.mark.slow
+def test_the_real_planner_hands_a_shut_in_agent_to_the_lattice_search():
+    # test_phase1_shut_in's door scene without phase I's freeing carry: phase I stays shut in, and
+    # the contact-tight retry's lattice attempt plans it (end to end, no scripted attempts)
+    from test_phase1_shut_in import _door_scene
+    scene = _door_scene()
+    options = PlannerOptions().with_values({"phase1.free_max": 0.0})
+    plan = planner.plan(scene, options, seed=0, time_limit=60)
+    assert plan.statistics.lattice_states > 0
+    assert checker.check_plan(scene, plan, PlannerOptions()).ok

@@ -33,7 +33,8 @@ def test_agent_shut_in_behind_the_object_frees_itself(seed):
 @pytest.mark.slow
 def test_without_the_freeing_carry_the_agent_stays_shut_in():
     # The same scene without the straight carry that frees the agent: phase I runs out of outer
-    # iterations stuck just past the door (what the planner did before).
-    options = PlannerOptions().with_values({"phase1.free_max": 0.0})
+    # iterations stuck just past the door (what the planner did before). Without the lattice carry
+    # search too, which plans this scene in the contact-tight retry.
+    options = PlannerOptions(lattice_search=False).with_values({"phase1.free_max": 0.0})
     with pytest.raises(NoSolutionError, match="no reachable contact"):
         planner.plan(_door_scene(), options, seed=0, time_limit=60)
