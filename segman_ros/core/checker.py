@@ -196,6 +196,7 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
     wall_parts = np.array([box for w in walls for box in w.world_shapes()], dtype=float).reshape(-1, 5)
     wall_of_part = np.array([k for k, w in enumerate(walls) for _ in w.shapes], dtype=int)
     wall_r = np.array([w.radius for w in walls], dtype=float)
+    obj_r = np.array([o.radius for o in objects.values()], dtype=float)
 
     def dist(a_obj, body: _Body) -> float:
         d = min(fcl.distance(a_obj, part, req, fcl.DistanceResult()) for part, _ in body.parts)
@@ -275,8 +276,21 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
             lo, hi = corners.min(axis=1), corners.max(axis=1)
             held_inside = ((lo[:, 0] >= b.x_min - tol) & (hi[:, 0] <= b.x_max + tol)
                            & (lo[:, 1] >= b.y_min - tol) & (hi[:, 1] <= b.y_max + tol))
+        # The objects that may be near each sample (the test below, for all samples at once, with
+        # a margin: only those it surely leaves out are skipped), and the samples at which nothing
+        # can be reported (inside the bounds, nothing near, nothing carried), skipped whole.
+        obj_xy = np.array([o.pos for o in objects.values()], dtype=float).reshape(-1, 2)
+        near_obj = np.hypot(pts[:, :1] - obj_xy[:, 0], pts[:, 1:] - obj_xy[:, 1]) - obj_r - r <= max(tol, 0.01) + 1e-9
+        quiet = None
+        if not moving:
+            inside = ((b.x_min + r - tol <= pts[:, 0]) & (pts[:, 0] <= b.x_max - r + tol)
+                      & (b.y_min + r - tol <= pts[:, 1]) & (pts[:, 1] <= b.y_max - r + tol))
+            quiet = inside & ~near_obj.any(axis=1) & np.array([len(w) == 0 for w in agent_walls], dtype=bool)
+        held_d = None   # the agent's distance to the carried object: a rigid carry keeps it
         for jj, p in enumerate(pts):
             report.samples += 1
+            if quiet is not None and quiet[jj]:
+                continue
             sphere.setTranslation(np.array([p[0], p[1], 0.0]))
             if not (b.x_min + r - tol <= p[0] <= b.x_max - r + tol and b.y_min + r - tol <= p[1] <= b.y_max - r + tol):
                 once("bounds", i, f"the agent leaves the bounds at {tuple(np.round(p, 4))}")
@@ -285,15 +299,21 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
                 overlap(dist(sphere, w), i, f"agent and wall '{w.id}'")
             if moving:
                 objects[moving].place(p + offsets[i])
-            for oid, body in objects.items():
-                if math.hypot(*(p - body.pos)) - body.radius - r > max(tol, 0.01):
-                    if oid == moving:
+            for k, (oid, body) in enumerate(objects.items()):
+                if oid == moving:
+                    if held_d is None:
+                        far = math.hypot(*(p - body.pos)) - body.radius - r > max(tol, 0.01)
+                        held_d = math.inf if far else dist(sphere, body)
+                    if held_d == math.inf:
                         once("contact", i, f"the agent lets go of '{oid}' while carrying it")
+                        continue
+                    if held_d > tol:
+                        once("contact", i, f"the agent is {held_d * 1000:.2f} mm away from '{oid}' while carrying it")
+                    overlap(held_d, i, f"agent and carried '{oid}'")
                     continue
-                d = dist(sphere, body)
-                if oid == moving and d > tol:
-                    once("contact", i, f"the agent is {d * 1000:.2f} mm away from '{oid}' while carrying it")
-                overlap(d, i, f"agent and {'carried ' if oid == moving else ''}'{oid}'")
+                if not near_obj[jj, k] or math.hypot(*(p - body.pos)) - body.radius - r > max(tol, 0.01):
+                    continue
+                overlap(dist(sphere, body), i, f"agent and '{oid}'")
             if moving:
                 mb = objects[moving]
                 if not held_inside[jj]:
