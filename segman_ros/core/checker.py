@@ -197,6 +197,8 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
     wall_of_part = np.array([k for k, w in enumerate(walls) for _ in w.shapes], dtype=int)
     wall_r = np.array([w.radius for w in walls], dtype=float)
     obj_r = np.array([o.radius for o in objects.values()], dtype=float)
+    wall_lo = np.array([np.min([_corners(box) for box in w.world_shapes()], axis=(0, 1)) for w in walls]).reshape(-1, 2)
+    wall_hi = np.array([np.max([_corners(box) for box in w.world_shapes()], axis=(0, 1)) for w in walls]).reshape(-1, 2)
 
     def dist(a_obj, body: _Body) -> float:
         d = min(fcl.distance(a_obj, part, req, fcl.DistanceResult()) for part, _ in body.parts)
@@ -270,10 +272,15 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
             held = pts + offsets[i]
             near_held = (np.hypot(held[:, :1] - wall_xy[:, 0], held[:, 1:] - wall_xy[:, 1]) - wall_r
                          - objects[moving].radius <= tol)
-            held_walls = [np.flatnonzero(row) if row.any() else () for row in near_held]
             # The carried body inside the bounds at each sample (its corners, all at once).
             corners = held[:, None, :] + objects[moving]._corner_offsets[None, :, :]
             lo, hi = corners.min(axis=1), corners.max(axis=1)
+            # Walls whose bounding box is farther than the tolerance from the carried body's are
+            # farther from the body itself: nothing could be reported of them.
+            gap = tol + 1e-9
+            near_held &= ~((wall_lo[:, 0] - hi[:, :1] > gap) | (lo[:, :1] - wall_hi[:, 0] > gap)
+                           | (wall_lo[:, 1] - hi[:, 1:] > gap) | (lo[:, 1:] - wall_hi[:, 1] > gap))
+            held_walls = [np.flatnonzero(row) if row.any() else () for row in near_held]
             held_inside = ((lo[:, 0] >= b.x_min - tol) & (hi[:, 0] <= b.x_max + tol)
                            & (lo[:, 1] >= b.y_min - tol) & (hi[:, 1] <= b.y_max + tol))
         # The objects that may be near each sample (the test below, for all samples at once, with
