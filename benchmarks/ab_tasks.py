@@ -6,7 +6,8 @@ Each tree is a checkout of this repository (e.g. ``git archive main | tar -x -C 
 put first on ``PYTHONPATH`` of its child processes. Per task the two trees run alternately (A then
 B, then B then A for the next task), one process per tree and task planning the seeds in order,
 as a warm worker would; every plan goes through ``core/checker.py``. Prints solved counts, median
-planning times, B's median against A's, the pick-and-place means and B's moves under 5 cm.
+planning times, B's median against A's (also in CPU seconds, which a shared machine inflates less
+than wall time), the pick-and-place means and B's moves under 5 cm.
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ import sys
 from pathlib import Path
 
 CHILD = r'''
-import json, sys
+import json, sys, time
 from segman_ros.core import planner
 from segman_ros.core.checker import check_plan
 from segman_ros.core.errors import PlanningError
@@ -29,11 +30,13 @@ task, seeds = sys.argv[1], [int(s) for s in sys.argv[2].split(",")]
 scene = resolve_scene(task)
 for seed in seeds:
     try:
+        c0 = time.process_time()
         plan = planner.plan(scene, PlannerOptions(), seed=seed, time_limit=120.0)
+        cpu = time.process_time() - c0
         ok = check_plan(scene, plan).ok
         moves = [((s.place_pose.x - s.pick_pose.x) ** 2 + (s.place_pose.y - s.pick_pose.y) ** 2) ** 0.5
                  for s in plan.steps]
-        print(json.dumps({"seed": seed, "ok": ok, "time": plan.planning_time, "pnp": len(plan.steps),
+        print(json.dumps({"seed": seed, "ok": ok, "time": plan.planning_time, "cpu": cpu, "pnp": len(plan.steps),
                           "short_moves": sum(m < 0.05 for m in moves),
                           "refine_s": getattr(plan.statistics, "refine_seconds", None)}))
     except PlanningError as exc:
@@ -67,9 +70,10 @@ def main() -> int:
 
     tasks = builtin_scene_names() if args.tasks == "all" else args.tasks.split(",")
     seeds = _seeds(args.seeds)
-    print("| task | A solved | B solved | A median s | B median s | B / A | A PnP mean | B PnP mean | B moves < 5 cm |")
-    print("|---|---|---|---|---|---|---|---|---|")
-    ratios = []
+    print("| task | A solved | B solved | A median s | B median s | B / A | B / A CPU | A PnP mean | B PnP mean "
+          "| B moves < 5 cm |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    ratios, cpu_ratios = [], []
     spent = {"a": [0.0, 0.0], "b": [0.0, 0.0]}   # refinement's seconds, planning seconds
     for n, task in enumerate(tasks):
         order = [("a", args.a), ("b", args.b)] if n % 2 == 0 else [("b", args.b), ("a", args.a)]
@@ -78,14 +82,18 @@ def main() -> int:
         solved = {k: sum(r["ok"] for r in v) for k, v in res.items()}
         ratio = med["b"] / med["a"]
         ratios.append(ratio)
+        cpu = {k: statistics.median([r["cpu"] for r in v if r["ok"]] or [float("nan")]) for k, v in res.items()}
+        cpu_ratios.append(cpu["b"] / cpu["a"])
         pnp = {k: statistics.mean([r["pnp"] for r in v if r["ok"]] or [float("nan")]) for k, v in res.items()}
         short = sum(r.get("short_moves", 0) for r in res["b"] if r["ok"])
         for k, v in res.items():
             spent[k][0] += sum(r.get("refine_s") or 0.0 for r in v if r["ok"])
             spent[k][1] += sum(r["time"] for r in v if r["ok"])
         print(f"| {task} | {solved['a']}/{len(seeds)} | {solved['b']}/{len(seeds)} | {med['a']:.2f} | "
-              f"{med['b']:.2f} | {ratio:.2f} | {pnp['a']:.1f} | {pnp['b']:.1f} | {short} |", flush=True)
-    print(f"B / A: median {statistics.median(ratios):.2f}, worst {max(ratios):.2f}")
+              f"{med['b']:.2f} | {ratio:.2f} | {cpu_ratios[-1]:.2f} | {pnp['a']:.1f} | {pnp['b']:.1f} | {short} |",
+              flush=True)
+    print(f"B / A: median {statistics.median(ratios):.2f}, worst {max(ratios):.2f}; "
+          f"CPU seconds: median {statistics.median(cpu_ratios):.2f}, worst {max(cpu_ratios):.2f}")
     print("refinement's share of the planning time: " + ", ".join(
         f"{k.upper()} {100 * r / t:.1f} %" for k, (r, t) in spent.items() if t > 0))
     return 0
