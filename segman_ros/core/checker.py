@@ -267,7 +267,7 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
             # Of those, the walls the disc comes within the tolerance of by the exact planar
             # formula: farther, nothing could be reported (fcl's distance would exceed it too).
             near_agent &= _discs_walls(pts, r, wall_parts, wall_of_part, len(walls)) <= tol
-        agent_walls = [np.flatnonzero(row) if row.any() else () for row in near_agent]
+        agent_walls = [np.flatnonzero(row) if hit else () for row, hit in zip(near_agent, near_agent.any(axis=1))]
         if moving:
             held = pts + offsets[i]
             near_held = (np.hypot(held[:, :1] - wall_xy[:, 0], held[:, 1:] - wall_xy[:, 1]) - wall_r
@@ -280,7 +280,7 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
             gap = tol + 1e-9
             near_held &= ~((wall_lo[:, 0] - hi[:, :1] > gap) | (lo[:, :1] - wall_hi[:, 0] > gap)
                            | (wall_lo[:, 1] - hi[:, 1:] > gap) | (lo[:, 1:] - wall_hi[:, 1] > gap))
-            held_walls = [np.flatnonzero(row) if row.any() else () for row in near_held]
+            held_walls = [np.flatnonzero(row) if hit else () for row, hit in zip(near_held, near_held.any(axis=1))]
             held_inside = ((lo[:, 0] >= b.x_min - tol) & (hi[:, 0] <= b.x_max + tol)
                            & (lo[:, 1] >= b.y_min - tol) & (hi[:, 1] <= b.y_max + tol))
         # The objects that may be near each sample (the test below, for all samples at once, with
