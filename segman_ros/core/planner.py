@@ -88,12 +88,13 @@ class Planner:
         guard.phase = "manipulation"
         # The first attempt (the margins) gets a share of the time when the contact-tight retry
         # may follow: a door exactly as wide as the agent can cost it the whole limit.
+        avail = time_limit   # what the hybrid planner's attempts share
         if options.lattice_first:
             plan = self._lattice_first(scene, options, seed, time_limit, progress, cancel, guard)
             if plan is not None:
                 plan.planning_time = time.monotonic() - t0
                 return plan
-        avail = None if time_limit is None else time_limit - (time.monotonic() - t0)
+            avail = None if time_limit is None else time_limit - (time.monotonic() - t0)
         capped = options.tight_retry and time_limit is not None and options.tight_first_share < 1.0
         first_limit = avail * options.tight_first_share if capped else avail
         try:
