@@ -232,6 +232,26 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
         if d < 0.0:
             report.max_penetration = max(report.max_penetration, -d)
 
+    # Every segment's samples, and the walls near each of them: the walls stand still, so all at
+    # once (the values are those of the same test segment by segment).
+    steps = np.hypot(*np.diff(agent, axis=0).T)
+    ks = [max(1, int(math.ceil(float(length) / res))) for length in steps]
+    starts = np.zeros(n, dtype=int)
+    if n > 1:
+        starts[1:] = np.cumsum([k + (1 if i == 0 else 0) for i, k in enumerate(ks)])
+    all_pts = np.zeros((0, 2))
+    if n > 1:
+        seg = np.concatenate([np.full(k + (1 if i == 0 else 0), i) for i, k in enumerate(ks)])
+        frac = np.concatenate([np.arange(0 if i == 0 else 1, k + 1) / k for i, k in enumerate(ks)])
+        all_pts = agent[seg] + frac[:, None] * (agent[seg + 1] - agent[seg])
+    all_near = np.hypot(all_pts[:, :1] - wall_xy[:, 0], all_pts[:, 1:] - wall_xy[:, 1]) - wall_r - r <= tol
+    rows = np.flatnonzero(all_near.any(axis=1))
+    if len(rows):
+        # Of those, the walls the disc comes within the tolerance of by the exact planar formula:
+        # farther, nothing could be reported (fcl's distance would exceed it too).
+        all_near[rows] &= _discs_walls(all_pts[rows], r, wall_parts, wall_of_part, len(walls)) <= tol
+    all_walls = [np.flatnonzero(row) if hit else () for row, hit in zip(all_near, all_near.any(axis=1))]
+
     for i in range(n - 1):
         a0, a1 = agent[i], agent[i + 1]
         c0, c1 = carried[i], carried[i + 1]
@@ -257,17 +277,9 @@ def check_plan(scene: Scene, plan: Plan, options: Optional[PlannerOptions] = Non
                 continue
             if math.hypot(*(offsets[i + 1] - offsets[i])) > 1e-9:
                 add("jump", i, f"'{moving}' changes its offset to the agent while carried")
-        length = math.hypot(*(a1 - a0))
-        k = max(1, int(math.ceil(length / res)))
-        first = 0 if i == 0 else 1  # the segment's start was the previous segment's end
-        # The walls near each sample of the segment, all at once (the same test, sample by sample).
-        pts = a0 + (np.arange(first, k + 1) / k)[:, None] * (a1 - a0)
-        near_agent = np.hypot(pts[:, :1] - wall_xy[:, 0], pts[:, 1:] - wall_xy[:, 1]) - wall_r - r <= tol
-        if near_agent.any():
-            # Of those, the walls the disc comes within the tolerance of by the exact planar
-            # formula: farther, nothing could be reported (fcl's distance would exceed it too).
-            near_agent &= _discs_walls(pts, r, wall_parts, wall_of_part, len(walls)) <= tol
-        agent_walls = [np.flatnonzero(row) if hit else () for row, hit in zip(near_agent, near_agent.any(axis=1))]
+        # This segment's samples (its start was the previous segment's end) and their near walls.
+        pts = all_pts[starts[i]:starts[i + 1]]
+        agent_walls = all_walls[starts[i]:starts[i + 1]]
         if moving:
             held = pts + offsets[i]
             near_held = (np.hypot(held[:, :1] - wall_xy[:, 0], held[:, 1:] - wall_xy[:, 1]) - wall_r
