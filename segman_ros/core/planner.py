@@ -179,11 +179,8 @@ class Planner:
     def _lattice_first(self, scene: Scene, options: PlannerOptions, seed: int, time_limit: Optional[float],
                        progress, cancel, guard: RunContext) -> Optional[Plan]:
         """The lattice carry search before the hybrid planner (``lattice_first``): its refined
-        plan, or None when the scene is not modelled or it finds none within its states."""
-        why = lattice.skip_reason(scene, options)
-        if why is not None:
-            log.info("lattice_first: skipped (%s)", why)
-            return None
+        plan, or None when the scene is not modelled or it finds none within its carry windows
+        (``lattice.plan`` says which)."""
         try:
             plan = self._lattice(scene, options, seed, time_limit, progress, cancel, options.lattice_first_windows)
         except NoSolutionError as exc:
