@@ -79,6 +79,21 @@ def test_clearance_field_of_a_disc_is_the_disc_box_distance():
     assert field.clearance_batch(pts) == pytest.approx([field.clearance(*p) for p in pts], abs=1e-12)
 
 
+@pytest.mark.parametrize("region", [None, (-2.0, 2.0, -1.5, 1.5)])
+def test_clearance_field_batch_is_bitwise_its_scalar_query(region):
+    # Fields mixing axis-aligned, quarter-turned and rotated boxes with and without rounding:
+    # the batch query does the scalar one's arithmetic, so thresholds decide alike in both.
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        k = int(rng.integers(1, 30))
+        yaw = rng.choice([0.0, 0.0, math.pi / 2, float(rng.uniform(0, 3))], k)
+        rects = np.column_stack([rng.uniform(-2, 2, (k, 2)), yaw, rng.uniform(0.05, 1, (k, 2))])
+        radii = rng.uniform(0, 0.3, k) * (rng.random(k) < 0.7)
+        field = ClearanceField(rects, radii, region)
+        pts = rng.uniform(-2.5, 2.5, (200, 2))
+        assert field.clearance_batch(pts).tolist() == [field.clearance(*p) for p in pts]
+
+
 def test_clearance_field_of_a_translating_box():
     obstacles = [(0, 0, 0, 1, 1), (2, 2, math.pi / 2, 0.4, 1.0)]
     moving = (0.3, -0.1, 0.0, 0.4, 0.2)  # a box offset from its body's origin

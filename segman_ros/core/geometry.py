@@ -275,6 +275,22 @@ INDEX_FAR = 1.0      # m: queries are then exact below this clearance (a lower b
 PAIRED_CHUNK = 1 << 18   # (point, box) pairs per pass of a bucketed batch query
 
 
+def _rounded_box_distance(qx: np.ndarray, qy: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Smallest over the first axis of the signed distances of points to boxes rounded by
+    ``r``, from the points' (|local x| - half width, |local y| - half height) (overwrites them)."""
+    inside = np.maximum(qx, qy)
+    np.minimum(inside, 0.0, out=inside)
+    np.maximum(qx, 0.0, out=qx)
+    np.maximum(qy, 0.0, out=qy)
+    qx *= qx
+    qy *= qy
+    qx += qy
+    np.sqrt(qx, out=qx)     # (sqrt of the sum, as the scalar query: np.hypot is 3x slower)
+    qx += inside
+    qx -= r
+    return qx.min(axis=0)
+
+
 class ClearanceField:
     """Signed clearance of a translating footprint at reference points, against fixed boxes.
 
@@ -299,6 +315,10 @@ class ClearanceField:
                 aligned_flags.append(False)
         self._aligned = [t for t, a in zip(shapes, aligned_flags) if a]
         self._rotated = [t for t, a in zip(shapes, aligned_flags) if not a]
+        # The same shapes as columns for the batch query (boxes along the first axis, so that
+        # the minimum over boxes is an element-wise reduction).
+        self._aligned_cols = np.array(self._aligned, dtype=float).reshape(-1, 5).T[:, :, None]
+        self._rotated_cols = np.array(self._rotated, dtype=float).reshape(-1, 7).T[:, :, None]
         # Many boxes (a warehouse): each query looks only at the boxes within INDEX_FAR of it,
         # found in buckets of INDEX_BUCKET m; the value is then exact below INDEX_FAR and a lower
         # bound of at least INDEX_FAR beyond (every user compares with thresholds far below it).
@@ -417,11 +437,30 @@ class ClearanceField:
                     d[ks < 0] = math.inf
                     best[a:a + chunk] = np.minimum(best[a:a + chunk], d.min(axis=1))
         elif len(self.rects):
-            best = (points_boxes_signed_distance(p, self.rects) - self.radii).min(axis=1)
+            chunk = max(1, PAIRED_CHUNK // len(self.rects))
+            best = np.concatenate([self._dense_clearance(p[a:a + chunk]) for a in range(0, len(p), chunk)]) \
+                if len(p) > chunk else self._dense_clearance(p)
         if self.region is not None:
             x0, x1, y0, y1 = self.region
             best = np.minimum(best, np.minimum.reduce(
                 [p[:, 0] - x0, x1 - p[:, 0], p[:, 1] - y0, y1 - p[:, 1]]))
+        return best
+
+    def _dense_clearance(self, p: np.ndarray) -> np.ndarray:
+        """``clearance`` at each of ``(N, 2)`` points against every box, as numpy passes over
+        (boxes, points) arrays: the scalar query's arithmetic, so the values are its values."""
+        px, py = p[:, 0], p[:, 1]
+        best = np.full(len(p), math.inf)
+        cols = self._aligned_cols
+        if cols.shape[1]:
+            cx, cy, hx, hy, r = cols
+            best = np.minimum(best, _rounded_box_distance(np.abs(px - cx) - hx, np.abs(py - cy) - hy, r))
+        cols = self._rotated_cols
+        if cols.shape[1]:
+            cx, cy, c, s, hx, hy, r = cols
+            dx, dy = px - cx, py - cy
+            best = np.minimum(best, _rounded_box_distance(np.abs(c * dx + s * dy) - hx,
+                                                          np.abs(-s * dx + c * dy) - hy, r))
         return best
 
     def path_clearance(self, path, step: float) -> float:
