@@ -133,3 +133,33 @@ def test_same_seed_same_refined_plan():
     a = Planner().plan(scene, PlannerOptions(), seed=3)
     b = Planner().plan(scene, PlannerOptions(), seed=3)
     assert a.to_dict(timing=False) == b.to_dict(timing=False)
+
+
+def _absorbing(plan: Plan):
+    from segman_ros.core.refine import _Refiner
+    refiner = _Refiner(RunContext(PlannerOptions(), 0, None), SCENE, plan_cycles(plan, SCENE), strict=True)
+    refiner.absorb_small_moves()
+    return refiner
+
+
+def _small_move_then_regrasp(first: float) -> Plan:
+    """obj pushed ``first`` m from the left, then grasped from above and carried to the goal."""
+    b = TrajectoryBuilder((-0.6, 0.0))
+    b.move([(-0.6, 0.0), (-0.4, 0.0)])
+    _carry(b, "obj", PUSH, (-0.2 + first, 0.0))
+    b.move([b.position, (-0.45 + first, 0.25), (-0.2 + first, 0.25), (-0.2 + first, 0.2)])
+    _carry(b, "obj", (0.0, -0.2), (0.6, 0.0))
+    return _plan(b)
+
+
+def test_a_small_move_is_absorbed_into_the_next_one():
+    # (The span merges, not run here, could do this one with a new approach; in a zero-slack
+    # grid puzzle none is found, and the small move stays unless absorbed.)
+    for first in (0.0, 0.0005):
+        plan = _small_move_then_regrasp(first)
+        assert check_plan(SCENE, plan).ok and plan.pick_and_place_count == 2
+        refiner = _absorbing(plan)
+        assert len(refiner.cycles) == 1 and refiner.merged == 1
+        assert np.allclose(refiner.cycles[0].pick, [-0.2, 0.0]) and np.allclose(refiner.cycles[0].place, [0.6, 0.0])
+    plan = _small_move_then_regrasp(0.002)   # not below refinement.small_move: left to the other changes
+    assert len(_absorbing(plan).cycles) == 2

@@ -467,6 +467,7 @@ class _Refiner:
             before = (self.merged, self.dropped)
             self.merge_spans()
             self.drop_moves()
+            self.absorb_small_moves()
             if not spans_only:
                 self.merge_corners()
                 self.move_once()
@@ -751,6 +752,65 @@ class _Refiner:
             log.debug("refinement: step %d (%s) dropped", k, c.object_id)
             return True
         return False
+
+    def absorb_small_moves(self) -> None:
+        self._sweep(self._absorb_at)
+
+    def _absorb_at(self, k: int) -> bool:
+        """Cycle ``k``, when it moves its object by less than ``refinement.small_move`` and the
+        next or the previous cycle moves the same object, made part of that one (``_absorbed``).
+        The span merges miss these: their direct carry needs a new approach, which straight
+        lines rarely give between the blocks of a grid puzzle. Each candidate is checked by the
+        plan checker before it is kept."""
+        c = self.cycles[k]
+        if float(np.hypot(*(c.place - c.pick))) >= self.tuning.small_move:
+            return False
+        for cand, at in self._absorbed(k):
+            self._time()
+            # Checked now even when the others wait for the end: most are turned down, and one
+            # bad change would send the whole pass round again, strict.
+            if cand is not None and (self.strict or self.window_ok(cand, at, at + 1)) \
+                    and self._accept(cand, at, at + 1):
+                self.merged += 1
+                log.debug("refinement: the small move %d absorbed into its neighbour", k)
+                return True
+        return False
+
+    def _absorbed(self, k: int):
+        """Candidates without cycle ``k`` (its object moved by ``e``), made one at a time, each
+        with the index of its changed cycle: the next cycle's grasp also carries the object over
+        ``e``, reached from cycle ``k``'s contact by the old way shifted by ``-e`` (the same path
+        relative to the object), or by the old way itself (as planned against the walls) and
+        straight on to the shifted contact; or the previous cycle's grasp carries it ``e``
+        further."""
+        cycles = self.cycles
+        c = cycles[k]
+        e = c.place - c.pick
+        if k + 1 < len(cycles) and cycles[k + 1].object_id == c.object_id:
+            n = cycles[k + 1]
+            carry = np.vstack([self._straight(self._configs[k], c.object_id, c.pick, n.pick, n.delta), n.carry[1:]])
+            shifted = np.vstack([c.approach, (n.approach - e)[1:]])
+            yield cycles[:k] + [Cycle(shifted, c.object_id, n.relocation, n.delta.copy(), carry, n.yaw, "all")] \
+                + cycles[k + 2:], k
+            approach = self._approach_to(self._configs[k], c.object_id, carry[0],
+                                         np.vstack([c.approach, n.approach[1:]]), search=False)
+            if approach is not None:
+                yield cycles[:k] + [Cycle(approach, c.object_id, n.relocation, n.delta.copy(), carry, n.yaw, "all")] \
+                    + cycles[k + 2:], k
+        if k > 0 and cycles[k - 1].object_id == c.object_id:
+            p = cycles[k - 1]
+            tail = self._straight(self._configs[k - 1], c.object_id, p.place, c.place, p.delta)
+            new = Cycle(p.approach, c.object_id, p.relocation, p.delta.copy(), np.vstack([p.carry, tail[1:]]), p.yaw, "all")
+            yield self._with_next(cycles, k - 1, [new], k + 1), k - 1
+
+    def _straight(self, cfg: Scene, oid: str, a: np.ndarray, b: np.ndarray, delta: np.ndarray) -> np.ndarray:
+        """The agent's positions carrying ``oid`` (offset ``delta``) straight from ``a`` to ``b``:
+        the optimizer's carry, else (an object that starts against a wall has no clearance to
+        screen it with) the straight line sampled every ``motion_step``, for the checker to judge."""
+        carry = self._rigid(cfg, oid, np.array([a, b]), delta)
+        if carry is None:
+            carry = geometry.densify(np.array([a, b]) - delta, self.opts.motion_step)
+        return carry
 
     def _others_clear(self, cycles: list[Cycle], oid: str, where: np.ndarray, yaw: float) -> bool:
         """Cheap necessary test that ``cycles`` keep clear of ``oid`` standing at ``where``: the
