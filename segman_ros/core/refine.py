@@ -800,7 +800,8 @@ class _Refiner:
         if k > 0 and cycles[k - 1].object_id == c.object_id:
             p = cycles[k - 1]
             tail = self._straight(self._configs[k - 1], c.object_id, p.place, c.place, p.delta)
-            new = Cycle(p.approach, c.object_id, p.relocation, p.delta.copy(), np.vstack([p.carry, tail[1:]]), p.yaw, "all")
+            new = Cycle(p.approach, c.object_id, p.relocation, p.delta.copy(), np.vstack([p.carry, tail[1:]]),
+                        p.yaw, "all")
             yield self._with_next(cycles, k - 1, [new], k + 1), k - 1
 
     def _straight(self, cfg: Scene, oid: str, a: np.ndarray, b: np.ndarray, delta: np.ndarray) -> np.ndarray:
