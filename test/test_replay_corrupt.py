@@ -118,7 +118,19 @@ CASES = {
     "byte flip in the chunk": lambda p: _flip(mcap_of(p), 0.5),
     "byte flip at the chunk's end": lambda p: _flip(mcap_of(p), 0.999),
     "byte flip in the summary": lambda p: _flip_summary(mcap_of(p)),
+    "byte flip in the mcap's copy of custom_data": lambda p: _flip_metadata_record(mcap_of(p)),
 }
+
+
+def _flip_metadata_record(file: Path) -> None:
+    """A byte in the middle of the mcap's metadata record (which has no CRC) flipped."""
+    import struct
+    data = bytearray(file.read_bytes())
+    pos = 8
+    while data[pos] != 0x0C:  # Metadata
+        pos += 9 + struct.unpack_from("<Q", data, pos + 1)[0]
+    data[pos + 9 + struct.unpack_from("<Q", data, pos + 1)[0] // 2] ^= 0x01
+    file.write_bytes(bytes(data))
 
 
 def _flip(file: Path, where: float) -> None:

@@ -1,6 +1,7 @@
 """segman replay: re-plan a recorded bag offline and compare, or republish it into a live graph.
 
 Nothing in a bag is trusted: ``ros.bag.read_bag`` checks the files and CRCs, the recorded
+custom data must equal the mcap file's copy of it (its metadata record has no CRC), the recorded
 parameters are validated as the node validates them (``PlannerOptions.from_dict``,
 ``NodeOptions.from_dict``) and the recorded request takes the node's request path. A bag that
 fails any of this is reported as one line with exit code ``CORRUPT``."""
@@ -22,7 +23,8 @@ EXIT_CODES = f"""exit codes:
   {USAGE}  usage error (bad arguments)
   {CORRUPT}  corrupt or malformed bag: missing path, not a folder, bad metadata.yaml, a file
      outside the bag folder, truncated or corrupt mcap (CRC), invalid recorded parameters
-     or seed; one line on stderr says what
+     or seed, metadata.yaml's custom_data and the mcap file's copy differing; one line on
+     stderr says what
   {INTERNAL}  internal error of segman replay itself (one line on stderr)"""
 
 TRAJECTORY_TOLERANCE = 1e-6  # m; same seed and parameters give the same plan, up to float noise
@@ -106,6 +108,12 @@ def replan(bag_path: str):
     if scene is None or request is None or recorded is None:
         raise CorruptBag(f"{name}: not a plan bag (needs the scene, the request and the response)")
     params, node_opts, _seed = recorded_options(custom, name)
+    copy = bag.recorded_copy(bag_path)
+    if not copy:
+        raise CorruptBag(f"{name}: the mcap file keeps no copy of custom_data")
+    for key in sorted(set(copy) | set(custom)):
+        if copy.get(key) != custom.get(key):
+            raise CorruptBag(f"{name}: custom_data '{key}' differs between metadata.yaml and the mcap file's copy")
     fresh = PlanManipulation.Response(seed=int(request.seed))
     requests.answer(request, fresh, params, node_opts, requests.RecordedScenes(request, scene),
                     run=lambda job: job.run().to_dict())

@@ -597,6 +597,27 @@ def read_bag(path: str | os.PathLike) -> tuple[list[RecordedMessage], dict[str, 
     return messages, {k: str(v) for k, v in (info.get("custom_data") or {}).items()}
 
 
+def recorded_copy(path: str | os.PathLike) -> dict[str, str]:
+    """The copy of ``custom_data`` that ``write_bag`` keeps in each mcap file (its "segman"
+    metadata record; empty when there is none). MCAP gives metadata records no CRC: comparing the
+    copy with metadata.yaml is what catches a flipped byte in it."""
+    import io
+
+    from mcap.records import Metadata
+    from mcap.stream_reader import StreamReader
+    path = Path(path)
+    copy: dict[str, str] = {}
+    for rel in _metadata(path)["relative_file_paths"]:
+        data = _bag_file(path, rel).read_bytes()
+        try:
+            for record in StreamReader(io.BytesIO(data), record_size_limit=len(data)).records:
+                if isinstance(record, Metadata) and record.name == "segman":
+                    copy.update(record.metadata)
+        except Exception as exc:  # (read_bag has read this file already; kept for a direct call)
+            raise BagError(f"{path.name}/{rel}: corrupt mcap ({type(exc).__name__})") from None
+    return copy
+
+
 REQUEST_RECEIVED, RESPONSE_SENT = 1, 2  # service_msgs/ServiceEventInfo event types
 
 
