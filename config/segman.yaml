@@ -167,7 +167,7 @@ segman_planner:
       corner_tries: 12  # Corners tried per first move when a run of moves of one object that turns once is made two straight carries.
       corner_snap: 10.0  # Directions of the first and last move within this of an axis are also tried along the axis (corridors of axis-aligned rooms), degrees.
       rounds: 4  # Rounds of merges, folds and drops, repeated while a round changes something (a merge gives its neighbours another grasp or release, a dropped move leaves an object elsewhere: either can open merges the round before could not make).
-      small_move: 0.001  # A pick-and-place moving its object less than this, next to another move of that object, is made part of that move (its grasp carries the object that little further or from that little earlier). Such moves are the contact-tight retry's of an object that starts against a wall; longer ones (Maze Hard's 3-4 cm in its turn) are forced, and each try costs a check, m.
+      small_move: 0.05  # A pick-and-place moving its object less than this is made part of another move of that object where the plan checker accepts it: the next or the previous move carries it that little further, or the later moves hold it that much off their grasps, m.
       tries_per_move: 1  # Candidate carries the corner merges, and the folds, each try per pick-and-place of the plan (the costly searches, after the span merges and drops of a round), then they stop: their cost grows with the plan, not with its square, and a count keeps same seed, same plan. Not for the contact-tight retry's repaired plans. 0: no bound.
     caches:  # Cache sizes (time only, never a plan). Read-only.
       optimizer_structures: 32  # Optimizer problem structures (one per horizon; CasADi/IPOPT solvers, built once).

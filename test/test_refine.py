@@ -155,11 +155,29 @@ def _small_move_then_regrasp(first: float) -> Plan:
 def test_a_small_move_is_absorbed_into_the_next_one():
     # (The span merges, not run here, could do this one with a new approach; in a zero-slack
     # grid puzzle none is found, and the small move stays unless absorbed.)
-    for first in (0.0, 0.0005):
+    for first in (0.0, 0.004):
         plan = _small_move_then_regrasp(first)
         assert check_plan(SCENE, plan).ok and plan.pick_and_place_count == 2
         refiner = _absorbing(plan)
         assert len(refiner.cycles) == 1 and refiner.merged == 1
         assert np.allclose(refiner.cycles[0].pick, [-0.2, 0.0]) and np.allclose(refiner.cycles[0].place, [0.6, 0.0])
-    plan = _small_move_then_regrasp(0.002)   # not below refinement.small_move: left to the other changes
+    plan = _small_move_then_regrasp(0.06)   # not below refinement.small_move: left to the other changes
     assert len(_absorbing(plan).cycles) == 2
+
+
+def test_a_small_move_before_another_objects_move_goes_into_the_later_grasps():
+    # obj eased 3 mm sideways, box relocated, obj pushed on to the goal: without the small move
+    # obj stays put, and its later grasp holds it 3 mm off the face's middle (same agent path).
+    b = TrajectoryBuilder((-0.6, 0.0))
+    b.move([(-0.6, 0.0), (-0.4, 0.0)])
+    _carry(b, "obj", PUSH, (-0.2, 0.003))
+    b.move([b.position, (-0.45, 0.003), (-0.45, -0.6), (-0.2, -0.6)])
+    _carry(b, "box", (0.2, 0.0), (0.3, -0.6), relocation=True)
+    b.move([b.position, (-0.45, -0.6), (-0.45, 0.003), (-0.4, 0.003)])
+    _carry(b, "obj", PUSH, (0.6, 0.003))
+    plan = _plan(b)
+    assert check_plan(SCENE, plan).ok and plan.pick_and_place_count == 3
+    refiner = _absorbing(plan)
+    assert [c.object_id for c in refiner.cycles] == ["box", "obj"] and refiner.merged == 1
+    assert np.allclose(refiner.cycles[1].pick, [-0.2, 0.0]) and np.allclose(refiner.cycles[1].place, [0.6, 0.0])
+    assert np.allclose(refiner.cycles[1].delta, PUSH - [0.0, 0.003])

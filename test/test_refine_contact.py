@@ -2,6 +2,8 @@
 longer keeps a plan from refinement, and a plan of the real agent in a corridor exactly as wide
 as itself is refined at the contact margins (``refine_repaired``), where the ordinary margins
 turn every carry down."""
+import dataclasses
+
 import numpy as np
 
 from segman_ros.core.checker import check_plan
@@ -74,8 +76,12 @@ def test_a_zero_slack_plan_is_refined_at_the_contact_margins():
     plan = _corridor_plan()
     assert check_plan(CORRIDOR, plan).ok and plan.pick_and_place_count == 2
     options = PlannerOptions()
-    # The ordinary margins: no carry is clear by them here, the plan comes back as it was.
-    assert refine_plan(RunContext(options, 0), CORRIDOR, _corridor_plan()).pick_and_place_count == 2
+    # The ordinary margins: no carry is clear by them here, the plan comes back as it was
+    # (unless the small move is absorbed, which the plan checker alone judges).
+    no_absorbing = options.replace(refinement=dataclasses.replace(options.refinement, small_move=0.0))
+    assert refine_plan(RunContext(no_absorbing, 0), CORRIDOR, _corridor_plan()).pick_and_place_count == 2
+    absorbed = refine_plan(RunContext(options, 0), CORRIDOR, _corridor_plan())
+    assert absorbed.pick_and_place_count == 1 and check_plan(CORRIDOR, absorbed, options).ok
     refined = refine_repaired(RunContext(options, 0, 60.0), CORRIDOR, plan)
     assert refined.pick_and_place_count == 1
     report = check_plan(CORRIDOR, refined, options)

@@ -476,14 +476,15 @@ class _Refiner:
             spans_only = self.merged == before[0]
         self.straighten()
 
-    def _with_next(self, cycles: list[Cycle], at: int, new: list[Cycle], resume: int) -> Optional[list[Cycle]]:
+    def _with_next(self, cycles: list[Cycle], at: int, new: list[Cycle], resume: int,
+                   search: bool = True) -> Optional[list[Cycle]]:
         """``cycles[:at] + new + cycles[resume:]`` with the approach of ``cycles[resume]`` made to
-        start where ``new`` ends (None when that fails)."""
+        start where ``new`` ends (None when that fails; ``search`` as for ``_reconnect``)."""
         rest = cycles[resume:]
         if rest:
             start = new[-1].release if new else cycles[at].approach[0]
             cfg = self._configurations(cycles[:at] + new)[-1]
-            approach = self._reconnect(cfg, start, rest[0].approach)
+            approach = self._reconnect(cfg, start, rest[0].approach, search)
             if approach is None:
                 return None
             rest = [dataclasses.replace(rest[0], approach=approach, changed=rest[0].changed or "approach")] + rest[1:]
@@ -765,12 +766,13 @@ class _Refiner:
         c = self.cycles[k]
         if float(np.hypot(*(c.place - c.pick))) >= self.tuning.small_move:
             return False
-        for cand, at in self._absorbed(k):
+        for cand, lo, hi, full_last in self._absorbed(k):
             self._time()
             # Checked now even when the others wait for the end: most are turned down, and one
             # bad change would send the whole pass round again, strict.
-            if cand is not None and (self.strict or self.window_ok(cand, at, at + 1)) \
-                    and self._accept(cand, at, at + 1):
+            if cand is not None and self._near_valid(self._configs[lo], cand[lo]) \
+                    and (self.strict or self.window_ok(cand, lo, hi, full_last)) \
+                    and self._accept(cand, lo, hi, full_last):
                 self.merged += 1
                 log.debug("refinement: the small move %d absorbed into its neighbour", k)
                 return True
@@ -778,31 +780,95 @@ class _Refiner:
 
     def _absorbed(self, k: int):
         """Candidates without cycle ``k`` (its object moved by ``e``), made one at a time, each
-        with the index of its changed cycle: the next cycle's grasp also carries the object over
-        ``e``, reached from cycle ``k``'s contact by the old way shifted by ``-e`` (the same path
-        relative to the object), or by the old way itself (as planned against the walls) and
-        straight on to the shifted contact; or the previous cycle's grasp carries it ``e``
-        further."""
+        with the window to check (``window_ok``'s lo, hi, full_last):
+
+        * the next cycle's grasp also carries the object over ``e``, reached from cycle ``k``'s
+          contact by the old way shifted by ``-e`` (the same path relative to the object), or as
+          the agent walked (cycle ``k``'s carry now without the object, the next approach) with
+          its last leg ending at the shifted contact, or by the old way and straight on to it;
+        * the previous cycle's grasp carries it ``e`` further;
+        * the object stays where it was, and every later cycle of it holds it ``e`` nearer to
+          the agent's same path (its grasp offset less ``e``; the agent's paths unchanged): for
+          a move that only eased the object off a wall, the rest of the plan ``e`` to one side.
+        """
         cycles = self.cycles
         c = cycles[k]
         e = c.place - c.pick
-        if k + 1 < len(cycles) and cycles[k + 1].object_id == c.object_id:
-            n = cycles[k + 1]
+        n = cycles[k + 1] if k + 1 < len(cycles) else None
+        if n is not None and n.object_id == c.object_id and self._carry_clear(k, c.object_id, c.pick, n.pick, n.delta):
             carry = np.vstack([self._straight(self._configs[k], c.object_id, c.pick, n.pick, n.delta), n.carry[1:]])
             shifted = np.vstack([c.approach, (n.approach - e)[1:]])
-            yield cycles[:k] + [Cycle(shifted, c.object_id, n.relocation, n.delta.copy(), carry, n.yaw, "all")] \
-                + cycles[k + 2:], k
+            walked = np.vstack([c.approach, c.carry[1:], n.approach[1:-1], carry[:1]])
+            for approach in (shifted, walked):
+                yield cycles[:k] + [Cycle(approach, c.object_id, n.relocation, n.delta.copy(), carry, n.yaw, "all")] \
+                    + cycles[k + 2:], k, k + 1, False
             approach = self._approach_to(self._configs[k], c.object_id, carry[0],
                                          np.vstack([c.approach, n.approach[1:]]), search=False)
             if approach is not None:
                 yield cycles[:k] + [Cycle(approach, c.object_id, n.relocation, n.delta.copy(), carry, n.yaw, "all")] \
-                    + cycles[k + 2:], k
-        if k > 0 and cycles[k - 1].object_id == c.object_id:
+                    + cycles[k + 2:], k, k + 1, False
+        if k > 0 and cycles[k - 1].object_id == c.object_id and \
+                self._carry_clear(k - 1, c.object_id, c.pick, c.place, cycles[k - 1].delta):
             p = cycles[k - 1]
             tail = self._straight(self._configs[k - 1], c.object_id, p.place, c.place, p.delta)
             new = Cycle(p.approach, c.object_id, p.relocation, p.delta.copy(), np.vstack([p.carry, tail[1:]]),
                         p.yaw, "all")
-            yield self._with_next(cycles, k - 1, [new], k + 1), k - 1
+            yield self._with_next(cycles, k - 1, [new], k + 1, search=False), k - 1, k, False
+        later = [i for i in range(k + 1, len(cycles)) if cycles[i].object_id == c.object_id]
+        if later and self._offset_clear(k, later, e):
+            # The agent's way to the next contact: as it walked (its carry now without the
+            # object, then on), else a reconnection from cycle k's start.
+            n = cycles[k + 1]
+            walked = [dataclasses.replace(n, approach=np.vstack([c.approach, c.carry[1:], n.approach[1:]]))]
+            for cand in (cycles[:k] + walked + cycles[k + 2:],
+                         lambda: self._with_next(cycles, k, [], k + 1, search=False)):
+                cand = cand() if callable(cand) else cand
+                if cand is not None:
+                    yield cand[:k] + [dataclasses.replace(o, delta=o.delta - e if o.object_id == c.object_id
+                                                          else o.delta, changed="all") for o in cand[k:]], \
+                        k, len(cand) - 1, True
+
+    def _carry_clear(self, at: int, oid: str, a: np.ndarray, b: np.ndarray, delta: np.ndarray) -> bool:
+        """Cheap necessary test of a straight carry of ``oid`` from ``a`` to ``b`` (grasp offset
+        ``delta``) in the configuration before cycle ``at``: agent and object clear of the walls
+        and the other objects within the checker's tolerance, at ``refinement.screen_step``."""
+        opt = self._optimizer(self._configs[at], oid)
+        pts = geometry.densify(np.array([a, b]), self.tuning.screen_step)
+        tol = -self.opts.check_tolerance
+        return float(opt.object_field.clearance_batch(pts).min()) >= tol and \
+            float(opt.agent_field.clearance_batch(pts - delta).min()) >= tol
+
+    def _near_valid(self, cfg: Scene, cycle: Cycle) -> bool:
+        """Cheap necessary test of a changed ``cycle`` starting in ``cfg``: its approach and carry
+        clear of the walls and the other objects for the agent, and its carried object clear of
+        them, within the checker's tolerance, at samples ``refinement.screen_step`` apart (the
+        plan checker costs a hundred times more)."""
+        opt = self._optimizer(cfg, cycle.object_id)
+        tol = -self.opts.check_tolerance
+        step = self.tuning.screen_step
+        walk = geometry.densify(np.vstack([cycle.approach, cycle.carry]), step)
+        if float(opt.agent_field.clearance_batch(walk).min()) < tol:
+            return False
+        return float(opt.object_field.clearance_batch(geometry.densify(cycle.carry + cycle.delta, step)).min()) >= tol
+
+    def _offset_clear(self, k: int, later: list[int], e: np.ndarray) -> bool:
+        """Cheap necessary test of ``_absorbed``'s last candidate: each grasp of ``later`` with
+        its offset less ``e`` still a touch, and each carry with the object ``e`` short of where
+        it was clear of the walls and the other objects, within the checker's tolerance (carries
+        sampled every ``refinement.screen_step``)."""
+        body = self.scene.object(self.cycles[k].object_id)
+        tol = self.opts.check_tolerance
+        for i in later:
+            o = self.cycles[i]
+            boxes = body.world_boxes(Pose2D(float(o.pick[0]), float(o.pick[1]), o.yaw))
+            gap = geometry.discs_clearance((o.pick - o.delta + e)[None, :], self.scene.agent.radius, boxes)[0]
+            if abs(gap) > tol:
+                return False
+            field = self._optimizer(self._configs[i], o.object_id).object_field
+            pts = geometry.densify(o.carry + o.delta - e, self.tuning.screen_step)
+            if float(field.clearance_batch(pts).min()) < -self.opts.check_tolerance:
+                return False
+        return True
 
     def _straight(self, cfg: Scene, oid: str, a: np.ndarray, b: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """The agent's positions carrying ``oid`` (offset ``delta``) straight from ``a`` to ``b``:
