@@ -817,10 +817,18 @@ class _Refiner:
         later = [i for i in range(k + 1, len(cycles)) if cycles[i].object_id == c.object_id]
         if later and self._offset_clear(k, later, e):
             # The agent's way to the next contact: as it walked (its carry now without the
-            # object, then on), else a reconnection from cycle k's start.
+            # object, then on: right after a pull), else from in front of cycle k's contact
+            # straight to the next approach (after a push), else from cycle k's start.
             n = cycles[k + 1]
             walked = [dataclasses.replace(n, approach=np.vstack([c.approach, c.carry[1:], n.approach[1:]]))]
-            for cand in (cycles[:k] + walked + cycles[k + 2:],
+
+            def from_front():
+                way = self._reconnect(self._configs[k], c.approach[-2], n.approach, search=False) \
+                    if len(c.approach) > 2 else None
+                return None if way is None else \
+                    cycles[:k] + [dataclasses.replace(n, approach=np.vstack([c.approach[:-2], way]))] + cycles[k + 2:]
+
+            for cand in (cycles[:k] + walked + cycles[k + 2:], from_front,
                          lambda: self._with_next(cycles, k, [], k + 1, search=False)):
                 cand = cand() if callable(cand) else cand
                 if cand is not None:
