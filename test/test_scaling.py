@@ -77,7 +77,7 @@ def test_many_box_fields_are_exact_below_their_index_reach():
     near = exact < g.INDEX_FAR
     assert near.any() and (~near).any()
     assert np.array_equal(batch[near], exact[near])
-    assert np.allclose(scalar[near], exact[near], atol=1e-12)
+    assert np.array_equal(scalar[near], exact[near])   # the same arithmetic in all three
     assert (batch[~near] >= g.INDEX_FAR - 1e-12).all() and (scalar[~near] >= g.INDEX_FAR - 1e-12).all()
 
 

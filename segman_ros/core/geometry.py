@@ -118,18 +118,6 @@ def points_boxes_signed_distance(points, boxes) -> np.ndarray:
     return outside + np.minimum(np.maximum(qx, qy), 0.0)
 
 
-def _paired_signed_distance(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
-    """Signed distances of ``(N, 2)`` points to their own ``(N, K, 5)`` boxes, shape ``(N, K)``
-    (the formula of ``points_boxes_signed_distance``, so the values are the same)."""
-    c, s = np.cos(boxes[..., 2]), np.sin(boxes[..., 2])
-    dx = points[:, 0:1] - boxes[..., 0]
-    dy = points[:, 1:2] - boxes[..., 1]
-    qx = np.abs(c * dx + s * dy) - boxes[..., 3] / 2.0
-    qy = np.abs(-s * dx + c * dy) - boxes[..., 4] / 2.0
-    outside = np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0))
-    return outside + np.minimum(np.maximum(qx, qy), 0.0)
-
-
 def discs_clearance(points, radius: float, boxes) -> np.ndarray:
     """Smallest signed distance of a disc at each of ``(N, 2)`` points to any box, shape ``(N,)``."""
     b = box_array(boxes)
@@ -275,9 +263,10 @@ INDEX_FAR = 1.0      # m: queries are then exact below this clearance (a lower b
 PAIRED_CHUNK = 1 << 18   # (point, box) pairs per pass of a bucketed batch query
 
 
-def _rounded_box_distance(qx: np.ndarray, qy: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Smallest over the first axis of the signed distances of points to boxes rounded by
-    ``r``, from the points' (|local x| - half width, |local y| - half height) (overwrites them)."""
+def _rounded_box_distance(qx: np.ndarray, qy: np.ndarray, r: np.ndarray, axis: Optional[int] = 0) -> np.ndarray:
+    """Signed distances of points to boxes rounded by ``r``, from the points' (|local x| - half
+    width, |local y| - half height), the smallest over ``axis`` (None: all of them; overwrites
+    ``qx`` and ``qy``). The scalar query's arithmetic, step for step."""
     inside = np.maximum(qx, qy)
     np.minimum(inside, 0.0, out=inside)
     np.maximum(qx, 0.0, out=qx)
@@ -288,7 +277,7 @@ def _rounded_box_distance(qx: np.ndarray, qy: np.ndarray, r: np.ndarray) -> np.n
     np.sqrt(qx, out=qx)     # (sqrt of the sum, as the scalar query: np.hypot is 3x slower)
     qx += inside
     qx -= r
-    return qx.min(axis=0)
+    return qx if axis is None else qx.min(axis=axis)
 
 
 class ClearanceField:
@@ -319,6 +308,10 @@ class ClearanceField:
         # the minimum over boxes is an element-wise reduction).
         self._aligned_cols = np.array(self._aligned, dtype=float).reshape(-1, 5).T[:, :, None]
         self._rotated_cols = np.array(self._rotated, dtype=float).reshape(-1, 7).T[:, :, None]
+        # Every shape as (cx, cy, cos, sin, hx, hy, r), axis-aligned ones turned by exactly 0
+        # (cos 1, sin 0: the same arithmetic as without a turn), for the bucketed query.
+        self._paired = np.array([t if len(t) == 7 else (t[0], t[1], 1.0, 0.0, t[2], t[3], t[4]) for t in shapes],
+                                dtype=float).reshape(-1, 7)
         # Many boxes (a warehouse): each query looks only at the boxes within INDEX_FAR of it,
         # found in buckets of INDEX_BUCKET m; the value is then exact below INDEX_FAR and a lower
         # bound of at least INDEX_FAR beyond (every user compares with thresholds far below it).
@@ -432,8 +425,9 @@ class ClearanceField:
                 chunk = max(1, PAIRED_CHUNK // width)   # bounds the (points, boxes) temporaries
                 for a in range(0, len(p), chunk):
                     ks = table[group[a:a + chunk]]
-                    safe = np.maximum(ks, 0)
-                    d = _paired_signed_distance(p[a:a + chunk], self.rects[safe]) - self.radii[safe]
+                    cx, cy, c, s, hx, hy, r = np.moveaxis(self._paired[np.maximum(ks, 0)], -1, 0)
+                    dx, dy = p[a:a + chunk, 0:1] - cx, p[a:a + chunk, 1:2] - cy
+                    d = _rounded_box_distance(np.abs(c * dx + s * dy) - hx, np.abs(-s * dx + c * dy) - hy, r, None)
                     d[ks < 0] = math.inf
                     best[a:a + chunk] = np.minimum(best[a:a + chunk], d.min(axis=1))
         elif len(self.rects):
