@@ -121,3 +121,29 @@ def test_first_attempt_timing_out_leaves_the_rest_to_the_contact_tight_retry(mon
     else:
         raise AssertionError("expected the timeout")
     assert limits == [60]
+
+
+def test_a_guessed_retry_that_fails_too_is_said_in_the_reported_failure(monkeypatch):
+    # Phase II fails with the margins; the contact-tight retry is a guess then, and the first
+    # failure stays the one reported, with what the retry found after it.
+    scene = scene_from_dict({
+        "name": "room", "bounds": {"x_min": 0.0, "x_max": 3.0, "y_min": 0.0, "y_max": 2.0},
+        "agent": {"x": 0.5, "y": 1.0, "radius": 0.2}, "goal_object": "obj",
+        "goal": {"x": 2.3, "y": 1.0, "size": [0.3, 0.3]}, "walls": [],
+        "objects": [{"id": "obj", "x": 1.2, "y": 1.0, "size": [0.3, 0.3]}]})
+
+    def fails(self, sc, options, seed, time_limit, *args):
+        if sc.agent.radius == scene.agent.radius and options.rrt_clearance > 0.0:
+            raise planner.NoSolutionError("phase II found no relocation", phase="obstacle_removal")
+        raise planner.NoSolutionError("still none", phase="obstacle_removal")
+
+    monkeypatch.setattr(planner.Planner, "_plan", fails)
+    monkeypatch.setattr(planner.Planner, "_lattice", lambda self, *a: (_ for _ in ()).throw(
+        planner.NoSolutionError("the lattice: none", phase="lattice")))
+    try:
+        planner.Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
+    except planner.NoSolutionError as exc:
+        assert exc.message.startswith("phase II found no relocation; planned again in contact: "), exc.message
+        assert exc.phase == "obstacle_removal"
+    else:
+        raise AssertionError("expected the failure")

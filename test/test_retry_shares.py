@@ -49,9 +49,9 @@ def test_the_last_attempt_gets_all_that_is_left_and_a_timeout_names_the_request_
     limits = _scripted(monkeypatch, [NoSolutionError("walls", phase="obstacle_removal")]
                        + [PlanningTimeout("share used", phase="manipulation")] * (n - 1) + [timeout])
     options = PlannerOptions(tight_first_share=1.0, tight_attempt_share=0.5, refine=False, lattice_search=False)
-    with pytest.raises(NoSolutionError) as failure:   # a guess: the first failure is reported
+    with pytest.raises(NoSolutionError) as failure:   # a guess: the first failure is reported, with the retry's end
         planner.Planner().plan(load_builtin_scene("corner"), options, seed=0, time_limit=16.0)
-    assert failure.value.message == "walls"
+    assert failure.value.message == "walls; planned again in contact: no plan in the time left"
     assert len(limits) == n + 1
     assert 6.0 < limits[1] <= 8.0
     assert all(t == pytest.approx(limits[1], abs=0.05) for t in limits[1:-1])

@@ -143,7 +143,8 @@ class Planner:
                         continue
                 if guess:
                     first.planning_time = time.monotonic() - t0
-                    raise _whole(first, time_limit) from None
+                    raise _noted(_whole(first, time_limit),
+                                 "planned again in contact: no plan in the time left") from None
                 if shown is not None:   # an earlier attempt's failure says more than a timeout
                     shown.planning_time = time.monotonic() - t0
                     raise _noted(shown, lattice_note) from first
@@ -168,7 +169,8 @@ class Planner:
                 if attempt + 1 == len(schedule) or (left is not None and left <= 0.05):
                     if guess:
                         first.planning_time = second.planning_time
-                        raise _whole(first, time_limit) from None
+                        raise _noted(_whole(first, time_limit),
+                                     f"planned again in contact: {second.message}") from None
                     shown.planning_time = second.planning_time
                     raise _noted(shown, lattice_note) from first
                 log.info("contact-tight attempt %d failed (%s)", attempt, second.message)
@@ -373,8 +375,9 @@ def _retry_world(scene: Scene, options: PlannerOptions, factor: float) -> tuple[
     return scene, options.replace(rrt_clearance=margin, collision_margin=margin)
 
 
-def _noted(failure: NoSolutionError, note: Optional[str]) -> NoSolutionError:
-    """``failure`` with the lattice carry search's reason added (when it ran and is not the one reported)."""
+def _noted(failure: PlanningError, note: Optional[str]) -> PlanningError:
+    """``failure`` with a note added: the lattice carry search's reason (when it ran and is not
+    the one reported), or what the contact-tight retry found after the failure reported."""
     if note and note != failure.message:
         failure.message = f"{failure.message}; {note}"
         failure.args = (failure.message,)
