@@ -133,6 +133,19 @@ def test_empty_id():
     assert _error(lambda d: d["objects"][1].__setitem__("id", " ")).field == "objects[1].id"
 
 
+@pytest.mark.parametrize("where,key,field,hint", [
+    (lambda d: d["agent"], "yaw", "agent.yaw", "did you mean 'yaw_deg'?"),
+    (lambda d: d["objects"][1], "yaw", "objects[1].yaw", "did you mean 'yaw_deg'?"),
+    (lambda d: d["goal"], "yaw_tolerance", "goal.yaw_tolerance", "did you mean 'yaw_tolerance_deg'?"),
+    (lambda d: d["bounds"], "xmax", "bounds.xmax", "did you mean 'x_max'?"),
+    (lambda d: d, "relocatables", "relocatables", "did you mean 'relocatable'?"),
+    (lambda d: d["walls"][0], "colour", "walls[0].colour", "known: id, x, y, yaw_deg, size, parts"),
+])
+def test_a_misspelt_field_is_an_error_not_its_default(where, key, field, hint):
+    err = _error(lambda d: where(d).__setitem__(key, 30))
+    assert err.field == field and err.code == ErrorCode.INVALID_SCENE and hint in str(err), str(err)
+
+
 def test_unknown_goal_object():
     err = _error(lambda d: d.__setitem__("goal_object", "nope"), UnknownObjectError)
     assert err.field == "goal_object" and err.code == ErrorCode.UNKNOWN_OBJECT

@@ -494,12 +494,13 @@ def scene_from_yaml(text: str, default_name: str = "scene") -> Scene:
 
 def scene_from_dict(data: Any, default_name: str = "scene") -> Scene:
     """Build and validate a scene from the file schema's plain data."""
-    d = _Reader(data, "")
+    d = _Reader(data, "").only("name", "title", "bounds", "agent", "walls", "objects", "goal_object", "goal",
+                               "relocatable")
     walls, objects = d.list("walls"), d.list("objects")
     check_sizes(walls, objects, _Reader.part_count)
-    bounds = d.sub("bounds")
-    agent = d.sub("agent")
-    goal = d.sub("goal")
+    bounds = d.sub("bounds").only("x_min", "x_max", "y_min", "y_max")
+    agent = d.sub("agent").only("x", "y", "yaw_deg", "radius")
+    goal = d.sub("goal").only("x", "y", "size", "yaw_deg", "yaw_tolerance_deg")
     goal_size = goal.pair("size")
     objects = tuple(_body(r) for r in objects)
     goal_object = d.str("goal_object")
@@ -536,13 +537,14 @@ def _goal_heading(goal: "_Reader") -> tuple[Optional[float], float]:
 
 
 def _body(r: "_Reader") -> Body:
+    r.only("id", "x", "y", "yaw_deg", "size", "parts")
     pose = Pose2D(r.num("x"), r.num("y"), math.radians(r.yaw("yaw_deg")))
     if r.get("parts") is not None:
         if r.get("size") is not None:
             raise SceneError(f"{r.path}.size", "give either size or parts, not both")
         boxes = []
         for p in r.list("parts"):
-            sx, sy = p.pair("size")
+            sx, sy = p.only("x", "y", "yaw_deg", "size").pair("size")
             boxes.append(Box(sx, sy, Pose2D(p.num("x", 0.0), p.num("y", 0.0),
                                             math.radians(p.yaw("yaw_deg")))))
         boxes = tuple(boxes)
@@ -565,6 +567,17 @@ class _Reader:
 
     def get(self, key: str) -> Any:
         return self.data.get(key)
+
+    def only(self, *known: str) -> "_Reader":
+        """This reader, after checking that the mapping has no field but ``known`` (a misspelt
+        field, say ``yaw`` for ``yaw_deg``, would otherwise be read as absent: its default)."""
+        import difflib
+        for key in self.data:
+            if key not in known:
+                near = difflib.get_close_matches(str(key), known, n=1)
+                hint = f"; did you mean '{near[0]}'?" if near else f" (known: {', '.join(known)})"
+                raise SceneError(self._field(shown(str(key))), f"unknown field{hint}")
+        return self
 
     def require(self, key: str) -> Any:
         if key not in self.data or self.data[key] is None:
