@@ -86,17 +86,22 @@ def test_placements_of_a_box_exactly_fitting_its_corridor():
     assert np.allclose(cands[:, 0], 0.2)
 
 
+def _open_room():
+    """A room without walls, one object to carry: any failure in it is one a test scripts."""
+    return scene_from_dict({
+        "name": "room", "bounds": {"x_min": 0.0, "x_max": 3.0, "y_min": 0.0, "y_max": 2.0},
+        "agent": {"x": 0.5, "y": 1.0, "radius": 0.2}, "goal_object": "obj",
+        "goal": {"x": 2.3, "y": 1.0, "size": [0.3, 0.3]}, "walls": [],
+        "objects": [{"id": "obj", "x": 1.2, "y": 1.0, "size": [0.3, 0.3]}]})
+
+
 def test_first_attempt_timing_out_leaves_the_rest_to_the_contact_tight_retry(monkeypatch):
     # rooms_0001 of the generated rooms: the goal object must pass a door exactly as wide as the
     # agent; with the margins every carry through it is infeasible and each optimizer call costs
     # seconds, so the first attempt used the whole minute. It now gets tight_first_share of the
     # time; the retry (a smaller agent, then the repair) plans in the rest. Here the first attempt
     # is made to time out, whatever the machine's speed.
-    scene = scene_from_dict({
-        "name": "room", "bounds": {"x_min": 0.0, "x_max": 3.0, "y_min": 0.0, "y_max": 2.0},
-        "agent": {"x": 0.5, "y": 1.0, "radius": 0.2}, "goal_object": "obj",
-        "goal": {"x": 2.3, "y": 1.0, "size": [0.3, 0.3]}, "walls": [],
-        "objects": [{"id": "obj", "x": 1.2, "y": 1.0, "size": [0.3, 0.3]}]})
+    scene = _open_room()
     limits = []
     original = planner.Planner._plan
 
@@ -126,11 +131,7 @@ def test_first_attempt_timing_out_leaves_the_rest_to_the_contact_tight_retry(mon
 def test_a_guessed_retry_that_fails_too_is_said_in_the_reported_failure(monkeypatch):
     # Phase II fails with the margins; the contact-tight retry is a guess then, and the first
     # failure stays the one reported, with what the retry found after it.
-    scene = scene_from_dict({
-        "name": "room", "bounds": {"x_min": 0.0, "x_max": 3.0, "y_min": 0.0, "y_max": 2.0},
-        "agent": {"x": 0.5, "y": 1.0, "radius": 0.2}, "goal_object": "obj",
-        "goal": {"x": 2.3, "y": 1.0, "size": [0.3, 0.3]}, "walls": [],
-        "objects": [{"id": "obj", "x": 1.2, "y": 1.0, "size": [0.3, 0.3]}]})
+    scene = _open_room()
 
     def fails(self, sc, options, seed, time_limit, *args):
         if sc.agent.radius == scene.agent.radius and options.rrt_clearance > 0.0:
