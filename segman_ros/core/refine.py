@@ -758,8 +758,9 @@ class _Refiner:
         self._sweep(self._absorb_at)
 
     def _absorb_at(self, k: int) -> bool:
-        """Cycle ``k``, when it moves its object by less than ``refinement.small_move`` and the
-        next or the previous cycle moves the same object, made part of that one (``_absorbed``).
+        """Cycle ``k``, when it moves its object by less than ``refinement.small_move`` and
+        another cycle moves the same object, made part of that one or of the later ones
+        (``_absorbed``).
         The span merges miss these: their direct carry needs a new approach, which straight
         lines rarely give between the blocks of a grid puzzle. Each candidate is checked by the
         plan checker before it is kept."""
@@ -797,16 +798,17 @@ class _Refiner:
         n = cycles[k + 1] if k + 1 < len(cycles) else None
         if n is not None and n.object_id == c.object_id and self._carry_clear(k, c.object_id, c.pick, n.pick, n.delta):
             carry = np.vstack([self._straight(self._configs[k], c.object_id, c.pick, n.pick, n.delta), n.carry[1:]])
-            shifted = np.vstack([c.approach, (n.approach - e)[1:]])
-            walked = np.vstack([c.approach, c.carry[1:], n.approach[1:-1], carry[:1]])
-            for approach in (shifted, walked):
-                yield cycles[:k] + [Cycle(approach, c.object_id, n.relocation, n.delta.copy(), carry, n.yaw, "all")] \
-                    + cycles[k + 2:], k, k + 1, False
-            approach = self._approach_to(self._configs[k], c.object_id, carry[0],
-                                         np.vstack([c.approach, n.approach[1:]]), search=False)
-            if approach is not None:
-                yield cycles[:k] + [Cycle(approach, c.object_id, n.relocation, n.delta.copy(), carry, n.yaw, "all")] \
-                    + cycles[k + 2:], k, k + 1, False
+
+            def ways():
+                yield np.vstack([c.approach, (n.approach - e)[1:]])
+                yield np.vstack([c.approach, c.carry[1:], n.approach[1:-1], carry[:1]])
+                yield self._approach_to(self._configs[k], c.object_id, carry[0],
+                                        np.vstack([c.approach, n.approach[1:]]), search=False)
+
+            for approach in ways():
+                if approach is not None:
+                    new = Cycle(approach, c.object_id, n.relocation, n.delta.copy(), carry, n.yaw, "all")
+                    yield cycles[:k] + [new] + cycles[k + 2:], k, k + 1, False
         if k > 0 and cycles[k - 1].object_id == c.object_id and \
                 self._carry_clear(k - 1, c.object_id, c.pick, c.place, cycles[k - 1].delta):
             p = cycles[k - 1]
