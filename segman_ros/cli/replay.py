@@ -102,14 +102,13 @@ def replan(bag_path: str):
 
     from ..ros import bag, requests
 
-    messages, custom = bag.read_bag(bag_path)
+    messages, custom, copy = bag.read_bag_with_copy(bag_path)
     name = os.path.basename(os.path.normpath(str(bag_path)))
     scene, request, recorded = bag.plan_messages(messages)
     if scene is None or request is None or recorded is None:
         raise CorruptBag(f"{name}: not a plan bag (needs the scene, the request and the response)")
     params, node_opts, _seed = recorded_options(custom, name)
-    copy = bag.recorded_copy(bag_path)
-    if not copy:
+    if not copy:   # (MCAP gives metadata records no CRC: the copy is what catches a flipped byte there)
         raise CorruptBag(f"{name}: the mcap file keeps no copy of custom_data")
     for key in sorted(set(copy) | set(custom)):
         if copy.get(key) != custom.get(key):

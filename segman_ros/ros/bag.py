@@ -503,10 +503,13 @@ def _summary_crc_ok(data: bytes) -> bool:
     return zlib.crc32(data[summary_start:len(data) - 8 - 4]) == crc
 
 
-def _read_mcap(path: Path, file: Path, topics: dict[str, tuple[str, int]]) -> list["RecordedMessage"]:
+def _read_mcap(path: Path, file: Path, topics: dict[str, tuple[str, int]],
+               copy: dict[str, str]) -> list["RecordedMessage"]:
+    """The messages of one mcap file of the bag, checked; adds its "segman" metadata record (the
+    copy of ``custom_data`` that ``write_bag`` keeps) to ``copy``."""
     import io
 
-    from mcap.records import Channel, Chunk, Message, Schema, Statistics
+    from mcap.records import Channel, Chunk, Message, Metadata, Schema, Statistics
     from mcap.stream_reader import StreamReader, breakup_chunk
     data = file.read_bytes()
     name = f"{path.name}/{file.name}"
@@ -526,6 +529,8 @@ def _read_mcap(path: Path, file: Path, topics: dict[str, tuple[str, int]]) -> li
             channels[record.id] = record
         elif isinstance(record, Statistics):
             statistics = record
+        elif isinstance(record, Metadata) and record.name == "segman":
+            copy.update(record.metadata)
         elif isinstance(record, Message):
             channel = channels.get(record.channel_id)
             schema = schemas.get(channel.schema_id) if channel is not None else None
@@ -569,7 +574,15 @@ def _read_mcap(path: Path, file: Path, topics: dict[str, tuple[str, int]]) -> li
 
 
 def read_bag(path: str | os.PathLike) -> tuple[list[RecordedMessage], dict[str, str]]:
-    """Messages of a bag folder written by ``write_bag`` (in log-time order) and its custom data.
+    """``read_bag_with_copy`` without the mcap files' copy of the custom data."""
+    messages, custom, _copy = read_bag_with_copy(path)
+    return messages, custom
+
+
+def read_bag_with_copy(path: str | os.PathLike) -> tuple[list[RecordedMessage], dict[str, str], dict[str, str]]:
+    """Messages of a bag folder written by ``write_bag`` (in log-time order), its custom data
+    (metadata.yaml's) and the mcap files' copy of it (their "segman" metadata records; empty when
+    there are none).
 
     Raises ``BagError`` (one line) for anything wrong with the bag: a missing path, a file given
     for a folder, missing or malformed metadata, a file outside the folder, a truncated or corrupt
@@ -591,31 +604,11 @@ def read_bag(path: str | os.PathLike) -> tuple[list[RecordedMessage], dict[str, 
             raise BagError(f"{path.name}: malformed topics_with_message_count entry")
         topics[topic] = (tname, count)
     messages: list[RecordedMessage] = []
-    for rel in info["relative_file_paths"]:
-        messages.extend(_read_mcap(path, _bag_file(path, rel), topics))
-    messages.sort(key=lambda m: m.time_ns)
-    return messages, {k: str(v) for k, v in (info.get("custom_data") or {}).items()}
-
-
-def recorded_copy(path: str | os.PathLike) -> dict[str, str]:
-    """The copy of ``custom_data`` that ``write_bag`` keeps in each mcap file (its "segman"
-    metadata record; empty when there is none). MCAP gives metadata records no CRC: comparing the
-    copy with metadata.yaml is what catches a flipped byte in it."""
-    import io
-
-    from mcap.records import Metadata
-    from mcap.stream_reader import StreamReader
-    path = Path(path)
     copy: dict[str, str] = {}
-    for rel in _metadata(path)["relative_file_paths"]:
-        data = _bag_file(path, rel).read_bytes()
-        try:
-            for record in StreamReader(io.BytesIO(data), record_size_limit=len(data)).records:
-                if isinstance(record, Metadata) and record.name == "segman":
-                    copy.update(record.metadata)
-        except Exception as exc:  # (read_bag has read this file already; kept for a direct call)
-            raise BagError(f"{path.name}/{rel}: corrupt mcap ({type(exc).__name__})") from None
-    return copy
+    for rel in info["relative_file_paths"]:
+        messages.extend(_read_mcap(path, _bag_file(path, rel), topics, copy))
+    messages.sort(key=lambda m: m.time_ns)
+    return messages, {k: str(v) for k, v in (info.get("custom_data") or {}).items()}, copy
 
 
 REQUEST_RECEIVED, RESPONSE_SENT = 1, 2  # service_msgs/ServiceEventInfo event types
