@@ -168,6 +168,14 @@ segman_planner:
       corner_snap: 10.0  # Directions of the first and last move within this of an axis are also tried along the axis (corridors of axis-aligned rooms), degrees.
       rounds: 4  # Rounds of merges, folds and drops, repeated while a round changes something (a merge gives its neighbours another grasp or release, a dropped move leaves an object elsewhere: either can open merges the round before could not make).
       small_move: 0.05  # A pick-and-place moving its object less than this is made part of another move of that object where the plan checker accepts it: the next or the previous move carries it that little further, or the later moves hold it that much off their grasps, m.
+      switch_small: 3  # When the goal object's last moves include this many shorter than small_move (a turn where the agent, on the side it came from, lifts the object a few centimetres per grasp): carry it further along the carry before them, past the turn, until the agent can walk to where it stands at the end (round or over the object), and plan the rest with phase I from there; kept when it has fewer pick-and-places. 0: never.
+      switch_step: 0.02  # Steps of those further carries (the first after which the agent gets round is then halved to 1 mm), m.
+      switch_reach: 0.6  # Longest further carry tried, m.
+      switch_side: 0.05  # Each further carry is also tried this far to either side (or as far as it stays clear), m.
+      switch_window: 0.5  # That reach map covers the release and that position and this much round them (a way round the object that leaves it is missed), m.
+      switch_cell: 0.005  # Grid of the reach map that says whether the agent can walk to where it stands at the end, m.
+      switch_tries: 3  # Phase I runs from such further carries, at most (straight on first, then to either side).
+      switch_seconds: 1.0  # Time limit of each such phase I run, s.
       tries_per_move: 1  # Candidate carries the corner merges, and the folds, each try per pick-and-place of the plan (the costly searches, after the span merges and drops of a round), then they stop: their cost grows with the plan, not with its square, and a count keeps same seed, same plan. Not for the contact-tight retry's repaired plans. 0: no bound.
     caches:  # Cache sizes (time only, never a plan). Read-only.
       optimizer_structures: 32  # Optimizer problem structures (one per horizon; CasADi/IPOPT solvers, built once).

@@ -59,14 +59,16 @@ def test_touch_distance_of_a_box(direction, expected):
 
 
 def test_corner_search_stops_at_its_bound_of_tries():
-    # Maze Hard's turn needs every one of its carries: the corner merges all fail, and without a
-    # bound they try well over 10 carries per pick-and-place. With one try per pick-and-place
-    # they stop early; either way the refined plan is valid and no longer than the plan.
+    # Maze Hard's turn, lifted from the corridor, needs every one of its carries: the corner
+    # merges all fail, and without a bound they try well over 10 carries per pick-and-place. With
+    # one try per pick-and-place they stop early; either way the refined plan is valid and no
+    # longer than the plan. (The side switch, which plans the turn from the object's other side,
+    # is off here: it would leave the corner merges nothing of the kind to try.)
     scene = resolve_scene("maze_hard")
     plan = Planner().plan(scene, PlannerOptions(refine=False), seed=0, time_limit=120)
     for per_move, bounded in ((1, True), (0, False)):
         base = PlannerOptions()
-        options = base.replace(refinement=base.refinement.replace(tries_per_move=per_move))
+        options = base.replace(refinement=base.refinement.replace(tries_per_move=per_move, switch_small=0))
         tries = []
         corners = refine._Refiner.merge_corners
 

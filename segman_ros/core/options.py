@@ -251,6 +251,14 @@ class RefineTuning(_OptionsMixin):
     corner_snap: float = _tune(10.0, "Directions of the first and last move within this of an axis are also tried along the axis (corridors of axis-aligned rooms), degrees.", 0.0, 45.0)
     rounds: int = _tune(4, "Rounds of merges, folds and drops, repeated while a round changes something (a merge gives its neighbours another grasp or release, a dropped move leaves an object elsewhere: either can open merges the round before could not make).", 1, 100)
     small_move: float = _tune(0.05, "A pick-and-place moving its object less than this is made part of another move of that object where the plan checker accepts it: the next or the previous move carries it that little further, or the later moves hold it that much off their grasps, m.", 0.0, 10.0)
+    switch_small: int = _tune(3, "When the goal object's last moves include this many shorter than small_move (a turn where the agent, on the side it came from, lifts the object a few centimetres per grasp): carry it further along the carry before them, past the turn, until the agent can walk to where it stands at the end (round or over the object), and plan the rest with phase I from there; kept when it has fewer pick-and-places. 0: never.", 0, 1000)
+    switch_step: float = _tune(0.02, "Steps of those further carries (the first after which the agent gets round is then halved to 1 mm), m.", 0.001, 1.0)
+    switch_reach: float = _tune(0.6, "Longest further carry tried, m.", 0.0, 10.0)
+    switch_side: float = _tune(0.05, "Each further carry is also tried this far to either side (or as far as it stays clear), m.", 0.0, 1.0)
+    switch_window: float = _tune(0.5, "That reach map covers the release and that position and this much round them (a way round the object that leaves it is missed), m.", 0.05, 100.0)
+    switch_cell: float = _tune(0.005, "Grid of the reach map that says whether the agent can walk to where it stands at the end, m.", 0.001, 0.1)
+    switch_tries: int = _tune(3, "Phase I runs from such further carries, at most (straight on first, then to either side).", 1, 100)
+    switch_seconds: float = _tune(1.0, "Time limit of each such phase I run, s.", 0.01, 600.0)
     tries_per_move: int = _tune(1, "Candidate carries the corner merges, and the folds, each try per pick-and-place of the plan (the costly searches, after the span merges and drops of a round), then they stop: their cost grows with the plan, not with its square, and a count keeps same seed, same plan. Not for the contact-tight retry's repaired plans. 0: no bound.", 0, 100000)
 
 

@@ -7,6 +7,10 @@ kept only when the changed stretch of the trajectory, walked from the configurat
 passes the independent plan checker (``checker.check_plan``); the stretches it leaves alone are
 the planner's, in the configurations they were planned in. In this order:
 
+* when the goal object's last moves include several small ones (a turn where the agent,
+  on the side it came from, lifts the object a few centimetres per grasp): carry it further on
+  past the turn until the agent can walk round or over it to where it stood at the end, and plan
+  the rest with phase I from there;
 * merge consecutive pick-and-places of one object that one grasp can carry: the direct straight
   carry from the first pick to the last place first, then along the object's own path; longest
   spans first, with the first step's grasp offset, then those of the later steps (a new approach);
@@ -17,7 +21,8 @@ the planner's, in the configurations they were planned in. In this order:
 * straighten carries (rigid straight legs along the object's path) where that is clearly shorter.
 
 Random numbers come only from the request's generator (the seeds of the Bi-RRT calls of new
-approaches), so the same seed gives the same refinement. Refinement stops
+approaches) and from the side switch's phase I, seeded with the request's seed, so the same seed
+gives the same refinement. Refinement stops
 ``refinement.deadline_reserve`` before the request's deadline and returns the best plan so far,
 which is valid, so a plan found in time is never lost to it.
 """
@@ -33,9 +38,12 @@ import numpy as np
 
 from . import checker, geometry
 from .context import RunContext
+from .errors import NoSolutionError, PlanningTimeout
 from .motion import rrt
 from .phase1.carries import segment_optimizer
 from .phase1.contacts import agent_checker, back_off_distance, back_off_point, normal_at
+from .phase1.phase_one import PhaseOne
+from .phases import Outcome
 from .plan import Plan, Statistics, TrajectoryBuilder
 from .scene import Pose2D, Scene
 
@@ -143,6 +151,7 @@ def refine_plan(ctx: RunContext, scene: Scene, plan: Plan, search: bool = True, 
             stats.refine_merged += refiner.merged
             stats.refine_dropped += refiner.dropped
             stats.refine_straightened += refiner.straightened
+            stats.refine_switched += refiner.switched
         stats.refine_rejected += refiner.rejected
     stats.refine_seconds += time.monotonic() - t0
     return best
@@ -184,7 +193,7 @@ class _Refiner:
         self.scene = scene
         self.cycles = cycles
         self.changed = False
-        self.merged = self.dropped = self.straightened = self.rejected = 0
+        self.merged = self.dropped = self.straightened = self.rejected = self.switched = 0
         self.stop_at = None if ctx.deadline is None else ctx.deadline - self.tuning.deadline_reserve
         self._configs = self._configurations(cycles)
         self._optimizers: dict = {}
@@ -462,6 +471,7 @@ class _Refiner:
         # costly part, found nothing in it and run again only after a merge.
         # Within a round the changes that pay most come first (span merges, drops), the costly
         # searches after them (corners, folds: bounded by ``max_tries``).
+        self.switch_sides()
         spans_only = False
         for _ in range(self.tuning.rounds):
             before = (self.merged, self.dropped)
@@ -911,6 +921,157 @@ class _Refiner:
                 return False
         return True
 
+    def switch_sides(self) -> None:
+        """The goal object's last run of moves, when ``switch_small`` of them are small: carry it
+        further along the move before them (past where it turns) until the agent can walk to
+        where it stands at the plan's end, then plan the rest with phase I from there."""
+        t = self.tuning
+        goal = self.scene.goal_object
+        cycles = self.cycles
+        last = len(cycles) - 1
+        if t.switch_small <= 0 or not self.search or last < 1 or cycles[last].object_id != goal:
+            return
+        first = last
+        while first > 0 and cycles[first - 1].object_id == goal:
+            first -= 1
+        small = [k for k in range(first, last + 1)
+                 if _length(np.array([cycles[k].pick, cycles[k].place])) < t.small_move]
+        if len(small) < t.switch_small or small[0] == first:
+            return
+        at = small[0] - 1          # the move carried further
+        prev = cycles[at]
+        # On the way the move was going: from a point ``switch_reach`` back along its path (its
+        # last leg may already turn), along an axis when that is within ``corner_snap``.
+        path = prev.carry + prev.delta
+        back = np.cumsum(np.hypot(*np.diff(path[::-1], axis=0).T))
+        k = int(np.searchsorted(back, t.switch_reach))
+        way = path[-1] - path[::-1][min(k + 1, len(path) - 1)]
+        if float(np.hypot(*way)) < 1e-9:
+            return
+        u = _snap(way / float(np.hypot(*way)), t.corner_snap)
+        spot = cycles[last].release   # where the agent stood at the end: past the turn
+        # With the contact-tight retry's margins: the way round the object may be exactly as wide
+        # as the agent, and the plan checker judges what comes of it.
+        m = min(self.opts.contact_margin, self.opts.rrt_clearance, self.opts.collision_margin)
+        tight = RunContext(self.opts.replace(rrt_clearance=m, collision_margin=m), self.ctx.seed, None, None,
+                           self.ctx.cancel, caches=self.ctx.caches)
+        n = np.array([-u[1], u[0]])
+
+        def window(start: np.ndarray) -> tuple:
+            # A neighbourhood of the release and the spot: a way round that leaves it is missed.
+            lo, hi = np.minimum(start, spot) - t.switch_window, np.maximum(start, spot) + t.switch_window
+            return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
+
+        def placed(further: float, side: float) -> Optional[np.ndarray]:
+            ahead = prev.place + further * u
+            return ahead if side == 0.0 else self._aside(at, prev, ahead, side * n)
+
+        def walkable(place: np.ndarray):
+            """(configuration, agent checker, way out of contact, reach map) when the agent,
+            released with the object there, can walk to the spot; else None."""
+            cfg = self._configs[at].with_object_pose(goal, Pose2D(*map(float, place), prev.yaw))
+            chk = agent_checker(cfg, tight)
+            head = [place - prev.delta]
+            if not chk(*head[0]):
+                out = back_off_point(cfg, chk, head[0], tight.options)
+                if out is None:
+                    return None
+                head.append(out)
+            reach = rrt.ReachMap(chk, cfg, head[-1], cell=t.switch_cell, window=window(head[-1]))
+            if not chk(*spot) or not reach.reachable([spot])[0]:
+                return None
+            return cfg, chk, head, reach
+
+
+        sides = [0.0, -1.0, 1.0]   # straight on, then as far to either side as the carry stays clear
+        runs = 0                   # phase I runs
+        step = t.switch_step
+        for further in np.arange(step, t.switch_reach + 1e-9, step):
+            self._time()
+            if not self._carry_clear(at, goal, prev.place, prev.place + further * u, prev.delta):
+                return   # the carry meets something: no further
+            for side in list(sides):
+                place = placed(further, side)
+                if place is None or walkable(place) is None:
+                    continue
+                # The agent gets round from here on: the shortest such carry (halved to 1 mm),
+                # since the farther the object goes the less of it the agent may reach.
+                sides.remove(side)
+                lo, hi = further - step, further
+                while hi - lo > 0.001:
+                    mid = (lo + hi) / 2
+                    p_mid = placed(mid, side)
+                    if p_mid is not None and walkable(p_mid) is not None:
+                        hi, place = mid, p_mid
+                    else:
+                        lo = mid
+                runs += 1
+                candidate = self._switched(at, place, *walkable(place), spot)
+                if candidate is not None and len(candidate) < len(self.cycles) and \
+                        self._accept(candidate, at, len(candidate) - 1, full_last=True):
+                    self.switched += 1
+                    log.info("refinement: the goal object carried %.3f m further; %d pick-and-places from the "
+                             "other side", hi, len(candidate) - at - 1)
+                    return
+                if runs >= t.switch_tries:
+                    return
+            if not sides:
+                return
+
+    def _aside(self, at: int, prev: Cycle, ahead: np.ndarray, n: np.ndarray) -> Optional[np.ndarray]:
+        """``ahead`` moved along ``n`` as far as the carry to it stays clear, up to
+        ``switch_side`` (halving to 1 mm); None when not even that far."""
+        lo, hi = 0.0, self.tuning.switch_side
+        if self._carry_clear(at, prev.object_id, prev.place, ahead + hi * n, prev.delta):
+            return ahead + hi * n
+        while hi - lo > 0.001:
+            mid = (lo + hi) / 2
+            if self._carry_clear(at, prev.object_id, prev.place, ahead + mid * n, prev.delta):
+                lo = mid
+            else:
+                hi = mid
+        return ahead + lo * n if lo > 0.001 else None
+
+    def _switched(self, at: int, place: np.ndarray, cfg: Scene, chk, head: list, reach, spot: np.ndarray):
+        """The cycles with cycle ``at`` carried on to ``place`` and phase I's plan from the agent
+        at ``spot`` after it: walked to from the release (``head`` its way out of contact) along
+        ``reach``'s grid, shortcut."""
+        prev = self.cycles[at]
+        ext = self._straight(self._configs[at], prev.object_id, prev.place, place, prev.delta)
+        nodes = reach.path(head[-1], spot)
+        if nodes is None:
+            return None
+        walk = _shortcut(chk, np.vstack([head[-1:], nodes, spot[None, :]]), self.opts.motion_step)
+        left = self.tuning.switch_seconds
+        if self.stop_at is not None:
+            left = min(left, self.stop_at - time.monotonic())
+        if left <= 0.0:
+            raise _OutOfTime()
+        sub_ctx = RunContext(self.opts, self.ctx.seed, left, None, self.ctx.cancel, caches=self.ctx.caches)
+        builder = TrajectoryBuilder((float(spot[0]), float(spot[1])))
+        start = cfg.with_agent_pose(Pose2D(*map(float, spot)))
+        try:
+            result = PhaseOne(sub_ctx, builder).run(start)
+        except (PlanningTimeout, NoSolutionError):
+            return None   # (a canceled request stays canceled)
+        finally:
+            sub_ctx.close()
+            for f in ("rrt_calls", "rrt_seconds", "optimizer_calls", "optimizer_iterations", "optimizer_seconds",
+                      "straight_carries"):
+                setattr(self.ctx.stats, f, getattr(self.ctx.stats, f) + getattr(sub_ctx.stats, f))
+        if result.kind != Outcome.SOLVED or builder.holding:
+            return None
+        times, agent, carried, offsets = builder.arrays()
+        sub = Plan(scene_name=self.scene.name, seed=0, times=times, agent=agent, carried=carried, offsets=offsets,
+                   steps=list(builder.steps), statistics=Statistics(), reference_pick_and_place_count=0)
+        rest = plan_cycles(sub, start)
+        if not rest:
+            return None
+        lead = np.vstack([np.array(head[:-1]).reshape(-1, 2), walk])
+        rest[0] = dataclasses.replace(rest[0], approach=np.vstack([lead, rest[0].approach[1:]]))
+        moved = dataclasses.replace(prev, carry=np.vstack([prev.carry, ext[1:]]), changed="all")
+        return self.cycles[:at] + [moved] + [dataclasses.replace(c, changed="all") for c in rest]
+
     def straighten(self) -> None:
         for k in range(len(self.cycles)):   # one try per carry: not bounded
             c = self.cycles[k]
@@ -926,6 +1087,31 @@ class _Refiner:
             cand[k] = dataclasses.replace(c, carry=carry, changed="all")
             if self._accept(cand, k, k, full_last=True):
                 self.straightened += 1
+
+
+def _shortcut(chk, pts: np.ndarray, step: float) -> np.ndarray:
+    """``pts`` (a walk of neighbouring grid nodes, its ends exact) with each point joined straight
+    to the farthest later one ``chk`` finds the motion to free (doubling, then halving: a guess
+    the straight checks make safe). Neighbours are kept joined as they are."""
+    out, i, last = [pts[0]], 0, len(pts) - 1
+
+    def free(a: int, b: int) -> bool:
+        return chk.motion_free(pts[a][0], pts[a][1], pts[b][0], pts[b][1], step)
+
+    while i < last:
+        reach = 1
+        while i + 2 * reach <= last and free(i, i + 2 * reach):
+            reach *= 2
+        j, hi = i + reach, min(last, i + 2 * reach)
+        while hi - j > 1:
+            mid = (j + hi) // 2
+            if free(i, mid):
+                j = mid
+            else:
+                hi = mid
+        out.append(pts[j])
+        i = j
+    return np.array(out)
 
 
 def _marked(cycles: list[Cycle], lo: int, hi: int) -> list[Cycle]:

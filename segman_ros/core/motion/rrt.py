@@ -241,6 +241,49 @@ class ReachMap:
                         best, best_d = int(self.labels[a, b]), di * di + dj * dj
         return best
 
+    def path(self, start, goal) -> Optional[np.ndarray]:
+        """A shortest walk over the start's component from the node nearest ``start`` to the one
+        nearest ``goal`` (8 neighbours; a diagonal step only between two free side nodes): the
+        nodes' positions, or None when ``goal`` is not reachable."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import dijkstra
+
+        a, b = self._node(start), self._node(goal)
+        if a is None or b is None:
+            return None
+        free = self.labels == self.start_label
+        nx, ny = free.shape
+        idx = np.arange(nx * ny).reshape(nx, ny)
+        d = math.sqrt(2.0)
+        pairs = ((free[:-1, :] & free[1:, :], idx[:-1, :], idx[1:, :], 1.0),
+                 (free[:, :-1] & free[:, 1:], idx[:, :-1], idx[:, 1:], 1.0),
+                 (free[:-1, :-1] & free[1:, 1:] & free[1:, :-1] & free[:-1, 1:], idx[:-1, :-1], idx[1:, 1:], d),
+                 (free[:-1, 1:] & free[1:, :-1] & free[:-1, :-1] & free[1:, 1:], idx[:-1, 1:], idx[1:, :-1], d))
+        rows = np.concatenate([u[m] for m, u, _, _ in pairs])
+        cols = np.concatenate([v[m] for m, _, v, _ in pairs])
+        wts = np.concatenate([np.full(int(m.sum()), w) for m, _, _, w in pairs])
+        graph = coo_matrix((wts, (rows, cols)), shape=(nx * ny, nx * ny)).tocsr()
+        dist, pred = dijkstra(graph, directed=False, indices=idx[a], return_predecessors=True)
+        if not np.isfinite(dist[idx[b]]):
+            return None
+        chain = [int(idx[b])]
+        while chain[-1] != idx[a]:
+            chain.append(int(pred[chain[-1]]))
+        k = np.array(chain[::-1])
+        return np.column_stack([self.x0 + (k // ny) * self.cell, self.y0 + (k % ny) * self.cell])
+
+    def _node(self, p) -> Optional[tuple[int, int]]:
+        """The start's component's node nearest ``p`` within two cells, or None."""
+        i, j = self._cell(np.asarray(p, dtype=float).reshape(1, 2))
+        best, best_d = None, math.inf
+        for di in range(-2, 3):
+            for dj in range(-2, 3):
+                a, b = int(i[0]) + di, int(j[0]) + dj
+                if 0 <= a < self.nx and 0 <= b < self.ny and self.labels[a, b] == self.start_label != 0:
+                    if di * di + dj * dj < best_d:
+                        best, best_d = (a, b), di * di + dj * dj
+        return best
+
     def reachable(self, points) -> np.ndarray:
         """For each point: is a node within one cell of it free and connected to the start?"""
         pts = np.asarray(points, dtype=float).reshape(-1, 2)

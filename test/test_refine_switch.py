@@ -1,0 +1,37 @@
+"""The side switch of the refinement pass: a turn lifted a few centimetres per grasp from the side
+the agent came from is planned again from the object's other side (Maze Hard's corridor turn)."""
+import math
+
+from segman_ros.core.checker import check_plan
+from segman_ros.core.options import PlannerOptions
+from segman_ros.core.planner import Planner
+from segman_ros.core.scene import load_builtin_scene
+
+
+def _small_moves(plan, below=0.05):
+    return sum(math.hypot(s.place_pose.x - s.pick_pose.x, s.place_pose.y - s.pick_pose.y) < below
+               for s in plan.steps)
+
+
+def test_maze_hard_turn_is_planned_from_the_other_side():
+    scene = load_builtin_scene("maze_hard")
+    planner = Planner()
+    off = planner.plan(scene, PlannerOptions().with_overrides({"refinement.switch_small": "0"}), seed=0)
+    on = planner.plan(scene, PlannerOptions(), seed=0)
+    assert off.statistics.refine_switched == 0 and on.statistics.refine_switched == 1
+    assert check_plan(scene, on).ok
+    # The lifts from the corridor are gone: fewer pick-and-places, far fewer small ones.
+    assert on.pick_and_place_count <= 9 < off.pick_and_place_count
+    assert _small_moves(on) < _small_moves(off) - 5
+    # The goal object went past the gap (west of it) before it turned north.
+    xs = [s.place_pose.x for s in on.steps]
+    assert min(xs) < -1.5
+
+
+def test_the_switch_is_the_same_for_the_same_seed():
+    scene = load_builtin_scene("maze_hard")
+    a = Planner().plan(scene, PlannerOptions(), seed=3)
+    b = Planner().plan(scene, PlannerOptions(), seed=3)
+    assert a.statistics.refine_switched == 1
+    assert [(s.pick_pose, s.place_pose) for s in a.steps] == [(s.pick_pose, s.place_pose) for s in b.steps]
+    assert (a.agent == b.agent).all()
