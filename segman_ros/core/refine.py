@@ -924,12 +924,14 @@ class _Refiner:
     def switch_sides(self) -> None:
         """The goal object's last run of moves, when ``switch_small`` of them are small: carry it
         further along the move before them (past where it turns) until the agent can walk to
-        where it stands at the plan's end, then plan the rest with phase I from there."""
+        where it stands at the plan's end, then plan the rest with phase I from there. Also
+        without ``search`` (the contact-tight retry's repaired plans): the walk round is the
+        reach map's grid path, and phase I's own Bi-RRT calls are bounded by ``switch_seconds``."""
         t = self.tuning
         goal = self.scene.goal_object
         cycles = self.cycles
         last = len(cycles) - 1
-        if t.switch_small <= 0 or not self.search or last < 1 or cycles[last].object_id != goal:
+        if t.switch_small <= 0 or last < 1 or cycles[last].object_id != goal:
             return
         first = last
         while first > 0 and cycles[first - 1].object_id == goal:
@@ -989,7 +991,8 @@ class _Refiner:
         for further in np.arange(step, t.switch_reach + 1e-9, step):
             self._time()
             if not self._carry_clear(at, goal, prev.place, prev.place + further * u, prev.delta):
-                return   # the carry meets something: no further
+                log.debug("side switch: the carry meets something %.3f m further on", further)
+                return   # no further
             for side in list(sides):
                 place = placed(further, side)
                 if place is None or walkable(place) is None:
@@ -1007,6 +1010,9 @@ class _Refiner:
                         lo = mid
                 runs += 1
                 candidate = self._switched(at, place, *walkable(place), spot)
+                log.debug("side switch: from %s (%.3f m further on, side %+.0f): %s pick-and-places, %d before",
+                          np.round(place, 3), hi, side, None if candidate is None else len(candidate),
+                          len(self.cycles))
                 if candidate is not None and len(candidate) < len(self.cycles) and \
                         self._accept(candidate, at, len(candidate) - 1, full_last=True):
                     self.switched += 1
