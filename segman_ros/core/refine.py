@@ -995,7 +995,8 @@ class _Refiner:
                 return   # no further
             for side in list(sides):
                 place = placed(further, side)
-                if place is None or walkable(place) is None:
+                way = None if place is None else walkable(place)
+                if way is None:
                     continue
                 # The agent gets round from here on: the shortest such carry (halved to 1 mm),
                 # since the farther the object goes the less of it the agent may reach.
@@ -1004,12 +1005,13 @@ class _Refiner:
                 while hi - lo > 0.001:
                     mid = (lo + hi) / 2
                     p_mid = placed(mid, side)
-                    if p_mid is not None and walkable(p_mid) is not None:
-                        hi, place = mid, p_mid
+                    w_mid = None if p_mid is None else walkable(p_mid)
+                    if w_mid is not None:
+                        hi, place, way = mid, p_mid, w_mid
                     else:
                         lo = mid
                 runs += 1
-                candidate = self._switched(at, place, *walkable(place), spot)
+                candidate = self._switched(at, place, *way, spot)
                 log.debug("side switch: from %s (%.3f m further on, side %+.0f): %s pick-and-places, %d before",
                           np.round(place, 3), hi, side, None if candidate is None else len(candidate),
                           len(self.cycles))
@@ -1043,7 +1045,6 @@ class _Refiner:
         at ``spot`` after it: walked to from the release (``head`` its way out of contact) along
         ``reach``'s grid, shortcut."""
         prev = self.cycles[at]
-        ext = self._straight(self._configs[at], prev.object_id, prev.place, place, prev.delta)
         nodes = reach.path(head[-1], spot)
         if nodes is None:
             return None
@@ -1075,6 +1076,7 @@ class _Refiner:
             return None
         lead = np.vstack([np.array(head[:-1]).reshape(-1, 2), walk])
         rest[0] = dataclasses.replace(rest[0], approach=np.vstack([lead, rest[0].approach[1:]]))
+        ext = self._straight(self._configs[at], prev.object_id, prev.place, place, prev.delta)
         moved = dataclasses.replace(prev, carry=np.vstack([prev.carry, ext[1:]]), changed="all")
         return self.cycles[:at] + [moved] + [dataclasses.replace(c, changed="all") for c in rest]
 
