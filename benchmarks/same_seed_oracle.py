@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -50,9 +51,12 @@ def _plan_task(task: str, seeds: list[int], out: Path, values: dict | None = Non
 
 def record(out: Path, tasks: list[str], seeds: list[int], values: dict | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
+    # The children plan with this tree's code (a snapshot's), not an installed segman_ros: a child
+    # runs as a script, so its own folder, not the working directory, heads its import path.
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
     for task in tasks:
         subprocess.run([sys.executable, __file__, "_child", str(out), task, ",".join(map(str, seeds)),
-                        json.dumps(values or {})], check=True, cwd=ROOT)
+                        json.dumps(values or {})], check=True, cwd=ROOT, env=env)
         print(f"recorded {task}: seeds {seeds[0]}-{seeds[-1]}", flush=True)
     return 0
 
