@@ -6,7 +6,6 @@ import pytest
 from planning import delivered
 
 from segman_ros.core import planner
-from segman_ros.core.checker import check_plan
 from segman_ros.core.errors import NoSolutionError
 from segman_ros.core.options import PlannerOptions
 from segman_ros.core.scene import scene_from_dict
@@ -35,23 +34,9 @@ def test_agent_shut_in_behind_the_object_frees_itself(seed):
 def test_without_the_freeing_carry_the_agent_stays_shut_in():
     # The same scene without the straight carry that frees the agent: phase I runs out of outer
     # iterations stuck just past the door (what the planner did before). The lattice carry search
-    # of the contact-tight retry plans this scene too, and so does the side switch of refinement
-    # (in the retry's world): both are off here, the test is of phase I.
-    options = PlannerOptions().with_values({"phase1.free_max": 0.0, "lattice_search": False,
-                                            "refinement.switch_small": 0})
+    # of the contact-tight retry plans this scene too: it is off here, the test is of phase I.
+    options = PlannerOptions().with_values({"phase1.free_max": 0.0, "lattice_search": False})
     with pytest.raises(NoSolutionError, match="no reachable contact"):
         planner.plan(_door_scene(), options, seed=0, time_limit=60)
-    plan = planner.plan(_door_scene(), PlannerOptions().with_values(
-        {"phase1.free_max": 0.0, "refinement.switch_small": 0}), seed=0, time_limit=60)
+    plan = planner.plan(_door_scene(), PlannerOptions().with_values({"phase1.free_max": 0.0}), seed=0, time_limit=60)
     assert plan.statistics.lattice_states > 0
-
-
-@pytest.mark.slow
-def test_without_the_freeing_carry_the_side_switch_gets_the_agent_round():
-    # Phase I alone lifts the object past the door a few centimetres per grasp, from the doorway,
-    # and the contact-tight retry's phase I does so to the end: refinement then carries the object
-    # further on and plans the rest with the agent on its other side.
-    options = PlannerOptions().with_values({"phase1.free_max": 0.0, "lattice_search": False})
-    plan = planner.plan(_door_scene(), options, seed=0, time_limit=60)
-    assert plan.statistics.refine_switched >= 1 and plan.statistics.lattice_states == 0
-    assert check_plan(_door_scene(), plan).ok

@@ -40,17 +40,19 @@ def test_the_switch_is_the_same_for_the_same_seed():
 
 
 @pytest.mark.slow
-def test_a_generated_turn_shuffle_is_planned_from_the_other_side():
-    # rooms seed 95 (`segman generate rooms --seed 95`): the contact-tight retry's plan turns the
-    # object into the goal's room with four moves of 1.5-3.7 cm; the side switch, in the refinement
-    # of that repaired plan, carries it on and plans the turn with the agent round it.
+@pytest.mark.parametrize("seed", [84, 95])
+def test_generated_turns_are_planned_from_the_other_side(seed):
+    # rooms seeds 84 and 95 (`segman generate rooms --seed N`): the contact-tight retry's plans
+    # turn the object into the goal's room with moves of 1.5-3.7 cm (95: four in a row, a turn
+    # shuffle); the side switch, in the refinement of the repaired plan, carries it on and plans
+    # the turn with the agent round it.
     from segman_ros.core.generate import generate
 
-    scene = generate("rooms", 95).scene
+    scene = generate("rooms", seed).scene
     on = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
     assert on.statistics.refine_switched == 1
     assert check_plan(scene, on).ok
     assert _small_moves(on) == 0 and on.pick_and_place_count <= 3
     off = Planner().plan(scene, PlannerOptions().with_overrides({"refinement.switch_small": "0"}), seed=0,
                          time_limit=60)
-    assert _small_moves(off) >= 3 and off.pick_and_place_count > on.pick_and_place_count
+    assert _small_moves(off) >= 1 and off.pick_and_place_count > on.pick_and_place_count + 3

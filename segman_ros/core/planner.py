@@ -130,7 +130,8 @@ class Planner:
                     plan = self._lattice(scene, options, seed, share, progress, cancel)
                 else:
                     world, tried = _retry_world(scene, options, factor)
-                    plan = self._plan(world, tried, seed + seed_step, share, progress, cancel, obstacle_removal)
+                    plan = self._plan(world, tried, seed + seed_step, share, progress, cancel, obstacle_removal,
+                                      switch=False)
                     plan = contact_repair.repair(scene, plan, options.clearance, guard.check)
                 if options.refine:
                     plan = refine_repaired(guard, scene, plan)
@@ -207,7 +208,10 @@ class Planner:
         return plan
 
     def _plan(self, scene: Scene, options: PlannerOptions, seed: int, time_limit: Optional[float],
-              progress, cancel, obstacle_removal) -> Plan:
+              progress, cancel, obstacle_removal, switch: bool = True) -> Plan:
+        """The hybrid planner's attempt in ``scene``, refined. ``switch``: refinement's side switch
+        too (not in the contact-tight retry's smaller-agent world, whose plan is repaired for the
+        real agent and refined again there, side switch included)."""
         ctx = RunContext(options, seed, time_limit, progress, cancel, caches=self.caches)
         builder = TrajectoryBuilder((scene.agent.pose.x, scene.agent.pose.y))
         phase1 = PhaseOne(ctx, builder)
@@ -257,7 +261,7 @@ class Planner:
                         reference_pick_and_place_count=ctx.reference_count, goal_object=scene.goal_object)
             if options.refine:
                 ctx.enter("refine")
-                plan = refine_plan(ctx, scene, plan)
+                plan = refine_plan(ctx, scene, plan, switch=switch)
             ctx.enter("done")
         except NoSolutionError as exc:
             exc.planning_time = ctx.elapsed()

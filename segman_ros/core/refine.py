@@ -114,11 +114,13 @@ def build_arrays(cycles: list[Cycle], start, last_approach: Optional[np.ndarray]
     return builder
 
 
-def refine_plan(ctx: RunContext, scene: Scene, plan: Plan, search: bool = True, bounded: bool = True) -> Plan:
+def refine_plan(ctx: RunContext, scene: Scene, plan: Plan, search: bool = True, bounded: bool = True,
+                switch: bool = True) -> Plan:
     """The refined plan (``plan`` itself when nothing could be improved). Adds what it did to
     ``plan.statistics`` either way. Without ``search`` new approaches and reconnections are
     made of straight connections only (no Bi-RRT). ``bounded``: at most
-    ``refinement.tries_per_move`` candidate carries per pick-and-place."""
+    ``refinement.tries_per_move`` candidate carries per pick-and-place. ``switch``: the side
+    switch too (``_Refiner.switch_sides``)."""
     t0 = time.monotonic()
     per_move = ctx.options.refinement.tries_per_move
     max_tries = per_move * len(plan.steps) if bounded and per_move > 0 else None
@@ -129,8 +131,9 @@ def refine_plan(ctx: RunContext, scene: Scene, plan: Plan, search: bool = True, 
         refiner = None
         # First every change checked by the planner's own checks, the plan checker once over
         # all of them; should it turn them down, again with every change checked on its own.
+        fruitless: set = set() if switch else {"switch"}   # changes not tried (again): they find nothing
         for strict in (False, True):
-            refiner = _Refiner(ctx, scene, list(cycles), strict, search, max_tries)
+            refiner = _Refiner(ctx, scene, list(cycles), strict, search, max_tries, fruitless)
             try:
                 refiner.run()
                 stats.refine_bounded = stats.refine_bounded or refiner.bounded
@@ -180,8 +183,9 @@ def refine_repaired(guard: RunContext, scene: Scene, plan: Plan) -> Plan:
 
 class _Refiner:
     def __init__(self, ctx: RunContext, scene: Scene, cycles: list[Cycle], strict: bool, search: bool = True,
-                 max_tries: Optional[int] = None):
+                 max_tries: Optional[int] = None, fruitless: Optional[set] = None):
         self.ctx = ctx
+        self.fruitless = set() if fruitless is None else fruitless   # changes found to change nothing
         self.max_tries = max_tries     # candidate carries of the corner merges, and of the folds, at most
         self.tries = 0
         self._counting = False         # whether ``_rigid`` calls count as such tries
@@ -938,8 +942,11 @@ class _Refiner:
             first -= 1
         small = [k for k in range(first, last + 1)
                  if _length(np.array([cycles[k].pick, cycles[k].place])) < t.small_move]
-        if len(small) < t.switch_small or small[0] == first:
+        if len(small) < t.switch_small or small[0] == first or "switch" in self.fruitless:
             return
+        # A switch that finds nothing finds nothing again in the checking pass (it starts from
+        # the same cycles): that pass skips it.
+        self.fruitless.add("switch")
         at = small[0] - 1          # the move carried further
         prev = cycles[at]
         # On the way the move was going: from a point ``switch_reach`` back along its path (its
@@ -1018,6 +1025,7 @@ class _Refiner:
                 if candidate is not None and len(candidate) < len(self.cycles) and \
                         self._accept(candidate, at, len(candidate) - 1, full_last=True):
                     self.switched += 1
+                    self.fruitless.discard("switch")
                     log.info("refinement: the goal object carried %.3f m further; %d pick-and-places from the "
                              "other side", hi, len(candidate) - at - 1)
                     return
