@@ -130,8 +130,10 @@ class Planner:
                     plan = self._lattice(scene, options, seed, share, progress, cancel)
                 else:
                     world, tried = _retry_world(scene, options, factor)
-                    plan = self._plan(world, tried, seed + seed_step, share, progress, cancel, obstacle_removal,
-                                      switch=False)
+                    # No side switch in the smaller agent's world: its plan is repaired for the
+                    # real agent and refined again there (refine_repaired), side switch included.
+                    tried = tried.replace(refinement=tried.refinement.replace(switch_small=0))
+                    plan = self._plan(world, tried, seed + seed_step, share, progress, cancel, obstacle_removal)
                     plan = contact_repair.repair(scene, plan, options.clearance, guard.check)
                 if options.refine:
                     plan = refine_repaired(guard, scene, plan)
@@ -208,10 +210,7 @@ class Planner:
         return plan
 
     def _plan(self, scene: Scene, options: PlannerOptions, seed: int, time_limit: Optional[float],
-              progress, cancel, obstacle_removal, switch: bool = True) -> Plan:
-        """The hybrid planner's attempt in ``scene``, refined. ``switch``: refinement's side switch
-        too (not in the contact-tight retry's smaller-agent world, whose plan is repaired for the
-        real agent and refined again there, side switch included)."""
+              progress, cancel, obstacle_removal) -> Plan:
         ctx = RunContext(options, seed, time_limit, progress, cancel, caches=self.caches)
         builder = TrajectoryBuilder((scene.agent.pose.x, scene.agent.pose.y))
         phase1 = PhaseOne(ctx, builder)
@@ -261,7 +260,7 @@ class Planner:
                         reference_pick_and_place_count=ctx.reference_count, goal_object=scene.goal_object)
             if options.refine:
                 ctx.enter("refine")
-                plan = refine_plan(ctx, scene, plan, switch=switch)
+                plan = refine_plan(ctx, scene, plan)
             ctx.enter("done")
         except NoSolutionError as exc:
             exc.planning_time = ctx.elapsed()

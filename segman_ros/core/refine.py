@@ -114,13 +114,11 @@ def build_arrays(cycles: list[Cycle], start, last_approach: Optional[np.ndarray]
     return builder
 
 
-def refine_plan(ctx: RunContext, scene: Scene, plan: Plan, search: bool = True, bounded: bool = True,
-                switch: bool = True) -> Plan:
+def refine_plan(ctx: RunContext, scene: Scene, plan: Plan, search: bool = True, bounded: bool = True) -> Plan:
     """The refined plan (``plan`` itself when nothing could be improved). Adds what it did to
     ``plan.statistics`` either way. Without ``search`` new approaches and reconnections are
     made of straight connections only (no Bi-RRT). ``bounded``: at most
-    ``refinement.tries_per_move`` candidate carries per pick-and-place. ``switch``: the side
-    switch too (``_Refiner.switch_sides``)."""
+    ``refinement.tries_per_move`` candidate carries per pick-and-place."""
     t0 = time.monotonic()
     per_move = ctx.options.refinement.tries_per_move
     max_tries = per_move * len(plan.steps) if bounded and per_move > 0 else None
@@ -131,7 +129,7 @@ def refine_plan(ctx: RunContext, scene: Scene, plan: Plan, search: bool = True, 
         refiner = None
         # First every change checked by the planner's own checks, the plan checker once over
         # all of them; should it turn them down, again with every change checked on its own.
-        fruitless: set = set() if switch else {"switch"}   # changes not tried (again): they find nothing
+        fruitless: set = set()   # changes that found nothing in the first pass (not tried again)
         for strict in (False, True):
             refiner = _Refiner(ctx, scene, list(cycles), strict, search, max_tries, fruitless)
             try:
