@@ -989,7 +989,6 @@ class _Refiner:
                 return None
             return cfg, chk, head, reach
 
-
         sides = [0.0, -1.0, 1.0]   # straight on, then as far to either side as the carry stays clear
         runs = 0                   # phase I runs
         step = t.switch_step

@@ -231,14 +231,20 @@ class ReachMap:
 
     def label_at(self, p) -> int:
         """The component of the free node nearest to ``p`` within two cells (0: none)."""
+        node = self._node(p)
+        return 0 if node is None else int(self.labels[node])
+
+    def _node(self, p, label: Optional[int] = None) -> Optional[tuple[int, int]]:
+        """The free node nearest ``p`` within two cells (of component ``label`` if given), or None."""
         i, j = self._cell(np.asarray(p, dtype=float).reshape(1, 2))
-        best, best_d = 0, math.inf
+        best, best_d = None, math.inf
         for di in range(-2, 3):
             for dj in range(-2, 3):
                 a, b = int(i[0]) + di, int(j[0]) + dj
-                if 0 <= a < self.nx and 0 <= b < self.ny and self.labels[a, b]:
+                if 0 <= a < self.nx and 0 <= b < self.ny and self.labels[a, b] \
+                        and (label is None or self.labels[a, b] == label):
                     if di * di + dj * dj < best_d:
-                        best, best_d = int(self.labels[a, b]), di * di + dj * dj
+                        best, best_d = (a, b), di * di + dj * dj
         return best
 
     def path(self, start, goal) -> Optional[np.ndarray]:
@@ -248,7 +254,9 @@ class ReachMap:
         from scipy.sparse import coo_matrix
         from scipy.sparse.csgraph import dijkstra
 
-        a, b = self._node(start), self._node(goal)
+        if not self.start_label:
+            return None
+        a, b = self._node(start, self.start_label), self._node(goal, self.start_label)
         if a is None or b is None:
             return None
         free = self.labels == self.start_label
@@ -271,18 +279,6 @@ class ReachMap:
             chain.append(int(pred[chain[-1]]))
         k = np.array(chain[::-1])
         return np.column_stack([self.x0 + (k // ny) * self.cell, self.y0 + (k % ny) * self.cell])
-
-    def _node(self, p) -> Optional[tuple[int, int]]:
-        """The start's component's node nearest ``p`` within two cells, or None."""
-        i, j = self._cell(np.asarray(p, dtype=float).reshape(1, 2))
-        best, best_d = None, math.inf
-        for di in range(-2, 3):
-            for dj in range(-2, 3):
-                a, b = int(i[0]) + di, int(j[0]) + dj
-                if 0 <= a < self.nx and 0 <= b < self.ny and self.labels[a, b] == self.start_label != 0:
-                    if di * di + dj * dj < best_d:
-                        best, best_d = (a, b), di * di + dj * dj
-        return best
 
     def reachable(self, points) -> np.ndarray:
         """For each point: is a node within one cell of it free and connected to the start?"""
