@@ -153,6 +153,7 @@ def refine_plan(ctx: RunContext, scene: Scene, plan: Plan, search: bool = True, 
             stats.refine_dropped += refiner.dropped
             stats.refine_straightened += refiner.straightened
             stats.refine_switched += refiner.switched
+            stats.refine_split += refiner.split
         stats.refine_rejected += refiner.rejected
     stats.refine_seconds += time.monotonic() - t0
     return best
@@ -195,7 +196,7 @@ class _Refiner:
         self.scene = scene
         self.cycles = cycles
         self.changed = False
-        self.merged = self.dropped = self.straightened = self.rejected = self.switched = 0
+        self.merged = self.dropped = self.straightened = self.rejected = self.switched = self.split = 0
         self.stop_at = None if ctx.deadline is None else ctx.deadline - self.tuning.deadline_reserve
         self._configs = self._configurations(cycles)
         self._optimizers: dict = {}
@@ -480,6 +481,7 @@ class _Refiner:
             self.merge_spans()
             self.drop_moves()
             self.absorb_small_moves()
+            self.split_small_moves()
             if not spans_only:
                 self.merge_corners()
                 self.move_once()
@@ -850,6 +852,147 @@ class _Refiner:
                                                           else o.delta, changed="all") for o in cand[k:]], \
                         k, len(cand) - 1, True
 
+    def split_small_moves(self) -> None:
+        if self.tuning.split_window > 1:
+            self._sweep(self._split_at)
+
+    def _split_at(self, k: int) -> bool:
+        """Cycle ``k``, when it moves its object by less than ``refinement.small_move``, and
+        moves of the same object next to it (windows of up to ``split_window`` moves in a row,
+        the smallest windows first) made moves of equal length along the same object path: one
+        move fewer (the shortest left out) in any window first, then as many. What absorbing
+        misses: a grasp with a few centimetres of room per carry (pulls in a corridor) can take
+        neither a small move's share nor its neighbour's, but an even share of theirs."""
+        cycles = self.cycles
+        c = cycles[k]
+        if _moved(c) >= self.tuning.small_move:
+            return False
+        first, last = k, k
+        while first > 0 and cycles[first - 1].object_id == c.object_id:
+            first -= 1
+        while last + 1 < len(cycles) and cycles[last + 1].object_id == c.object_id:
+            last += 1
+        windows = [(a, a + w - 1) for w in range(2, self.tuning.split_window + 1)
+                   for a in range(max(first, k - w + 1), min(k, last - w + 1) + 1)]
+        for fewer in (True, False):
+            for a, b in windows:
+                for held in ("object", "agent"):
+                    self._time()
+                    made = self._split(a, b, fewer, held)
+                    if made is None:
+                        continue
+                    cand, hi, full_last = made
+                    if all(self._near_valid(self._configs[a], cand[i]) for i in range(a, hi + 1)) \
+                            and (self.strict or self.window_ok(cand, a, hi, full_last)) \
+                            and self._accept(cand, a, hi, full_last):
+                        self.merged += fewer
+                        self.split += 1
+                        log.debug("refinement: moves %d-%d cut evenly into %d (grasps as the %s held them)",
+                                  a, b, b - a + 1 - fewer, held)
+                        return True
+        return False
+
+    def _split(self, a: int, b: int, fewer: bool, held: str):
+        """Cycles ``a..b``'s object path cut into pieces of equal length, one per kept cycle (all,
+        or all but the shortest move's), each carried from the contact of that cycle:
+
+        * ``held="object"``: the same grasp offset, the approach the old one moved with the
+          object (the same path relative to it), after those of the cycles left out just before
+          it, moved likewise (each begins where the one before ends): the agent follows the
+          object (pushes along a corridor);
+        * ``held="agent"``: where the agent stood (moved along the object's normal there to
+          touch it; for the shortest move, where it stood for its neighbour), reached from the
+          release before: the agent pulls within a pocket of its own, sliding its grasp along
+          the object.
+
+        Returns (candidate, hi, full_last) for ``window_ok``, or None when a piece would be
+        small or an approach cannot be made."""
+        run = self.cycles[a:b + 1]
+        oid = run[0].object_id
+        keep = list(range(len(run)))
+        shortest = int(np.argmin([_moved(c) for c in run]))
+        if fewer:
+            keep.remove(shortest)
+        # Where the agent stood for the shortest move it had no room to carry further: in its
+        # place, its neighbour's position.
+        stood = [g if g != shortest else (g + 1 if g + 1 < len(run) else g - 1) for g in keep]
+        path = _dedupe(np.vstack([run[0].pick[None, :]] + [c.carry[1:] + c.delta for c in run]))
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+        n = len(keep)
+        if n == 0 or arc[-1] / n < self.tuning.small_move:
+            return None
+        cuts = np.linspace(0.0, arc[-1], n + 1)
+
+        def at(t: float) -> np.ndarray:
+            return np.array([np.interp(t, arc, path[:, 0]), np.interp(t, arc, path[:, 1])])
+
+        new: list[Cycle] = []
+        for i, g in enumerate(keep):
+            c = run[g]
+            start = at(cuts[i])
+            inner = path[(arc > cuts[i] + 1e-9) & (arc < cuts[i + 1] - 1e-9)]
+            piece = np.vstack([start[None, :], inner, at(cuts[i + 1])[None, :]])
+            if held == "object":
+                parts = [run[d].approach + (start - run[d].pick) for d in range(keep[i - 1] + 1 if i else 0, g + 1)]
+                approach, delta = np.vstack([parts[0]] + [p[1:] for p in parts[1:]]), c.delta.copy()
+            else:
+                # The first piece from another position: by the first move's way to its contact.
+                lead = run[0].approach[:-1] if not new and stood[0] != 0 else run[0].approach[:0]
+                made = self._contact_kept(a, run[stood[i]], start, new[-1].release if new else
+                                          run[0].approach[-1 if len(lead) else 0])
+                if made is None:
+                    return None
+                approach, delta = np.vstack([lead, made[0]]), made[1]
+            new.append(Cycle(approach, oid, c.relocation, delta, piece - delta, c.yaw, "all"))
+        if float(np.hypot(*(new[-1].release - run[-1].release))) < 1e-9:
+            return self.cycles[:a] + new + self.cycles[b + 1:], a + n - 1, True   # the next approach stays
+        cand = self._with_next(self.cycles, a, new, b + 1, search=False)
+        return None if cand is None else (cand, a + n, False)
+
+    def _contact_kept(self, a: int, c: Cycle, start: np.ndarray, release: np.ndarray):
+        """(approach, grasp offset) for carrying ``c``'s object from ``start`` with the agent
+        where it stood at ``c``'s grasp, moved along the object's normal there until it touches:
+        ``c``'s approach when nothing moved, else ``c``'s approach ending at that contact,
+        joined straight from ``release`` (backed off); None when no such join is clear."""
+        moved = start - c.pick
+        if float(np.hypot(*moved)) < 1e-9 and float(np.hypot(*(release - c.approach[0]))) < 1e-9:
+            return c.approach, c.delta.copy()
+        cfg = self._configs[a].with_object_pose(c.object_id, Pose2D(float(start[0]), float(start[1]), c.yaw))
+        n = normal_at(cfg, c.object_id, c.carry[0])
+        inside = c.carry[0] - (float(np.hypot(*moved)) + 0.01) * n
+        t = _touch_distance(cfg.object(c.object_id).world_boxes(), inside, n, self.scene.agent.radius)
+        if t is None:
+            return None
+        contact = inside + t * n
+        pre = contact + back_off_distance(self.opts) * normal_at(cfg, c.object_id, contact)
+        approach = self._reconnect(cfg, release, np.vstack([c.approach[:-2], pre, contact]), search=False)
+        if approach is None:
+            approach = self._grid_walk(cfg, release, pre)
+            if approach is None:
+                return None
+            approach = np.vstack([approach, contact[None, :]])
+        return approach, start - contact
+
+    def _grid_walk(self, cfg: Scene, start: np.ndarray, goal: np.ndarray) -> Optional[np.ndarray]:
+        """The agent's way in ``cfg`` from ``start`` (backed off first when it touches something)
+        to ``goal`` over a ``switch_cell`` reach map round both, shortcut; None when there is none.
+        For short walks round a corner that no straight line makes, without random numbers."""
+        out = self._out_of_contact(cfg, start)
+        if out is None:
+            return None
+        chk, head = out
+        if not chk(*goal):
+            return None
+        t = self.tuning
+        lo = np.minimum(head[-1], goal) - t.split_walk_margin
+        hi = np.maximum(head[-1], goal) + t.split_walk_margin
+        reach = rrt.ReachMap(chk, cfg, head[-1], cell=t.switch_cell, window=(lo[0], hi[0], lo[1], hi[1]))
+        nodes = reach.path(head[-1], goal)
+        if nodes is None:
+            return None
+        walk = _shortcut(chk, np.vstack([head[-1:], nodes, goal[None, :]]), self.opts.motion_step)
+        return np.vstack([np.array(head[:-1]).reshape(-1, 2), walk])
+
     def _carry_clear(self, at: int, oid: str, a: np.ndarray, b: np.ndarray, delta: np.ndarray) -> bool:
         """Cheap necessary test of a straight carry of ``oid`` from ``a`` to ``b`` (grasp offset
         ``delta``) in the configuration before cycle ``at``: agent and object clear of the walls
@@ -1130,6 +1273,11 @@ def _shortcut(chk, pts: np.ndarray, step: float) -> np.ndarray:
 def _marked(cycles: list[Cycle], lo: int, hi: int) -> list[Cycle]:
     """``cycles`` with ``lo..hi - 1`` marked changed (they run in a changed configuration)."""
     return cycles[:lo] + [dataclasses.replace(c, changed="all") for c in cycles[lo:hi]] + cycles[hi:]
+
+
+def _moved(c: Cycle) -> float:
+    """How far cycle ``c`` moves its object (pick to place)."""
+    return float(np.hypot(*(c.place - c.pick)))
 
 
 def _length(path: np.ndarray) -> float:
