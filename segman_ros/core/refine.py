@@ -876,6 +876,14 @@ class _Refiner:
                    for a in range(max(first, k - w + 1), min(k, last - w + 1) + 1)]
         for fewer in (True, False):
             for a, b in windows:
+                # What a window gave nothing for it gives nothing again (later rounds, the
+                # checking pass) while its moves, and the ways in and out, are as they were.
+                key = ("split", fewer, cycles[a].approach[0].tobytes(),
+                       cycles[b + 1].approach[-1].tobytes() if b + 1 < len(cycles) else b"",
+                       tuple(np.concatenate([c.pick, c.place, c.delta]).tobytes() for c in cycles[a:b + 1]))
+                if key in self.fruitless:
+                    continue
+                self.fruitless.add(key)
                 for held in ("object", "agent"):
                     self._time()
                     made = self._split(a, b, fewer, held)
@@ -885,6 +893,7 @@ class _Refiner:
                     if all(self._near_valid(self._configs[a], cand[i]) for i in range(a, hi + 1)) \
                             and (self.strict or self.window_ok(cand, a, hi, full_last)) \
                             and self._accept(cand, a, hi, full_last):
+                        self.fruitless.discard(key)
                         self.merged += fewer
                         self.split += 1
                         log.debug("refinement: moves %d-%d cut evenly into %d (grasps as the %s held them)",
@@ -926,52 +935,74 @@ class _Refiner:
         def at(t: float) -> np.ndarray:
             return np.array([np.interp(t, arc, path[:, 0]), np.interp(t, arc, path[:, 1])])
 
-        new: list[Cycle] = []
+        # First each piece's grasp and a screen of its carry (cheap), then the approaches.
+        pieces = []
         for i, g in enumerate(keep):
-            c = run[g]
             start = at(cuts[i])
             inner = path[(arc > cuts[i] + 1e-9) & (arc < cuts[i + 1] - 1e-9)]
             piece = np.vstack([start[None, :], inner, at(cuts[i + 1])[None, :]])
+            contact = run[g].pick - run[g].delta + (start - run[g].pick) if held == "object" else \
+                self._touching(a, run[stood[i]], start)
+            if contact is None or not self._carry_screened(a, oid, piece, start - contact):
+                return None
+            pieces.append((start, piece, contact))
+        new: list[Cycle] = []
+        for i, g in enumerate(keep):
+            c = run[g]
+            start, piece, contact = pieces[i]
             if held == "object":
                 parts = [run[d].approach + (start - run[d].pick) for d in range(keep[i - 1] + 1 if i else 0, g + 1)]
-                approach, delta = np.vstack([parts[0]] + [p[1:] for p in parts[1:]]), c.delta.copy()
+                approach = np.vstack([parts[0]] + [p[1:] for p in parts[1:]])
             else:
                 # The first piece from another position: by the first move's way to its contact.
                 lead = run[0].approach[:-1] if not new and stood[0] != 0 else run[0].approach[:0]
-                made = self._contact_kept(a, run[stood[i]], start, new[-1].release if new else
-                                          run[0].approach[-1 if len(lead) else 0])
-                if made is None:
+                way = self._way_to(a, run[stood[i]], start, contact,
+                                   new[-1].release if new else run[0].approach[-1 if len(lead) else 0])
+                if way is None:
                     return None
-                approach, delta = np.vstack([lead, made[0]]), made[1]
-            new.append(Cycle(approach, oid, c.relocation, delta, piece - delta, c.yaw, "all"))
+                approach = np.vstack([lead, way])
+            new.append(Cycle(approach, oid, c.relocation, start - contact, piece - (start - contact), c.yaw, "all"))
         if float(np.hypot(*(new[-1].release - run[-1].release))) < 1e-9:
             return self.cycles[:a] + new + self.cycles[b + 1:], a + n - 1, True   # the next approach stays
         cand = self._with_next(self.cycles, a, new, b + 1, search=False)
-        return None if cand is None else (cand, a + n, False)
+        if cand is None:
+            return None
+        return (cand, a + n, False) if a + n < len(cand) else (cand, a + n - 1, True)
 
-    def _contact_kept(self, a: int, c: Cycle, start: np.ndarray, release: np.ndarray):
-        """(approach, grasp offset) for carrying ``c``'s object from ``start`` with the agent
-        where it stood at ``c``'s grasp, moved along the object's normal there until it touches:
-        ``c``'s approach when nothing moved, else ``c``'s approach ending at that contact,
-        joined straight from ``release`` (backed off); None when no such join is clear."""
+    def _carry_screened(self, at: int, oid: str, piece: np.ndarray, delta: np.ndarray) -> bool:
+        """Cheap necessary test of carrying ``oid`` along ``piece`` with the grasp ``delta`` in the
+        configuration before cycle ``at`` (as ``_carry_clear``, along a path)."""
+        opt = self._optimizer(self._configs[at], oid)
+        pts = geometry.densify(piece, self.tuning.screen_step)
+        tol = -self.opts.check_tolerance
+        return float(opt.object_field.clearance_batch(pts).min()) >= tol and \
+            float(opt.agent_field.clearance_batch(pts - delta).min()) >= tol
+
+    def _touching(self, a: int, c: Cycle, start: np.ndarray) -> Optional[np.ndarray]:
+        """Where the agent stood at ``c``'s grasp, moved along the object's normal there until
+        it touches the object standing at ``start`` (None when it cannot)."""
         moved = start - c.pick
-        if float(np.hypot(*moved)) < 1e-9 and float(np.hypot(*(release - c.approach[0]))) < 1e-9:
-            return c.approach, c.delta.copy()
+        if float(np.hypot(*moved)) < 1e-9:
+            return c.carry[0].copy()
         cfg = self._configs[a].with_object_pose(c.object_id, Pose2D(float(start[0]), float(start[1]), c.yaw))
         n = normal_at(cfg, c.object_id, c.carry[0])
         inside = c.carry[0] - (float(np.hypot(*moved)) + 0.01) * n
         t = _touch_distance(cfg.object(c.object_id).world_boxes(), inside, n, self.scene.agent.radius)
-        if t is None:
-            return None
-        contact = inside + t * n
+        return None if t is None else inside + t * n
+
+    def _way_to(self, a: int, c: Cycle, start: np.ndarray, contact: np.ndarray, release: np.ndarray):
+        """The agent's approach from ``release`` to ``contact`` on ``c``'s object standing at
+        ``start``: ``c``'s own when nothing moved, else ``c``'s ending at that contact and joined
+        straight from ``release`` (backed off), else a grid walk; None when none is clear."""
+        if float(np.hypot(*(start - c.pick))) < 1e-9 and float(np.hypot(*(release - c.approach[0]))) < 1e-9:
+            return c.approach
+        cfg = self._configs[a].with_object_pose(c.object_id, Pose2D(float(start[0]), float(start[1]), c.yaw))
         pre = contact + back_off_distance(self.opts) * normal_at(cfg, c.object_id, contact)
         approach = self._reconnect(cfg, release, np.vstack([c.approach[:-2], pre, contact]), search=False)
         if approach is None:
-            approach = self._grid_walk(cfg, release, pre)
-            if approach is None:
-                return None
-            approach = np.vstack([approach, contact[None, :]])
-        return approach, start - contact
+            walk = self._grid_walk(cfg, release, pre)
+            approach = None if walk is None else np.vstack([walk, contact[None, :]])
+        return approach
 
     def _grid_walk(self, cfg: Scene, start: np.ndarray, goal: np.ndarray) -> Optional[np.ndarray]:
         """The agent's way in ``cfg`` from ``start`` (backed off first when it touches something)
