@@ -802,6 +802,7 @@ class _Refiner:
           the agent walked (cycle ``k``'s carry now without the object, the next approach) with
           its last leg ending at the shifted contact, or by the old way and straight on to it;
         * the previous cycle's grasp carries it ``e`` further;
+        * the object's next grasp after other objects' moves carries it over ``e`` first;
         * the object stays where it was, and every later cycle of it holds it ``e`` nearer to
           the agent's same path (its grasp offset less ``e``; the agent's paths unchanged): for
           a move that only eased the object off a wall, the rest of the plan ``e`` to one side.
@@ -831,6 +832,27 @@ class _Refiner:
                         p.yaw, "all")
             yield self._with_next(cycles, k - 1, [new], k + 1, search=False), k - 1, k, False
         later = [i for i in range(k + 1, len(cycles)) if cycles[i].object_id == c.object_id]
+        if later and later[0] > k + 1:
+            # The object's next grasp, after moves of other objects, carries it over ``e`` first
+            # (a lift off a wall before a relocation): its approach ends at the shifted contact.
+            m, o = later[0], cycles[later[0]]
+            if self._carry_clear(m, c.object_id, c.pick, o.pick, o.delta):
+                carry = np.vstack([self._straight(self._configs[m], c.object_id, c.pick, o.pick, o.delta),
+                                   o.carry[1:]])
+                dropped = self._with_next(cycles, k, [], k + 1, search=False)
+                if dropped is None:
+                    # Else the agent walks to cycle k's contact as before and on from there.
+                    nxt = cycles[k + 1]
+                    way = self._reconnect(self._configs[k], c.approach[-1], nxt.approach, search=False)
+                    if way is not None:
+                        dropped = cycles[:k] + [dataclasses.replace(nxt, approach=np.vstack([c.approach[:-1], way]),
+                                                                    changed="all")] + cycles[k + 2:]
+                if dropped is not None:
+                    cfg = self._configurations(dropped[:m - 1])[-1]
+                    approach = self._approach_to(cfg, c.object_id, carry[0], o.approach, search=False)
+                    if approach is not None:
+                        new = Cycle(approach, o.object_id, o.relocation, o.delta.copy(), carry, o.yaw, "all")
+                        yield _marked(dropped[:m - 1], k, m - 1) + [new] + dropped[m:], k, m - 1, True
         if later and self._offset_clear(k, later, e):
             # The agent's way to the next contact: as it walked (its carry now without the
             # object, then on: right after a pull), else from in front of cycle k's contact
