@@ -3,9 +3,10 @@
     python benchmarks/ab_tasks.py A_TREE B_TREE [--seeds 0-9] [--tasks a,b]
 
 Each tree is a checkout of this repository (e.g. ``git archive main | tar -x -C /tmp/a``); it is
-put first on ``PYTHONPATH`` of its child processes. Per task the two trees run alternately (A then
-B, then B then A for the next task), one process per tree and task planning the seeds in order,
-as a warm worker would; every plan goes through ``core/checker.py``. Prints solved counts, median
+put first on ``PYTHONPATH`` of its child processes. Per task one process per tree plans the seeds
+in order, as a warm worker would, the two taking turns seed by seed (A then B, then B then A), so
+that a machine whose speed drifts over seconds (a shared host) slows both alike; every plan goes
+through ``core/checker.py``. Prints solved counts, median
 planning times, B's median against A's (also in CPU seconds, which a shared machine inflates less
 than wall time), the pick-and-place means and B's moves under 5 cm.
 """
@@ -26,9 +27,10 @@ from segman_ros.core.checker import check_plan
 from segman_ros.core.errors import PlanningError
 from segman_ros.core.options import PlannerOptions
 from segman_ros.core.scene import resolve_scene
-task, seeds = sys.argv[1], [int(s) for s in sys.argv[2].split(",")]
+task = sys.argv[1]
 scene = resolve_scene(task)
-for seed in seeds:
+for line in sys.stdin:   # one seed per line; one JSON line back per seed
+    seed = int(line)
     try:
         c0 = time.process_time()
         plan = planner.plan(scene, PlannerOptions(), seed=seed, time_limit=120.0)
@@ -38,9 +40,9 @@ for seed in seeds:
                  for s in plan.steps]
         print(json.dumps({"seed": seed, "ok": ok, "time": plan.planning_time, "cpu": cpu, "pnp": len(plan.steps),
                           "short_moves": sum(m < 0.05 for m in moves),
-                          "refine_s": getattr(plan.statistics, "refine_seconds", None)}))
+                          "refine_s": getattr(plan.statistics, "refine_seconds", None)}), flush=True)
     except PlanningError as exc:
-        print(json.dumps({"seed": seed, "ok": False, "time": None, "error": type(exc).__name__}))
+        print(json.dumps({"seed": seed, "ok": False, "time": None, "error": type(exc).__name__}), flush=True)
 '''
 
 
@@ -51,11 +53,30 @@ def _seeds(text: str) -> list[int]:
     return [int(s) for s in text.split(",")]
 
 
-def run(tree: Path, task: str, seeds: list[int]) -> list[dict]:
-    env = dict(os.environ, PYTHONPATH=str(tree))
-    out = subprocess.run([sys.executable, "-c", CHILD, task, ",".join(map(str, seeds))], env=env,
-                         cwd=tree, capture_output=True, text=True, check=True)
-    return [json.loads(ln) for ln in out.stdout.splitlines() if ln.startswith("{")]
+def run(trees: dict[str, Path], task: str, seeds: list[int]) -> dict[str, list[dict]]:
+    """Each seed planned by one warm process per tree, the trees taking turns seed by seed."""
+    procs = {name: subprocess.Popen([sys.executable, "-c", CHILD, task], env=dict(os.environ, PYTHONPATH=str(tree)),
+                                    cwd=tree, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+             for name, tree in trees.items()}
+    out: dict[str, list[dict]] = {name: [] for name in trees}
+    try:
+        for i, seed in enumerate(seeds):
+            for name in (list(trees) if i % 2 == 0 else list(trees)[::-1]):
+                proc = procs[name]
+                proc.stdin.write(f"{seed}\n")
+                proc.stdin.flush()
+                while True:
+                    line = proc.stdout.readline()
+                    if not line:
+                        raise RuntimeError(f"{name}'s child ended on {task} seed {seed}")
+                    if line.startswith("{"):
+                        out[name].append(json.loads(line))
+                        break
+    finally:
+        for proc in procs.values():
+            proc.stdin.close()
+            proc.wait()
+    return out
 
 
 def main() -> int:
@@ -77,7 +98,7 @@ def main() -> int:
     spent = {"a": [0.0, 0.0], "b": [0.0, 0.0]}   # refinement's seconds, planning seconds
     for n, task in enumerate(tasks):
         order = [("a", args.a), ("b", args.b)] if n % 2 == 0 else [("b", args.b), ("a", args.a)]
-        res = {name: run(tree, task, seeds) for name, tree in order}
+        res = run(dict(order), task, seeds)
         med = {k: statistics.median([r["time"] for r in v if r["ok"]] or [float("nan")]) for k, v in res.items()}
         solved = {k: sum(r["ok"] for r in v) for k, v in res.items()}
         ratio = med["b"] / med["a"]

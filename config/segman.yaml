@@ -171,6 +171,7 @@ segman_planner:
       split_window: 4  # A move shorter than small_move and up to this many moves of its object in a row round it (itself included) are tried as that stretch of the object's path cut evenly: into one piece fewer, then as many, each held with the grasp of one of the old moves. 0 or 1: never.
       split_walk_margin: 0.2  # Such a move's new approach, when no straight line makes it, walks over a switch_cell reach map covering its ends and this much round them, m.
       switch_small: 3  # When the goal object's last moves include this many shorter than small_move (a turn where the agent, on the side it came from, lifts the object a few centimetres per grasp): carry it further along the carry before them, past the turn, until the agent can walk to where it stands at the end (round or over the object), and plan the rest with phase I from there; kept when it has fewer pick-and-places. 0: never.
+      switch_early: true  # Phase I watches for such a run as it plans (switch_small small moves after a long one) and tries the switch there and then, the agent to walk to the goal region's centre, instead of lifting on to the end of the plan first; when that finds nothing, phase I carries on and the refinement of its plan tries again.
       switch_step: 0.02  # Steps of those further carries (the first after which the agent gets round is then halved to 1 mm), m.
       switch_reach: 0.6  # Longest further carry tried, m.
       switch_side: 0.05  # Each further carry is also tried this far to either side (or as far as it stays clear), m.

@@ -56,3 +56,28 @@ def test_generated_turns_are_planned_from_the_other_side(seed):
     off = Planner().plan(scene, PlannerOptions().with_overrides({"refinement.switch_small": "0"}), seed=0,
                          time_limit=60)
     assert _small_moves(off) >= 1 and off.pick_and_place_count > on.pick_and_place_count + 3
+
+
+def test_phase_one_switches_as_soon_as_it_lifts():
+    # With switch_early (the default) phase I stops lifting after three small moves and the switch
+    # plans the rest there and then: the same moves as switching after the whole plan, with far
+    # fewer of phase I's segments (the lifts it no longer plans to the end of the turn).
+    scene = load_builtin_scene("maze_hard")
+    planner = Planner()
+    early = planner.plan(scene, PlannerOptions(), seed=1)
+    late = planner.plan(scene, PlannerOptions().with_overrides({"refinement.switch_early": "false"}), seed=1)
+    assert early.statistics.refine_switched == 1 and late.statistics.refine_switched == 1
+    assert check_plan(scene, early).ok
+    places = [[(round(s.place_pose.x, 4), round(s.place_pose.y, 4)) for s in p.steps] for p in (early, late)]
+    assert places[0] == places[1]
+    assert early.statistics.feasible_segments < late.statistics.feasible_segments - 5
+    assert early.statistics.optimizer_calls < late.statistics.optimizer_calls
+
+
+def test_the_early_switch_leaves_scenes_without_lifts_alone():
+    # Corner never lifts its object: watching for lifts changes nothing.
+    scene = load_builtin_scene("corner")
+    a = Planner().plan(scene, PlannerOptions(), seed=2)
+    b = Planner().plan(scene, PlannerOptions().with_overrides({"refinement.switch_early": "false"}), seed=2)
+    assert a.statistics.refine_switched == 0
+    assert (a.agent == b.agent).all() and [s.place_pose for s in a.steps] == [s.place_pose for s in b.steps]

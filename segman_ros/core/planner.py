@@ -25,7 +25,7 @@ from .phase1 import PhaseOne
 from .phase2.obstacle_removal import remove_obstacles
 from .phases import ObstacleRemoval, Outcome, RelocationSegment
 from .plan import Plan, TrajectoryBuilder
-from .refine import refine_plan, refine_repaired
+from .refine import Switched, build_arrays, refine_plan, refine_repaired, switch_early
 from .scene import Agent, Pose2D, Scene
 
 log = logging.getLogger(__name__)
@@ -214,10 +214,17 @@ class Planner:
         ctx = RunContext(options, seed, time_limit, progress, cancel, caches=self.caches)
         builder = TrajectoryBuilder((scene.agent.pose.x, scene.agent.pose.y))
         phase1 = PhaseOne(ctx, builder)
+        if options.refine and options.refinement.switch_early and options.refinement.switch_small > 0:
+            phase1.on_lifting = lambda so_far: switch_early(ctx, scene, so_far)
         current = scene
         try:
             while True:
-                result = phase1.run(current)
+                try:
+                    result = phase1.run(current)
+                except Switched as switched:   # the rest planned from the object's other side
+                    builder = build_arrays(switched.cycles, (scene.agent.pose.x, scene.agent.pose.y))
+                    ctx.reference_count = max(ctx.reference_count, len(builder.steps))
+                    break
                 if result.kind == Outcome.SOLVED:
                     break
                 info = _failure_info(result)

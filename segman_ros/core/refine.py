@@ -180,6 +180,41 @@ def refine_repaired(guard: RunContext, scene: Scene, plan: Plan) -> Plan:
     return refined
 
 
+class Switched(Exception):
+    """Raised through phase I by ``switch_early`` when the side switch planned the rest of the
+    plan: ``cycles`` are the whole plan."""
+
+    def __init__(self, cycles: list[Cycle]):
+        super().__init__("the side switch planned the rest")
+        self.cycles = cycles
+
+
+def switch_early(ctx: RunContext, scene: Scene, builder: TrajectoryBuilder) -> None:
+    """Phase I's ``on_lifting``: the side switch on its trajectory so far (``scene`` is the
+    request's), the agent to walk to the goal region's centre (past the turn, where the object is
+    going); raises ``Switched`` when that plans the rest. Else phase I carries on as it was, and
+    the refinement of its whole plan may still switch (from where the agent ends)."""
+    t0 = time.monotonic()
+    release = builder.steps[-1].last_point + 1
+    times, agent, carried, offsets = builder.arrays()
+    so_far = Plan(scene_name=scene.name, seed=0, times=times[:release + 1], agent=agent[:release + 1],
+                  carried=carried[:release + 1], offsets=offsets[:release + 1], steps=list(builder.steps),
+                  statistics=Statistics(), reference_pick_and_place_count=0)
+    cycles = plan_cycles(so_far, scene)
+    if not cycles:
+        return
+    refiner = _Refiner(ctx, scene, cycles, strict=True)
+    try:
+        refiner.switch_sides(spot=np.array([scene.goal.x, scene.goal.y]))
+    except _OutOfTime:
+        return
+    finally:
+        ctx.stats.refine_seconds += time.monotonic() - t0
+    if refiner.switched:
+        ctx.stats.refine_switched += refiner.switched
+        raise Switched(refiner.cycles)
+
+
 class _Refiner:
     def __init__(self, ctx: RunContext, scene: Scene, cycles: list[Cycle], strict: bool, search: bool = True,
                  max_tries: Optional[int] = None, fruitless: Optional[set] = None):
@@ -1119,12 +1154,14 @@ class _Refiner:
                 return False
         return True
 
-    def switch_sides(self) -> None:
+    def switch_sides(self, spot: Optional[np.ndarray] = None) -> None:
         """The goal object's last run of moves, when ``switch_small`` of them are small: carry it
         further along the move before them (past where it turns) until the agent can walk to
         where it stands at the plan's end, then plan the rest with phase I from there. Also
         without ``search`` (the contact-tight retry's repaired plans): the walk round is the
-        reach map's grid path, and phase I's own Bi-RRT calls are bounded by ``switch_seconds``."""
+        reach map's grid path, and phase I's own Bi-RRT calls are bounded by ``switch_seconds``.
+        With a ``spot`` (``switch_early``: the cycles are phase I's trajectory so far) the agent is
+        to walk there instead, and the rest is kept when it does not lift the object again."""
         t = self.tuning
         goal = self.scene.goal_object
         cycles = self.cycles
@@ -1152,7 +1189,9 @@ class _Refiner:
         if float(np.hypot(*way)) < 1e-9:
             return
         u = _snap(way / float(np.hypot(*way)), t.corner_snap)
-        spot = cycles[last].release   # where the agent stood at the end: past the turn
+        early = spot is not None
+        if spot is None:
+            spot = cycles[last].release   # where the agent stood at the end: past the turn
         # With the contact-tight retry's margins: the way round the object may be exactly as wide
         # as the agent, and the plan checker judges what comes of it.
         m = min(self.opts.contact_margin, self.opts.rrt_clearance, self.opts.collision_margin)
@@ -1215,8 +1254,13 @@ class _Refiner:
                 log.debug("side switch: from %s (%.3f m further on, side %+.0f): %s pick-and-places, %d before",
                           np.round(place, 3), hi, side, None if candidate is None else len(candidate),
                           len(self.cycles))
-                if candidate is not None and len(candidate) < len(self.cycles) and \
-                        self._accept(candidate, at, len(candidate) - 1, full_last=True):
+                if candidate is None:
+                    better = False
+                elif early:   # the trajectory so far is not a whole plan: the rest must not lift again
+                    better = self._small_run(candidate[at + 1:]) < t.switch_small
+                else:
+                    better = len(candidate) < len(self.cycles)
+                if better and self._accept(candidate, at, len(candidate) - 1, full_last=True):
                     self.switched += 1
                     self.fruitless.discard("switch")
                     log.info("refinement: the goal object carried %.3f m further; %d pick-and-places from the "
@@ -1226,6 +1270,14 @@ class _Refiner:
                     return
             if not sides:
                 return
+
+    def _small_run(self, cycles: list[Cycle]) -> int:
+        """The most moves shorter than ``small_move`` in a row in ``cycles``."""
+        most = run = 0
+        for c in cycles:
+            run = run + 1 if _moved(c) < self.tuning.small_move else 0
+            most = max(most, run)
+        return most
 
     def _aside(self, at: int, prev: Cycle, ahead: np.ndarray, n: np.ndarray) -> Optional[np.ndarray]:
         """``ahead`` moved along ``n`` as far as the carry to it stays clear, up to
@@ -1275,8 +1327,11 @@ class _Refiner:
         rest = plan_cycles(sub, start)
         if not rest:
             return None
-        lead = np.vstack([np.array(head[:-1]).reshape(-1, 2), walk])
-        rest[0] = dataclasses.replace(rest[0], approach=np.vstack([lead, rest[0].approach[1:]]))
+        # The walk to the spot and phase I's approach back from it, shortcut as one (the spot is
+        # only where phase I starts: the agent need not go there).
+        way = _shortcut(chk, np.vstack([walk, rest[0].approach[1:-1]]), self.opts.motion_step)
+        rest[0] = dataclasses.replace(rest[0], approach=np.vstack([np.array(head[:-1]).reshape(-1, 2), way,
+                                                                   rest[0].approach[-1:]]))
         ext = self._straight(self._configs[at], prev.object_id, prev.place, place, prev.delta)
         moved = dataclasses.replace(prev, carry=np.vstack([prev.carry, ext[1:]]), changed="all")
         return self.cycles[:at] + [moved] + [dataclasses.replace(c, changed="all") for c in rest]

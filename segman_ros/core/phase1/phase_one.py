@@ -25,7 +25,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -105,6 +105,13 @@ class PhaseOne:
         self._not_freed: set = set()
         self._shut_in = 0
         self._iterations = 0   # outer iterations of this run
+        # Called once when the goal object, after a long move, has been moved by less than
+        # ``refinement.small_move`` ``refinement.switch_small`` times in a row (a turn lifted a
+        # few centimetres per grasp from the side the agent came from), with the trajectory so
+        # far: the planner tries the side switch there and then (raising, to end the run, when it
+        # works) instead of after the whole plan. None: not watched.
+        self.on_lifting: Optional[Callable[[TrajectoryBuilder], None]] = None
+        self._lifting_seen = False
 
     # -------------------------------------------------------------- top level
     def run(self, scene: Scene) -> PhaseOneResult:
@@ -661,3 +668,19 @@ class PhaseOne:
         self.builder.move(reach)
         self._grasp(res.delta)
         self._carry(res)
+        self._watch_lifting()
+
+    def _watch_lifting(self) -> None:
+        """Call ``on_lifting`` the first time the goal object's last released moves are a long one
+        and then ``switch_small`` small ones."""
+        n, small = self.opts.refinement.switch_small, self.opts.refinement.small_move
+        steps = self.builder.steps
+        if self.on_lifting is None or self._lifting_seen or n <= 0 or len(steps) < n + 1:
+            return
+        tail = steps[-(n + 1):]
+        if any(st.object_id != self.scene.goal_object for st in tail):
+            return
+        moved = [math.hypot(st.place_pose.x - st.pick_pose.x, st.place_pose.y - st.pick_pose.y) for st in tail]
+        if moved[0] >= small and all(m < small for m in moved[1:]):
+            self._lifting_seen = True
+            self.on_lifting(self.builder)
