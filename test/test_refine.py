@@ -181,3 +181,18 @@ def test_a_small_move_before_another_objects_move_goes_into_the_later_grasps():
     assert [c.object_id for c in refiner.cycles] == ["box", "obj"] and refiner.merged == 1
     assert np.allclose(refiner.cycles[1].pick, [-0.2, 0.0]) and np.allclose(refiner.cycles[1].place, [0.6, 0.0])
     assert np.allclose(refiner.cycles[1].delta, PUSH - [0.0, 0.003])
+
+
+def test_a_lift_off_a_wall_before_a_relocation_goes_into_the_objects_next_grasp():
+    # clutter seed 21 (`segman generate clutter --seed 21`): phase I eases the goal object 6 mm
+    # off a wall, phase II relocates a box, phase I carries the object on. Holding the later
+    # grasp 6 mm off does not clear the wall; the later grasp carrying it those 6 mm first does.
+    from segman_ros.core.generate import generate
+
+    scene = generate("clutter", 21).scene
+    plan = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
+    assert check_plan(scene, plan).ok
+    moves = [np.hypot(s.place_pose.x - s.pick_pose.x, s.place_pose.y - s.pick_pose.y) for s in plan.steps]
+    assert min(moves) >= 0.05 and plan.pick_and_place_count == 3
+    assert plan.statistics.refine_merged >= 1
+    assert [s.object_id for s in plan.steps][0] != scene.goal_object   # the relocation comes first now

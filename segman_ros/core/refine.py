@@ -837,10 +837,10 @@ class _Refiner:
           the agent walked (cycle ``k``'s carry now without the object, the next approach) with
           its last leg ending at the shifted contact, or by the old way and straight on to it;
         * the previous cycle's grasp carries it ``e`` further;
-        * the object's next grasp after other objects' moves carries it over ``e`` first;
         * the object stays where it was, and every later cycle of it holds it ``e`` nearer to
           the agent's same path (its grasp offset less ``e``; the agent's paths unchanged): for
-          a move that only eased the object off a wall, the rest of the plan ``e`` to one side.
+          a move that only eased the object off a wall, the rest of the plan ``e`` to one side;
+        * the object's next grasp after other objects' moves carries it over ``e`` first.
         """
         cycles = self.cycles
         c = cycles[k]
@@ -867,6 +867,26 @@ class _Refiner:
                         p.yaw, "all")
             yield self._with_next(cycles, k - 1, [new], k + 1, search=False), k - 1, k, False
         later = [i for i in range(k + 1, len(cycles)) if cycles[i].object_id == c.object_id]
+        if later and self._offset_clear(k, later, e):
+            # The agent's way to the next contact: as it walked (its carry now without the
+            # object, then on: right after a pull), else from in front of cycle k's contact
+            # straight to the next approach (after a push), else from cycle k's start.
+            n = cycles[k + 1]
+            walked = [dataclasses.replace(n, approach=np.vstack([c.approach, c.carry[1:], n.approach[1:]]))]
+
+            def from_front():
+                way = self._reconnect(self._configs[k], c.approach[-2], n.approach, search=False) \
+                    if len(c.approach) > 2 else None
+                return None if way is None else \
+                    cycles[:k] + [dataclasses.replace(n, approach=np.vstack([c.approach[:-2], way]))] + cycles[k + 2:]
+
+            for cand in (cycles[:k] + walked + cycles[k + 2:], from_front,
+                         lambda: self._with_next(cycles, k, [], k + 1, search=False)):
+                cand = cand() if callable(cand) else cand
+                if cand is not None:
+                    yield cand[:k] + [dataclasses.replace(o, delta=o.delta - e if o.object_id == c.object_id
+                                                          else o.delta, changed="all") for o in cand[k:]], \
+                        k, len(cand) - 1, True
         if later and later[0] > k + 1:
             # The object's next grasp, after moves of other objects, carries it over ``e`` first
             # (a lift off a wall before a relocation): its approach ends at the shifted contact.
@@ -888,26 +908,6 @@ class _Refiner:
                     if approach is not None:
                         new = Cycle(approach, o.object_id, o.relocation, o.delta.copy(), carry, o.yaw, "all")
                         yield _marked(dropped[:m - 1], k, m - 1) + [new] + dropped[m:], k, m - 1, True
-        if later and self._offset_clear(k, later, e):
-            # The agent's way to the next contact: as it walked (its carry now without the
-            # object, then on: right after a pull), else from in front of cycle k's contact
-            # straight to the next approach (after a push), else from cycle k's start.
-            n = cycles[k + 1]
-            walked = [dataclasses.replace(n, approach=np.vstack([c.approach, c.carry[1:], n.approach[1:]]))]
-
-            def from_front():
-                way = self._reconnect(self._configs[k], c.approach[-2], n.approach, search=False) \
-                    if len(c.approach) > 2 else None
-                return None if way is None else \
-                    cycles[:k] + [dataclasses.replace(n, approach=np.vstack([c.approach[:-2], way]))] + cycles[k + 2:]
-
-            for cand in (cycles[:k] + walked + cycles[k + 2:], from_front,
-                         lambda: self._with_next(cycles, k, [], k + 1, search=False)):
-                cand = cand() if callable(cand) else cand
-                if cand is not None:
-                    yield cand[:k] + [dataclasses.replace(o, delta=o.delta - e if o.object_id == c.object_id
-                                                          else o.delta, changed="all") for o in cand[k:]], \
-                        k, len(cand) - 1, True
 
     def split_small_moves(self) -> None:
         if self.tuning.split_window > 1:
