@@ -813,8 +813,7 @@ class _Refiner:
         The span merges miss these: their direct carry needs a new approach, which straight
         lines rarely give between the blocks of a grid puzzle. Each candidate is checked by the
         plan checker before it is kept."""
-        c = self.cycles[k]
-        if float(np.hypot(*(c.place - c.pick))) >= self.tuning.small_move:
+        if _moved(self.cycles[k]) >= self.tuning.small_move:
             return False
         for cand, lo, hi, full_last in self._absorbed(k):
             self._time()
@@ -937,7 +936,7 @@ class _Refiner:
                 # checking pass) while its moves, and the ways in and out, are as they were.
                 key = ("split", fewer, cycles[a].approach[0].tobytes(),
                        cycles[b + 1].approach[-1].tobytes() if b + 1 < len(cycles) else b"",
-                       tuple(np.concatenate([c.pick, c.place, c.delta]).tobytes() for c in cycles[a:b + 1]))
+                       tuple(np.concatenate([x.pick, x.place, x.delta]).tobytes() for x in cycles[a:b + 1]))
                 if key in self.fruitless:
                     continue
                 self.fruitless.add(key)
@@ -1028,7 +1027,8 @@ class _Refiner:
 
     def _carry_screened(self, at: int, oid: str, piece: np.ndarray, delta: np.ndarray) -> bool:
         """Cheap necessary test of carrying ``oid`` along ``piece`` with the grasp ``delta`` in the
-        configuration before cycle ``at`` (as ``_carry_clear``, along a path)."""
+        configuration before cycle ``at``: agent and object clear of the walls and the other
+        objects within the checker's tolerance, at ``refinement.screen_step``."""
         opt = self._optimizer(self._configs[at], oid)
         pts = geometry.densify(piece, self.tuning.screen_step)
         tol = -self.opts.check_tolerance
@@ -1085,11 +1085,7 @@ class _Refiner:
         """Cheap necessary test of a straight carry of ``oid`` from ``a`` to ``b`` (grasp offset
         ``delta``) in the configuration before cycle ``at``: agent and object clear of the walls
         and the other objects within the checker's tolerance, at ``refinement.screen_step``."""
-        opt = self._optimizer(self._configs[at], oid)
-        pts = geometry.densify(np.array([a, b]), self.tuning.screen_step)
-        tol = -self.opts.check_tolerance
-        return float(opt.object_field.clearance_batch(pts).min()) >= tol and \
-            float(opt.agent_field.clearance_batch(pts - delta).min()) >= tol
+        return self._carry_screened(at, oid, np.array([a, b]), delta)
 
     def _near_valid(self, cfg: Scene, cycle: Cycle) -> bool:
         """Cheap necessary test of a changed ``cycle`` starting in ``cfg``: its approach and carry
@@ -1171,8 +1167,7 @@ class _Refiner:
         first = last
         while first > 0 and cycles[first - 1].object_id == goal:
             first -= 1
-        small = [k for k in range(first, last + 1)
-                 if _length(np.array([cycles[k].pick, cycles[k].place])) < t.small_move]
+        small = [k for k in range(first, last + 1) if _moved(cycles[k]) < t.small_move]
         if len(small) < t.switch_small or small[0] == first or "switch" in self.fruitless:
             return
         # A switch that finds nothing finds nothing again in the checking pass (it starts from
