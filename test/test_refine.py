@@ -196,3 +196,18 @@ def test_a_lift_off_a_wall_before_a_relocation_goes_into_the_objects_next_grasp(
     assert min(moves) >= 0.05 and plan.pick_and_place_count == 3
     assert plan.statistics.refine_merged >= 1
     assert [s.object_id for s in plan.steps][0] != scene.goal_object   # the relocation comes first now
+
+
+def test_a_nudge_into_the_goal_region_goes_into_the_carry_before_it():
+    # clutter seed 29: the third carry stops 7 mm short of the goal region, a fourth grasp nudges
+    # the object 4.5 cm into it. The third grasp cannot carry it to that place, but it can carry
+    # it to the region's nearest point a little inside.
+    from segman_ros.core.generate import generate
+
+    scene = generate("clutter", 29).scene
+    plan = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
+    assert check_plan(scene, plan).ok
+    moves = [np.hypot(s.place_pose.x - s.pick_pose.x, s.place_pose.y - s.pick_pose.y) for s in plan.steps]
+    assert min(moves) >= 0.05 and plan.pick_and_place_count == 3
+    end = plan.steps[-1].place_pose
+    assert scene.goal.contains(end.x, end.y)

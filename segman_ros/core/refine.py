@@ -858,13 +858,19 @@ class _Refiner:
                 if approach is not None:
                     new = Cycle(approach, c.object_id, n.relocation, n.delta.copy(), carry, n.yaw, "all")
                     yield cycles[:k] + [new] + cycles[k + 2:], k, k + 1, False
-        if k > 0 and cycles[k - 1].object_id == c.object_id and \
-                self._carry_clear(k - 1, c.object_id, c.pick, c.place, cycles[k - 1].delta):
+        if k > 0 and cycles[k - 1].object_id == c.object_id:
             p = cycles[k - 1]
-            tail = self._straight(self._configs[k - 1], c.object_id, p.place, c.place, p.delta)
-            new = Cycle(p.approach, c.object_id, p.relocation, p.delta.copy(), np.vstack([p.carry, tail[1:]]),
-                        p.yaw, "all")
-            yield self._with_next(cycles, k - 1, [new], k + 1, search=False), k - 1, k, False
+            # The plan's last move of the goal object (a nudge into the goal region): the
+            # previous grasp may also end at the region's nearest point ``goal_inset`` inside.
+            ends = [c.place]
+            if k == len(cycles) - 1 and c.object_id == self.scene.goal_object:
+                ends.append(self._into_goal(p.place))
+            for end in ends:
+                if end is not None and self._carry_clear(k - 1, c.object_id, c.pick, end, p.delta):
+                    tail = self._straight(self._configs[k - 1], c.object_id, p.place, end, p.delta)
+                    new = Cycle(p.approach, c.object_id, p.relocation, p.delta.copy(),
+                                np.vstack([p.carry, tail[1:]]), p.yaw, "all")
+                    yield self._with_next(cycles, k - 1, [new], k + 1, search=False), k - 1, k, False
         later = [i for i in range(k + 1, len(cycles)) if cycles[i].object_id == c.object_id]
         if later and self._offset_clear(k, later, e):
             # The agent's way to the next contact: as it walked (its carry now without the
@@ -1080,6 +1086,17 @@ class _Refiner:
             return None
         walk = _shortcut(chk, np.vstack([head[-1:], nodes, goal[None, :]]), self.opts.motion_step)
         return np.vstack([np.array(head[:-1]).reshape(-1, 2), walk])
+
+    def _into_goal(self, p: np.ndarray) -> Optional[np.ndarray]:
+        """The point of the goal region nearest ``p``, ``refinement.goal_inset`` inside it (at most a
+        quarter of the region); None when ``p`` is already in the region (the heading is not
+        changed: a region that asks for another one is left to the plan's own move)."""
+        g = self.scene.goal
+        if g.yaw is not None or g.contains(float(p[0]), float(p[1]), tolerance=0.0):
+            return None
+        inset = min(self.tuning.goal_inset, g.size_x / 4, g.size_y / 4)
+        return np.array([np.clip(p[0], g.x - g.size_x / 2 + inset, g.x + g.size_x / 2 - inset),
+                         np.clip(p[1], g.y - g.size_y / 2 + inset, g.y + g.size_y / 2 - inset)])
 
     def _carry_clear(self, at: int, oid: str, a: np.ndarray, b: np.ndarray, delta: np.ndarray) -> bool:
         """Cheap necessary test of a straight carry of ``oid`` from ``a`` to ``b`` (grasp offset
