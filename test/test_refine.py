@@ -183,17 +183,24 @@ def test_a_small_move_before_another_objects_move_goes_into_the_later_grasps():
     assert np.allclose(refiner.cycles[1].delta, PUSH - [0.0, 0.003])
 
 
-def test_a_lift_off_a_wall_before_a_relocation_goes_into_the_objects_next_grasp():
-    # clutter seed 21 (`segman generate clutter --seed 21`): phase I eases the goal object 6 mm
-    # off a wall, phase II relocates a box, phase I carries the object on. Holding the later
-    # grasp 6 mm off does not clear the wall; the later grasp carrying it those 6 mm first does.
+def _generated_plan(family: str, seed: int):
+    """A generated scene and its plan (seed 0), which the checker passes, with three
+    pick-and-places and none under 5 cm."""
     from segman_ros.core.generate import generate
 
-    scene = generate("clutter", 21).scene
+    scene = generate(family, seed).scene
     plan = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
     assert check_plan(scene, plan).ok
     moves = [np.hypot(s.place_pose.x - s.pick_pose.x, s.place_pose.y - s.pick_pose.y) for s in plan.steps]
     assert min(moves) >= 0.05 and plan.pick_and_place_count == 3
+    return scene, plan
+
+
+def test_a_lift_off_a_wall_before_a_relocation_goes_into_the_objects_next_grasp():
+    # clutter seed 21 (`segman generate clutter --seed 21`): phase I eases the goal object 6 mm
+    # off a wall, phase II relocates a box, phase I carries the object on. Holding the later
+    # grasp 6 mm off does not clear the wall; the later grasp carrying it those 6 mm first does.
+    scene, plan = _generated_plan("clutter", 21)
     assert plan.statistics.refine_merged >= 1
     assert [s.object_id for s in plan.steps][0] != scene.goal_object   # the relocation comes first now
 
@@ -202,12 +209,6 @@ def test_a_nudge_into_the_goal_region_goes_into_the_carry_before_it():
     # clutter seed 29: the third carry stops 7 mm short of the goal region, a fourth grasp nudges
     # the object 4.5 cm into it. The third grasp cannot carry it to that place, but it can carry
     # it to the region's nearest point a little inside.
-    from segman_ros.core.generate import generate
-
-    scene = generate("clutter", 29).scene
-    plan = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
-    assert check_plan(scene, plan).ok
-    moves = [np.hypot(s.place_pose.x - s.pick_pose.x, s.place_pose.y - s.pick_pose.y) for s in plan.steps]
-    assert min(moves) >= 0.05 and plan.pick_and_place_count == 3
+    scene, plan = _generated_plan("clutter", 29)
     end = plan.steps[-1].place_pose
     assert scene.goal.contains(end.x, end.y)

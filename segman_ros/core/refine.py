@@ -604,7 +604,7 @@ class _Refiner:
         cut = len(object_path) - 1
         if to_goal:
             g = self.scene.goal
-            inset = min(self.tuning.goal_inset, g.size_x / 4, g.size_y / 4)
+            inset = self._goal_inset()
             inside = np.flatnonzero((np.abs(object_path[:, 0] - g.x) <= g.size_x / 2 - inset)
                                     & (np.abs(object_path[:, 1] - g.y) <= g.size_y / 2 - inset))
             if len(inside):
@@ -1087,6 +1087,11 @@ class _Refiner:
         walk = _shortcut(chk, np.vstack([head[-1:], nodes, goal[None, :]]), self.opts.motion_step)
         return np.vstack([np.array(head[:-1]).reshape(-1, 2), walk])
 
+    def _goal_inset(self) -> float:
+        """``refinement.goal_inset``, at most a quarter of the goal region."""
+        g = self.scene.goal
+        return min(self.tuning.goal_inset, g.size_x / 4, g.size_y / 4)
+
     def _into_goal(self, p: np.ndarray) -> Optional[np.ndarray]:
         """The point of the goal region nearest ``p``, ``refinement.goal_inset`` inside it (at most a
         quarter of the region); None when ``p`` is already in the region (the heading is not
@@ -1094,7 +1099,7 @@ class _Refiner:
         g = self.scene.goal
         if g.yaw is not None or g.contains(float(p[0]), float(p[1]), tolerance=0.0):
             return None
-        inset = min(self.tuning.goal_inset, g.size_x / 4, g.size_y / 4)
+        inset = self._goal_inset()
         return np.array([np.clip(p[0], g.x - g.size_x / 2 + inset, g.x + g.size_x / 2 - inset),
                          np.clip(p[1], g.y - g.size_y / 2 + inset, g.y + g.size_y / 2 - inset)])
 
