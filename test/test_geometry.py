@@ -165,6 +165,26 @@ def test_densify_bounds_spacing():
     assert tuple(pts[0]) == (0, 0) and tuple(pts[-1]) == (1, 0.3)
 
 
+def test_densify_is_the_leg_by_leg_construction_bit_for_bit():
+    """All legs at once give the points of leg-by-leg linear interpolation exactly (the plans of
+    a seed depend on every bit), for one leg, many, repeated points and short steps."""
+    def leg_by_leg(path, step):
+        out = [path[:1]]
+        for a, b in zip(path[:-1], path[1:]):
+            n = max(1, math.ceil(float(np.hypot(*(b - a))) / step))
+            out.append(a + (np.arange(1, n + 1)[:, None] / n) * (b - a))
+        return np.vstack(out)
+
+    rng = np.random.default_rng(3)
+    for k in range(400):
+        path = rng.normal(size=(2 if k % 3 == 0 else int(rng.integers(3, 30)), 2)) * rng.choice([0.01, 1.0, 5.0])
+        if k % 4 == 0:
+            path[len(path) // 2] = path[0]        # a leg of length zero
+        step = float(rng.choice([0.001, 0.01, 0.3]))
+        assert np.array_equal(g.densify(path, step), leg_by_leg(path, step))
+    assert g.densify([(0.5, 0.5)], 0.1).tolist() == [[0.5, 0.5]]
+
+
 def test_fcl_reference_agrees():
     import fcl  # a pinned requirement: missing is a failure, not a skip
     req = fcl.DistanceRequest(enable_signed_distance=True)

@@ -160,12 +160,20 @@ def densify(path, step: float) -> np.ndarray:
     path = np.asarray(path, dtype=float).reshape(-1, 2)
     if len(path) < 2:
         return path.copy()
-    out = [path[:1]]
-    for a, b in zip(path[:-1], path[1:]):
-        n = max(1, int(math.ceil(float(np.hypot(*(b - a))) / step)))
-        f = np.arange(1, n + 1)[:, None] / n
-        out.append(a + f * (b - a))
-    return np.vstack(out)
+    # All legs at once: leg i gets n_i points a_i + (k / n_i)(b_i - a_i), k = 1..n_i (the
+    # arithmetic of a loop over the legs, element by element, so the points are its points).
+    a, d = path[:-1], path[1:] - path[:-1]
+    if len(d) == 1:   # one leg (the commonest call): no index arrays
+        n = max(1, int(math.ceil(float(np.hypot(d[0, 0], d[0, 1])) / step)))
+        out = np.empty((n + 1, 2))
+        out[0] = path[0]
+        out[1:] = a + (np.arange(1, n + 1)[:, None] / n) * d
+        return out
+    n = np.maximum(1, np.ceil(np.hypot(d[:, 0], d[:, 1]) / step)).astype(np.int64)
+    leg = np.repeat(np.arange(len(n)), n)
+    k = np.arange(1, len(leg) + 1) - np.repeat(np.cumsum(n) - n, n)
+    f = (k / n[leg])[:, None]
+    return np.vstack([path[:1], a[leg] + f * d[leg]])
 
 
 def grown_boundary_points(boxes: list[BoxTuple], radius: float, spacing: float) -> np.ndarray:
