@@ -1,6 +1,6 @@
 """Interleaved A/B of two source trees on the 15 tasks: planning time per task, same seeds.
 
-    python benchmarks/ab_tasks.py A_TREE B_TREE [--seeds 0-9] [--tasks a,b]
+    python benchmarks/ab_tasks.py A_TREE B_TREE [--seeds 0-9] [--tasks a,b] [--repeat 1]
 
 Each tree is a checkout of this repository (e.g. ``git archive main | tar -x -C /tmp/a``); it is
 put first on ``PYTHONPATH`` of its child processes. Per task one process per tree plans the seeds
@@ -8,7 +8,9 @@ in order, as a warm worker would, the two taking turns seed by seed (A then B, t
 that a machine whose speed drifts over seconds (a shared host) slows both alike; every plan goes
 through ``core/checker.py``. Prints solved counts, median
 planning times, B's median against A's (also in CPU seconds, which a shared machine inflates less
-than wall time), the pick-and-place means and B's moves under 5 cm.
+than wall time), the pick-and-place means and B's moves under 5 cm. With ``--repeat R`` the
+seeds are run R times over (all seeds, then all again) and each seed's time is its fastest of
+the R (what the machine's drift left of it; the R plans of a seed must be identical).
 """
 from __future__ import annotations
 
@@ -21,7 +23,7 @@ import sys
 from pathlib import Path
 
 CHILD = r'''
-import json, sys, time
+import hashlib, json, sys, time
 from segman_ros.core import planner
 from segman_ros.core.checker import check_plan
 from segman_ros.core.errors import PlanningError
@@ -38,7 +40,10 @@ for line in sys.stdin:   # one seed per line; one JSON line back per seed
         ok = check_plan(scene, plan).ok
         moves = [((s.place_pose.x - s.pick_pose.x) ** 2 + (s.place_pose.y - s.pick_pose.y) ** 2) ** 0.5
                  for s in plan.steps]
+        digest = hashlib.sha1(plan.agent.tobytes() + plan.offsets.tobytes()
+                              + "".join(plan.carried).encode()).hexdigest()
         print(json.dumps({"seed": seed, "ok": ok, "time": plan.planning_time, "cpu": cpu, "pnp": len(plan.steps),
+                          "plan": digest,
                           "short_moves": sum(m < 0.05 for m in moves),
                           "refine_s": getattr(plan.statistics, "refine_seconds", None)}), flush=True)
     except PlanningError as exc:
@@ -79,12 +84,30 @@ def run(trees: dict[str, Path], task: str, seeds: list[int]) -> dict[str, list[d
     return out
 
 
+def _fastest(rows: list[dict]) -> list[dict]:
+    """One row per seed: its fastest run (time and CPU seconds each the least of its runs)."""
+    by_seed: dict[int, list[dict]] = {}
+    for r in rows:
+        by_seed.setdefault(r["seed"], []).append(r)
+    out = []
+    for seed, runs in by_seed.items():
+        if len({r.get("plan") for r in runs}) > 1 or len({r["ok"] for r in runs}) > 1:
+            raise RuntimeError(f"seed {seed} gave different plans in its {len(runs)} runs")
+        best = dict(runs[0])
+        if best["ok"]:
+            best["time"] = min(r["time"] for r in runs)
+            best["cpu"] = min(r["cpu"] for r in runs)
+        out.append(best)
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("a", type=Path)
     ap.add_argument("b", type=Path)
     ap.add_argument("--seeds", default="0-9")
     ap.add_argument("--tasks", default="all")
+    ap.add_argument("--repeat", type=int, default=1)
     args = ap.parse_args()
     sys.path.insert(0, str(args.b))
     from segman_ros.core.scene import builtin_scene_names
@@ -98,7 +121,7 @@ def main() -> int:
     spent = {"a": [0.0, 0.0], "b": [0.0, 0.0]}   # refinement's seconds, planning seconds
     for n, task in enumerate(tasks):
         order = [("a", args.a), ("b", args.b)] if n % 2 == 0 else [("b", args.b), ("a", args.a)]
-        res = run(dict(order), task, seeds)
+        res = {k: _fastest(v) for k, v in run(dict(order), task, seeds * max(1, args.repeat)).items()}
         med = {k: statistics.median([r["time"] for r in v if r["ok"]] or [float("nan")]) for k, v in res.items()}
         solved = {k: sum(r["ok"] for r in v) for k, v in res.items()}
         ratio = med["b"] / med["a"]
