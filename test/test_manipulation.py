@@ -6,7 +6,9 @@ import pytest
 from segman_ros.core import planner
 from segman_ros.core.checker import check_plan
 from segman_ros.core.errors import NoSolutionError, PlanningCanceled, PlanningError, PlanningTimeout
+from segman_ros.core.options import PlannerOptions
 from segman_ros.core.phase1 import adaptive_subgoals, paths
+from segman_ros.core.phase1.object_path import in_goal
 from segman_ros.core.phases import Outcome, RelocationSegment
 from segman_ros.core.scene import Pose2D, load_builtin_scene, scene_from_dict
 
@@ -52,6 +54,12 @@ def test_failure_at_step_one_reports_where_the_object_is():
     out = adaptive_subgoals(9, 3, wall)
     assert wall.calls == [(0, 8), (0, 4), (0, 2), (2, 4), (2, 3), (3, 4)]
     assert not out.success and out.stuck == 3 and out.reached == [2, 3]
+
+
+def test_done_ends_the_path_after_a_feasible_subgoal():
+    o = Oracle(lambda a, b: b - a <= 2)
+    out = adaptive_subgoals(9, 3, o, done=lambda: len(o.calls) >= 3 and o.calls[-1] == (0, 2))
+    assert out.success and out.reached == [2] and o.calls == [(0, 8), (0, 4), (0, 2)]
 
 
 def test_trivial_paths():
@@ -219,6 +227,19 @@ def test_same_seed_same_plan():
     a = planner.plan(scene, seed=11).to_dict(timing=False)
     b = planner.plan(scene, seed=11).to_dict(timing=False)
     assert a == b
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_phase_one_stops_once_the_object_is_in_the_goal_region(seed):
+    # O-Room seeds 0 and 2 ended with a 0.6-2.5 cm move inside the region: the carry before the
+    # re-grasp for the path's last leg already delivered the object. Without refinement (which
+    # would drop such a move), no move of the goal object starts with it in the region.
+    scene = load_builtin_scene("o_room")
+    plan = planner.plan(scene, PlannerOptions(refine=False), seed=seed)
+    assert check_plan(scene, plan).ok
+    goal_moves = [s for s in plan.steps if s.object_id == scene.goal_object]
+    assert goal_moves and in_goal(scene, (goal_moves[-1].place_pose.x, goal_moves[-1].place_pose.y))
+    assert not any(in_goal(scene, (s.pick_pose.x, s.pick_pose.y)) for s in goal_moves)
 
 
 def test_straight_means_forward_along_one_line():

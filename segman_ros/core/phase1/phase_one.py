@@ -46,7 +46,7 @@ from .carries import (
     shifted_carry,
 )
 from .contacts import ContactChooser, agent_checker, back_off_distance
-from .object_path import auxiliary_path, blocker_box, goal_targets, in_goal, object_position
+from .object_path import GOAL_INSET, auxiliary_path, blocker_box, goal_targets, in_goal, object_position
 from .paths import densify_marked, waypoints_between
 from .subgoals import adaptive_subgoals
 
@@ -477,7 +477,7 @@ class PhaseOne:
             return self._try_subgoal(path, p_prev, p_i, optimizers)
 
         self._no_contact = False
-        out = adaptive_subgoals(len(path), self.opts.subgoal_threshold, feasible)
+        out = adaptive_subgoals(len(path), self.opts.subgoal_threshold, feasible, done=self._at_goal)
         if out.success:
             return True, None
         return False, (path, out.stuck)
@@ -530,6 +530,12 @@ class PhaseOne:
                 prefix, (q, o1, start, cands, score) = regrasp_start(
                     ctx, self.contacts, self.scene, opt, fine, marks, path[p_i + 1:], held, a0,
                     self.builder.position)
+                if prefix is not None and in_goal(self.scene, o1, GOAL_INSET):
+                    # The carry before the re-grasp already delivers the object (its centre is in
+                    # the goal region, as the path's cut at the goal means): no re-grasp.
+                    self._execute_carry(prefix[0])
+                    self._count_feasible_segment()
+                    return True
             if kind == "regrasp":
                 if len(cands) == 0:
                     self._no_contact = True

@@ -12,14 +12,15 @@ class SubgoalOutcome:
     stuck: Optional[int] = None  # waypoint index where the object was when the path failed
 
 
-def adaptive_subgoals(n_waypoints: int, theta: int,
-                      feasible: Callable[[int, int], bool]) -> SubgoalOutcome:
+def adaptive_subgoals(n_waypoints: int, theta: int, feasible: Callable[[int, int], bool],
+                      done: Optional[Callable[[], bool]] = None) -> SubgoalOutcome:
     """The paper's Alg. 1 over waypoints ``0 .. n_waypoints - 1`` (the object starts at 0).
 
     ``feasible(p_prev, p_i)`` tries to move the object from waypoint ``p_prev`` to ``p_i`` and
     commits the motion when it succeeds. The first subgoal is the last waypoint; after ``theta``
     consecutive feasible subgoals the step doubles; a failure halves it; a failure at step 1 ends
-    the path and reports where the object got stuck.
+    the path and reports where the object got stuck. ``done()``, asked after each feasible
+    subgoal, ends the path early (the object is delivered before its last waypoint).
     """
     step_max = n_waypoints - 1
     reached: list[int] = []
@@ -33,6 +34,8 @@ def adaptive_subgoals(n_waypoints: int, theta: int,
             beta += 1
             p_prev = p_i
             reached.append(p_i)
+            if done is not None and done():
+                return SubgoalOutcome(True, reached)
             if beta >= theta:
                 step_i = min(step_i * 2, step_max)
             p_i = min(p_i + step_i, step_max)
