@@ -172,7 +172,7 @@ segman_planner:
       split_walk_margin: 0.2  # Such a move's new approach, when no straight line makes it, walks over a switch_cell reach map covering its ends and this much round them, m.
       switch_small: 3  # When the goal object's last moves include this many shorter than small_move (a turn where the agent, on the side it came from, lifts the object a few centimetres per grasp): carry it further along the carry before them, past the turn, until the agent can walk to where it stands at the end (round or over the object), and plan the rest with phase I from there; kept when it has fewer pick-and-places. 0: never.
       switch_early: true  # Phase I watches for such a run as it plans (switch_small small moves after a long one) and tries the switch there and then, the agent to walk to the goal region's centre, instead of lifting on to the end of the plan first; when that finds nothing, phase I carries on and the refinement of its plan tries again.
-      switch_step: 0.02  # Steps of those further carries (the first after which the agent gets round is then halved to 1 mm), m.
+      switch_step: 0.08  # Steps of those further carries, and the farthest that stays clear (the first after which the agent gets round is then halved to 1 mm: each step's test is a 5 mm reach map), m.
       switch_reach: 0.6  # Longest further carry tried, m.
       switch_side: 0.05  # Each further carry is also tried this far to either side (or as far as it stays clear), m.
       switch_window: 0.5  # That reach map covers the release and that position and this much round them (a way round the object that leaves it is missed), m.

@@ -32,13 +32,16 @@ def test_maze_hard_pulls_are_cut_evenly_into_one_fewer():
 
 
 def test_a_small_pull_is_cut_evenly_with_its_neighbours():
-    # Seed 3: 1.2, 8.4, 8.5, 8.6 cm; three pulls would need 8.9 cm each, more than the pocket
-    # gives here, so the four are made about 6 cm each, none small.
+    # Seed 1: 3.9, 8.6, 8.8, 8.6 cm; three pulls would need 10 cm each, more than the pocket
+    # gives, so the short pull and its neighbour are made about 6 cm each, none small.
     scene = load_builtin_scene("maze_hard")
-    on = Planner().plan(scene, PlannerOptions(), seed=3)
+    planner = Planner()
+    off = planner.plan(scene, PlannerOptions().with_overrides(OFF), seed=1)
+    on = planner.plan(scene, PlannerOptions(), seed=1)
+    assert min(_moves(off)) < 0.05
     assert on.statistics.refine_split >= 1
     assert check_plan(scene, on).ok
-    assert min(_moves(on)) >= 0.05
+    assert min(_moves(on)) >= 0.05 and on.pick_and_place_count == off.pick_and_place_count
 
 
 def test_a_generated_small_move_is_cut_evenly():
@@ -57,8 +60,8 @@ def test_a_generated_small_move_is_cut_evenly():
 
 def test_the_split_is_the_same_for_the_same_seed():
     scene = load_builtin_scene("maze_hard")
-    a = Planner().plan(scene, PlannerOptions(), seed=5)
-    b = Planner().plan(scene, PlannerOptions(), seed=5)
+    a = Planner().plan(scene, PlannerOptions(), seed=1)
+    b = Planner().plan(scene, PlannerOptions(), seed=1)
     assert a.statistics.refine_split >= 1
     assert [(s.pick_pose, s.place_pose) for s in a.steps] == [(s.pick_pose, s.place_pose) for s in b.steps]
     assert (a.agent == b.agent).all()

@@ -60,12 +60,13 @@ def test_generated_turns_are_planned_from_the_other_side(seed):
 
 def test_phase_one_switches_as_soon_as_it_lifts():
     # With switch_early (the default) phase I stops lifting after three small moves and the switch
-    # plans the rest there and then: the same moves as switching after the whole plan, with far
+    # plans the rest there and then: the same moves as switching after the whole plan (seeds 0,
+    # 3-6 and 8; on the others the switch from the whole plan's end finds other pulls), with far
     # fewer of phase I's segments (the lifts it no longer plans to the end of the turn).
     scene = load_builtin_scene("maze_hard")
     planner = Planner()
-    early = planner.plan(scene, PlannerOptions(), seed=1)
-    late = planner.plan(scene, PlannerOptions().with_overrides({"refinement.switch_early": "false"}), seed=1)
+    early = planner.plan(scene, PlannerOptions(), seed=3)
+    late = planner.plan(scene, PlannerOptions().with_overrides({"refinement.switch_early": "false"}), seed=3)
     assert early.statistics.refine_switched == 1 and late.statistics.refine_switched == 1
     assert check_plan(scene, early).ok
     places = [[(round(s.place_pose.x, 4), round(s.place_pose.y, 4)) for s in p.steps] for p in (early, late)]

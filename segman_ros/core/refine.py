@@ -1244,11 +1244,26 @@ class _Refiner:
         sides = [0.0, -1.0, 1.0]   # straight on, then as far to either side as the carry stays clear
         runs = 0                   # phase I runs
         step = t.switch_step
-        for further in np.arange(step, t.switch_reach + 1e-9, step):
+        before = 0.0               # the further carry tried last
+        furthers = list(np.arange(step, t.switch_reach + 1e-9, step))
+        if not furthers or furthers[-1] < t.switch_reach - 1e-9:
+            furthers.append(t.switch_reach)   # the farthest is tried too
+        for further in furthers:
             self._time()
-            if not self._carry_clear(at, goal, prev.place, prev.place + further * u, prev.delta):
-                log.debug("side switch: the carry meets something %.3f m further on", further)
-                return   # no further
+            last = not self._carry_clear(at, goal, prev.place, prev.place + further * u, prev.delta)
+            if last:
+                # The farthest clear carry short of that (halved to 1 mm) is the last one tried.
+                lo, hi = before, further
+                while hi - lo > 0.001:
+                    mid = (lo + hi) / 2
+                    if self._carry_clear(at, goal, prev.place, prev.place + mid * u, prev.delta):
+                        lo = mid
+                    else:
+                        hi = mid
+                log.debug("side switch: the carry meets something %.3f m further on", hi)
+                if lo - before < 0.001:
+                    return   # no further
+                further = lo
             for side in list(sides):
                 place = placed(further, side)
                 way = None if place is None else walkable(place)
@@ -1257,7 +1272,7 @@ class _Refiner:
                 # The agent gets round from here on: the shortest such carry (halved to 1 mm),
                 # since the farther the object goes the less of it the agent may reach.
                 sides.remove(side)
-                lo, hi = further - step, further
+                lo, hi = before, further
                 while hi - lo > 0.001:
                     mid = (lo + hi) / 2
                     p_mid = placed(mid, side)
@@ -1285,8 +1300,9 @@ class _Refiner:
                     return
                 if runs >= t.switch_tries:
                     return
-            if not sides:
+            if not sides or last:
                 return
+            before = further
 
     def _small_run(self, cycles: list[Cycle]) -> int:
         """The most moves shorter than ``small_move`` in a row in ``cycles``."""
