@@ -232,6 +232,7 @@ class _Refiner:
         self.cycles = cycles
         self.changed = False
         self.merged = self.dropped = self.straightened = self.rejected = self.switched = self.split = 0
+        self.searches = 0              # Bi-RRT runs (a failure without one is the geometry's alone)
         self.stop_at = None if ctx.deadline is None else ctx.deadline - self.tuning.deadline_reserve
         self._configs = self._configurations(cycles)
         self._optimizers: dict = {}
@@ -496,6 +497,7 @@ class _Refiner:
         region = rrt.region_of(cfg, chk.footprint)
         step = max(self.opts.rrt_step_sizes[0], self.opts.phase1.reach_step)
         opts = self.opts.replace(rrt_time_limit=min(self.opts.rrt_time_limit, self.tuning.rrt_time_limit))
+        self.searches += 1
         return rrt.plan_with_retries(chk, start, goal, region, step, opts, self.ctx.rng, self.ctx.stats,
                                      self.stop_at, self._time)
 
@@ -562,6 +564,10 @@ class _Refiner:
         first = cycles[i]
         end = self._run_end(i)
         cfg = self._configs[i]
+        # The spans' candidate carries often end alike (the same place and release, other paths):
+        # the next approach that could not be joined to such an end without a Bi-RRT run (no way
+        # on the reach map) cannot be joined again.
+        unjoined = set()
         for j in range(end, i, -1):
             span = cycles[i:j + 1]
             deltas = [first.delta]
@@ -586,7 +592,13 @@ class _Refiner:
                         if approach is None:
                             break
                     new = Cycle(approach, first.object_id, first.relocation, d.copy(), carry, first.yaw, "all")
+                    end_key = (j, carry[-1].tobytes(), new.place.tobytes(), approach[0].tobytes())
+                    if end_key in unjoined:
+                        continue
+                    searches = self.searches
                     cand = self._with_next(cycles, i, [new], j + 1)
+                    if cand is None and self.searches == searches:
+                        unjoined.add(end_key)
                     if cand is not None and self._accept(cand, i, i + 1):
                         self.merged += j - i
                         log.debug("refinement: steps %d..%d merged into one", i, j)
