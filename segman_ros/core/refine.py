@@ -1265,13 +1265,8 @@ class _Refiner:
             last = not self._carry_clear(at, goal, prev.place, prev.place + further * u, prev.delta)
             if last:
                 # The farthest clear carry short of that (halved to 1 mm) is the last one tried.
-                lo, hi = before, further
-                while hi - lo > 0.001:
-                    mid = (lo + hi) / 2
-                    if self._carry_clear(at, goal, prev.place, prev.place + mid * u, prev.delta):
-                        lo = mid
-                    else:
-                        hi = mid
+                lo, hi = _halved(before, further, lambda x: self._carry_clear(
+                    at, goal, prev.place, prev.place + x * u, prev.delta))
                 log.debug("side switch: the carry meets something %.3f m further on", hi)
                 if lo - before < 0.001:
                     return   # no further
@@ -1327,15 +1322,12 @@ class _Refiner:
     def _aside(self, at: int, prev: Cycle, ahead: np.ndarray, n: np.ndarray) -> Optional[np.ndarray]:
         """``ahead`` moved along ``n`` as far as the carry to it stays clear, up to
         ``switch_side`` (halving to 1 mm); None when not even that far."""
-        lo, hi = 0.0, self.tuning.switch_side
-        if self._carry_clear(at, prev.object_id, prev.place, ahead + hi * n, prev.delta):
-            return ahead + hi * n
-        while hi - lo > 0.001:
-            mid = (lo + hi) / 2
-            if self._carry_clear(at, prev.object_id, prev.place, ahead + mid * n, prev.delta):
-                lo = mid
-            else:
-                hi = mid
+        def clear(x: float) -> bool:
+            return self._carry_clear(at, prev.object_id, prev.place, ahead + x * n, prev.delta)
+
+        if clear(self.tuning.switch_side):
+            return ahead + self.tuning.switch_side * n
+        lo, _ = _halved(0.0, self.tuning.switch_side, clear)
         return ahead + lo * n if lo > 0.001 else None
 
     def _switched(self, at: int, place: np.ndarray, cfg: Scene, chk, head: list, reach, spot: np.ndarray):
@@ -1396,6 +1388,18 @@ class _Refiner:
             cand[k] = dataclasses.replace(c, carry=carry, changed="all")
             if self._accept(cand, k, k, full_last=True):
                 self.straightened += 1
+
+
+def _halved(lo: float, hi: float, ok, tol: float = 0.001) -> tuple[float, float]:
+    """``(lo, hi)`` halved to ``tol`` about where ``ok`` turns false (``ok(lo)`` taken as true and
+    ``ok(hi)`` as false): ``lo`` the farthest value found true."""
+    while hi - lo > tol:
+        mid = (lo + hi) / 2
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo, hi
 
 
 def _shortcut(chk, pts: np.ndarray, step: float) -> np.ndarray:
