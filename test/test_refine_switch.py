@@ -58,6 +58,26 @@ def test_generated_turns_are_planned_from_the_other_side(seed):
     assert _small_moves(off) >= 1 and off.pick_and_place_count > on.pick_and_place_count + 3
 
 
+@pytest.mark.slow
+def test_the_switch_sidesteps_onto_a_doors_centre_line(monkeypatch):
+    # rooms seed 17: the contact-tight retry pushes the object north out of a door exactly as wide
+    # as the agent, which comes out shifting its contact 2-4 cm at a time. The agent stands 1.4 cm
+    # off the door's centre line, so carrying straight on grazes a jamb at once; after a sidestep
+    # onto it the object goes on 0.37 m and the agent gets round it.
+    from segman_ros.core import refine
+    from segman_ros.core.generate import generate
+
+    scene = generate("rooms", 17).scene
+    on = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
+    assert on.statistics.refine_switched == 1
+    assert check_plan(scene, on).ok
+    assert _small_moves(on) == 0 and on.pick_and_place_count == 3
+    monkeypatch.setattr(refine._Refiner, "_sidestep", lambda self, at, prev, u, n: prev.place)
+    off = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
+    assert off.statistics.refine_switched == 0
+    assert _small_moves(off) >= 1 and off.pick_and_place_count == 5
+
+
 def test_phase_one_switches_as_soon_as_it_lifts():
     # With switch_early (the default) phase I stops lifting after three small moves and the switch
     # plans the rest there and then: the same moves as switching after the whole plan (seeds 0,
@@ -73,6 +93,20 @@ def test_phase_one_switches_as_soon_as_it_lifts():
     assert places[0] == places[1]
     assert early.statistics.feasible_segments < late.statistics.feasible_segments - 5
     assert early.statistics.optimizer_calls < late.statistics.optimizer_calls
+
+
+def test_phase_one_switches_after_its_first_small_move():
+    # The switch carries on the long move before the small ones and drops them: watching for the
+    # first small move instead of the third gives the same plan, without planning the other two.
+    scene = load_builtin_scene("maze_hard")
+    planner = Planner()
+    first = planner.plan(scene, PlannerOptions().with_overrides({"refinement.switch_watch": "1"}), seed=3)
+    third = planner.plan(scene, PlannerOptions().with_overrides({"refinement.switch_watch": "3"}), seed=3)
+    assert first.statistics.refine_switched == 1 == third.statistics.refine_switched
+    assert [(s.pick_pose, s.place_pose) for s in first.steps] == [(s.pick_pose, s.place_pose) for s in third.steps]
+    assert (first.agent == third.agent).all()
+    assert first.statistics.feasible_segments < third.statistics.feasible_segments
+    assert first.statistics.rrt_calls < third.statistics.rrt_calls   # the two lifts' approaches
 
 
 def test_the_early_switch_leaves_scenes_without_lifts_alone():

@@ -967,7 +967,7 @@ class _Refiner:
                     if all(self._near_valid(self._configs[a], cand[i]) for i in range(a, hi + 1)) \
                             and (self.strict or self.window_ok(cand, a, hi, full_last)) \
                             and self._accept(cand, a, hi, full_last):
-                        self.fruitless.discard(key)
+                        self.fruitless.discard("switch")
                         self.merged += fewer
                         self.split += 1
                         log.debug("refinement: moves %d-%d cut evenly into %d (grasps as the %s held them)",
@@ -1202,7 +1202,8 @@ class _Refiner:
         while first > 0 and cycles[first - 1].object_id == goal:
             first -= 1
         small = [k for k in range(first, last + 1) if _moved(cycles[k]) < t.small_move]
-        if len(small) < t.switch_small or small[0] == first or "switch" in self.fruitless:
+        needed = t.switch_watch if spot is not None else t.switch_small
+        if len(small) < needed or small[0] == first or "switch" in self.fruitless:
             return
         # A switch that finds nothing finds nothing again in the checking pass (it starts from
         # the same cycles): that pass skips it.
@@ -1227,6 +1228,12 @@ class _Refiner:
         tight = RunContext(self.opts.replace(rrt_clearance=m, collision_margin=m), self.ctx.seed, None, None,
                            self.ctx.cancel, caches=self.ctx.caches)
         n = np.array([-u[1], u[0]])
+        # Where the straight-on carries start: the place, or a sidestep from it when the agent
+        # stands in a passage exactly as wide as it, off its centre line (straight on it would
+        # graze a jamb at once).
+        origin = prev.place
+        if not self._carry_clear(at, goal, origin, origin + min(t.switch_step, t.switch_reach) * u, prev.delta):
+            origin = self._sidestep(at, prev, u, n)
 
         def window(start: np.ndarray) -> tuple:
             # A neighbourhood of the release and the spot: a way round that leaves it is missed.
@@ -1234,8 +1241,8 @@ class _Refiner:
             return (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
 
         def placed(further: float, side: float) -> Optional[np.ndarray]:
-            ahead = prev.place + further * u
-            return ahead if side == 0.0 else self._aside(at, prev, ahead, side * n)
+            ahead = origin + further * u
+            return ahead if side == 0.0 else self._aside(at, prev, origin, ahead, side * n)
 
         def walkable(place: np.ndarray):
             """(configuration, agent checker, way out of contact, reach map) when the agent,
@@ -1262,11 +1269,11 @@ class _Refiner:
             furthers.append(t.switch_reach)   # the farthest is tried too
         for further in furthers:
             self._time()
-            last = not self._carry_clear(at, goal, prev.place, prev.place + further * u, prev.delta)
+            last = not self._carry_clear(at, goal, origin, origin + further * u, prev.delta)
             if last:
                 # The farthest clear carry short of that (halved to 1 mm) is the last one tried.
                 lo, hi = _halved(before, further, lambda x: self._carry_clear(
-                    at, goal, prev.place, prev.place + x * u, prev.delta))
+                    at, goal, origin, origin + x * u, prev.delta))
                 log.debug("side switch: the carry meets something %.3f m further on", hi)
                 if lo - before < 0.001:
                     return   # no further
@@ -1289,7 +1296,7 @@ class _Refiner:
                     else:
                         lo = mid
                 runs += 1
-                candidate = self._switched(at, place, *way, spot)
+                candidate = self._switched(at, place, *way, spot, origin)
                 log.debug("side switch: from %s (%.3f m further on, side %+.0f): %s pick-and-places, %d before",
                           np.round(place, 3), hi, side, None if candidate is None else len(candidate),
                           len(self.cycles))
@@ -1319,21 +1326,38 @@ class _Refiner:
             most = max(most, run)
         return most
 
-    def _aside(self, at: int, prev: Cycle, ahead: np.ndarray, n: np.ndarray) -> Optional[np.ndarray]:
-        """``ahead`` moved along ``n`` as far as the carry to it stays clear, up to
+    def _sidestep(self, at: int, prev: Cycle, u: np.ndarray, n: np.ndarray) -> np.ndarray:
+        """``prev.place`` moved along ``n`` by the least of up to ``switch_side`` (1 mm apart, either
+        side) that the carry there stays clear and from there a carry ``switch_step`` on along
+        ``u`` does too; ``prev.place`` when none does."""
+        t = self.tuning
+        reach = min(t.switch_step, t.switch_reach)
+        for mm in range(1, int(round(t.switch_side * 1000)) + 1):
+            for sign in (1.0, -1.0):
+                side = prev.place + sign * mm / 1000.0 * n
+                if self._carry_clear(at, prev.object_id, prev.place, side, prev.delta) and \
+                        self._carry_clear(at, prev.object_id, side, side + reach * u, prev.delta):
+                    log.debug("side switch: a sidestep of %+d mm first", sign * mm)
+                    return side
+        return prev.place
+
+    def _aside(self, at: int, prev: Cycle, origin: np.ndarray, ahead: np.ndarray, n: np.ndarray) -> Optional[np.ndarray]:
+        """``ahead`` moved along ``n`` as far as the carry from ``origin`` to it stays clear, up to
         ``switch_side`` (halving to 1 mm); None when not even that far."""
         def clear(x: float) -> bool:
-            return self._carry_clear(at, prev.object_id, prev.place, ahead + x * n, prev.delta)
+            return self._carry_clear(at, prev.object_id, origin, ahead + x * n, prev.delta)
 
         if clear(self.tuning.switch_side):
             return ahead + self.tuning.switch_side * n
         lo, _ = _halved(0.0, self.tuning.switch_side, clear)
         return ahead + lo * n if lo > 0.001 else None
 
-    def _switched(self, at: int, place: np.ndarray, cfg: Scene, chk, head: list, reach, spot: np.ndarray):
-        """The cycles with cycle ``at`` carried on to ``place`` and phase I's plan from the agent
-        at ``spot`` after it: walked to from the release (``head`` its way out of contact) along
-        ``reach``'s grid, shortcut."""
+    def _switched(self, at: int, place: np.ndarray, cfg: Scene, chk, head: list, reach, spot: np.ndarray,
+                  origin: Optional[np.ndarray] = None):
+        """The cycles with cycle ``at`` carried on to ``place`` (through ``origin``, a sidestep
+        from where it was placed, when given) and phase I's plan from the agent at ``spot`` after
+        it: walked to from the release (``head`` its way out of contact) along ``reach``'s grid,
+        shortcut."""
         prev = self.cycles[at]
         nodes = reach.path(head[-1], spot)
         if nodes is None:
@@ -1370,6 +1394,9 @@ class _Refiner:
         rest[0] = dataclasses.replace(rest[0], approach=np.vstack([np.array(head[:-1]).reshape(-1, 2), way,
                                                                    rest[0].approach[-1:]]))
         ext = self._straight(self._configs[at], prev.object_id, prev.place, place, prev.delta)
+        if origin is not None and float(np.hypot(*(origin - prev.place))) > 0.0:
+            ext = np.vstack([self._straight(self._configs[at], prev.object_id, prev.place, origin, prev.delta),
+                             self._straight(self._configs[at], prev.object_id, origin, place, prev.delta)[1:]])
         moved = dataclasses.replace(prev, carry=np.vstack([prev.carry, ext[1:]]), changed="all")
         return self.cycles[:at] + [moved] + [dataclasses.replace(c, changed="all") for c in rest]
 

@@ -106,7 +106,7 @@ class PhaseOne:
         self._shut_in = 0
         self._iterations = 0   # outer iterations of this run
         # Called once when the goal object, after a long move, has been moved by less than
-        # ``refinement.small_move`` ``refinement.switch_small`` times in a row (a turn lifted a
+        # ``refinement.small_move`` ``refinement.switch_watch`` times in a row (a turn lifted a
         # few centimetres per grasp from the side the agent came from), with the trajectory so
         # far: the planner tries the side switch there and then (raising, to end the run, when it
         # works) instead of after the whole plan. None: not watched.
@@ -678,8 +678,8 @@ class PhaseOne:
 
     def _watch_lifting(self) -> None:
         """Call ``on_lifting`` the first time the goal object's last released moves are a long one
-        and then ``switch_small`` small ones."""
-        n, small = self.opts.refinement.switch_small, self.opts.refinement.small_move
+        and then ``switch_watch`` small ones."""
+        n, small = self.opts.refinement.switch_watch, self.opts.refinement.small_move
         steps = self.builder.steps
         if self.on_lifting is None or self._lifting_seen or n <= 0 or len(steps) < n + 1:
             return
