@@ -95,7 +95,9 @@ def _fastest(rows: list[dict]) -> list[dict]:
             raise RuntimeError(f"seed {seed} gave different plans in its {len(runs)} runs")
         best = dict(runs[0])
         if best["ok"]:
-            best["time"] = min(r["time"] for r in runs)
+            # The fastest run's figures (its refinement seconds with its planning time).
+            fastest = min(runs, key=lambda r: r["time"])
+            best["time"], best["refine_s"] = fastest["time"], fastest.get("refine_s")
             best["cpu"] = min(r["cpu"] for r in runs)
         out.append(best)
     return out

@@ -967,7 +967,7 @@ class _Refiner:
                     if all(self._near_valid(self._configs[a], cand[i]) for i in range(a, hi + 1)) \
                             and (self.strict or self.window_ok(cand, a, hi, full_last)) \
                             and self._accept(cand, a, hi, full_last):
-                        self.fruitless.discard("switch")
+                        self.fruitless.discard(key)
                         self.merged += fewer
                         self.split += 1
                         log.debug("refinement: moves %d-%d cut evenly into %d (grasps as the %s held them)",
