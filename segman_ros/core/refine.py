@@ -1341,7 +1341,8 @@ class _Refiner:
                     return side
         return prev.place
 
-    def _aside(self, at: int, prev: Cycle, origin: np.ndarray, ahead: np.ndarray, n: np.ndarray) -> Optional[np.ndarray]:
+    def _aside(self, at: int, prev: Cycle, origin: np.ndarray, ahead: np.ndarray,
+               n: np.ndarray) -> Optional[np.ndarray]:
         """``ahead`` moved along ``n`` as far as the carry from ``origin`` to it stays clear, up to
         ``switch_side`` (halving to 1 mm); None when not even that far."""
         def clear(x: float) -> bool:
