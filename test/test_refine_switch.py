@@ -79,8 +79,8 @@ def test_the_switch_sidesteps_onto_a_doors_centre_line(monkeypatch):
 
 
 def test_phase_one_switches_as_soon_as_it_lifts():
-    # With switch_early (the default) phase I stops lifting after three small moves and the switch
-    # plans the rest there and then: the same moves as switching after the whole plan (seeds 0,
+    # With switch_early (the default) phase I stops lifting after its first small move and the
+    # switch plans the rest there and then: the same moves as switching after the whole plan (seeds 0,
     # 3-6 and 8; on the others the switch from the whole plan's end finds other pulls), with far
     # fewer of phase I's segments (the lifts it no longer plans to the end of the turn).
     scene = load_builtin_scene("maze_hard")

@@ -678,7 +678,7 @@ class PhaseOne:
 
     def _watch_lifting(self) -> None:
         """Call ``on_lifting`` the first time the goal object's last released moves are a long one
-        and then ``switch_watch`` small ones."""
+        (at least ``switch_long``) and then ``switch_watch`` small ones."""
         n, small = self.opts.refinement.switch_watch, self.opts.refinement.small_move
         steps = self.builder.steps
         if self.on_lifting is None or self._lifting_seen or n <= 0 or len(steps) < n + 1:
@@ -687,6 +687,6 @@ class PhaseOne:
         if any(st.object_id != self.scene.goal_object for st in tail):
             return
         moved = [math.hypot(st.place_pose.x - st.pick_pose.x, st.place_pose.y - st.pick_pose.y) for st in tail]
-        if moved[0] >= small and all(m < small for m in moved[1:]):
+        if moved[0] >= max(small, self.opts.refinement.switch_long) and all(m < small for m in moved[1:]):
             self._lifting_seen = True
             self.on_lifting(self.builder)
