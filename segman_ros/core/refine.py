@@ -1394,10 +1394,12 @@ class _Refiner:
         way = _shortcut(chk, np.vstack([walk, rest[0].approach[1:-1]]), self.opts.motion_step)
         rest[0] = dataclasses.replace(rest[0], approach=np.vstack([np.array(head[:-1]).reshape(-1, 2), way,
                                                                    rest[0].approach[-1:]]))
-        ext = self._straight(self._configs[at], prev.object_id, prev.place, place, prev.delta)
-        if origin is not None and float(np.hypot(*(origin - prev.place))) > 0.0:
-            ext = np.vstack([self._straight(self._configs[at], prev.object_id, prev.place, origin, prev.delta),
-                             self._straight(self._configs[at], prev.object_id, origin, place, prev.delta)[1:]])
+        start_cfg = self._configs[at]
+        if origin is None or float(np.hypot(*(origin - prev.place))) == 0.0:
+            ext = self._straight(start_cfg, prev.object_id, prev.place, place, prev.delta)
+        else:
+            ext = np.vstack([self._straight(start_cfg, prev.object_id, prev.place, origin, prev.delta),
+                             self._straight(start_cfg, prev.object_id, origin, place, prev.delta)[1:]])
         moved = dataclasses.replace(prev, carry=np.vstack([prev.carry, ext[1:]]), changed="all")
         return self.cycles[:at] + [moved] + [dataclasses.replace(c, changed="all") for c in rest]
 
