@@ -1,6 +1,7 @@
 """The refinement pass: fewer pick-and-places, every refined plan valid, off by an option,
 within the deadline, deterministic."""
 import numpy as np
+import pytest
 
 from segman_ros.core.checker import check_plan
 from segman_ros.core.context import RunContext
@@ -212,3 +213,29 @@ def test_a_nudge_into_the_goal_region_goes_into_the_carry_before_it():
     scene, plan = _generated_plan("clutter", 29)
     end = plan.steps[-1].place_pose
     assert scene.goal.contains(end.x, end.y)
+
+
+@pytest.mark.slow
+def test_a_span_with_a_short_move_is_one_carry_with_a_grasp_of_its_own(monkeypatch):
+    # grid seed 44 (`segman generate grid --seed 44`): the goal object starts against the bound at
+    # the foot of a corridor exactly as wide as the agent. The plan pulls it 3.6 cm out of the
+    # corridor's line from the east, pulls it north from above, then pushes it on from below.
+    # Pushed from below along the corridor from where it stands, those moves are one carry (the
+    # agent walks round a block to get below it).
+    from segman_ros.core import refine
+    from segman_ros.core.generate import generate
+
+    scene = generate("grid", 44).scene
+    on = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
+    assert check_plan(scene, on).ok
+    assert min(_moved(on)) >= 0.05 and on.pick_and_place_count == 7
+    first = on.steps[0]
+    assert (first.pick_pose.x, first.pick_pose.y) == (scene.object("obj").pose.x, scene.object("obj").pose.y)
+    assert first.place_pose.y - first.pick_pose.y > 0.7   # up the corridor in one carry
+    monkeypatch.setattr(refine._Refiner, "_merge_pushed", lambda self, i, j, to_goal: False)
+    off = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
+    assert min(_moved(off)) < 0.05 and off.pick_and_place_count == 9
+
+
+def _moved(plan) -> list[float]:
+    return [float(np.hypot(s.place_pose.x - s.pick_pose.x, s.place_pose.y - s.pick_pose.y)) for s in plan.steps]

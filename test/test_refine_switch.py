@@ -72,7 +72,7 @@ def test_the_switch_sidesteps_onto_a_doors_centre_line(monkeypatch):
     assert on.statistics.refine_switched == 1
     assert check_plan(scene, on).ok
     assert _small_moves(on) == 0 and on.pick_and_place_count == 3
-    monkeypatch.setattr(refine._Refiner, "_sidestep", lambda self, at, prev, u, n: prev.place)
+    monkeypatch.setattr(refine._Refiner, "_sidestep", lambda self, at, prev, u, n, farthest=False: prev.place)
     off = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
     assert off.statistics.refine_switched == 0
     assert _small_moves(off) >= 1 and off.pick_and_place_count == 5
@@ -116,3 +116,80 @@ def test_the_early_switch_leaves_scenes_without_lifts_alone():
     b = Planner().plan(scene, PlannerOptions().with_overrides({"refinement.switch_early": "false"}), seed=2)
     assert a.statistics.refine_switched == 0
     assert (a.agent == b.agent).all() and [s.place_pose for s in a.steps] == [s.place_pose for s in b.steps]
+
+
+def test_the_late_switch_tries_the_moves_before_the_small_ones_latest_first():
+    # The goal object's last run: two long moves, one of 10 cm, then one of 2 cm. After the merges
+    # the refinement carries on the 10 cm move first, then the long ones (switch_long), the latest
+    # first; the early switch (a spot to walk to) only the move just before the small one.
+    # switch_late counts the small moves that make the late switch try at all.
+    import numpy as np
+
+    from segman_ros.core.context import RunContext
+    from segman_ros.core.refine import Cycle, _Refiner
+
+    scene = load_builtin_scene("corner")
+    goal = scene.goal_object
+    ends = [0.0, 0.3, 0.55, 0.65, 0.67]
+    cycles = []
+    for a, b in zip(ends, ends[1:]):
+        carry = np.array([[a, 0.0], [b, 0.0]])
+        cycles.append(Cycle(carry[:1], goal, False, np.zeros(2), carry, 0.0))
+
+    def tried(late, spot=None, after_merges=True):
+        ctx = RunContext(PlannerOptions().with_overrides({"refinement.switch_late": late}), 0, None)
+        refiner = _Refiner(ctx, scene, list(cycles), strict=True)
+        seen = []
+        refiner._switch_from = lambda at, u, spot, runs, late=False: seen.append((at, tuple(u), late)) or False
+        refiner.switch_sides(spot, late=after_merges)
+        return seen
+
+    east = (1.0, 0.0)
+    assert tried("1") == [(2, east, True), (1, east, True), (0, east, True)]
+    assert tried("2") == []
+    assert tried("0") == []
+    assert tried("1", after_merges=False) == []   # before the merges switch_small (3) small moves are needed
+    assert tried("2", spot=np.array([1.0, 1.0]), after_merges=False) == [(2, east, False)]   # switch_watch is 1
+
+
+@pytest.mark.slow
+def test_the_switch_carries_straight_on_into_the_goal(monkeypatch):
+    # rooms seed 24: the goal object comes out of a door exactly as wide as the agent, which
+    # stands 3.6 cm off the door's centre line, then shifts its contact by 4.7 cm and pushes it
+    # on into the goal region. After a sidestep onto the centre line, the carry before the shift
+    # goes straight on into the goal region: one carry fewer and no short move.
+    from segman_ros.core import refine
+    from segman_ros.core.generate import generate
+
+    scene = generate("rooms", 24).scene
+    on = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
+    assert on.statistics.refine_switched == 1
+    assert check_plan(scene, on).ok
+    assert _small_moves(on) == 0 and on.pick_and_place_count == 2
+    monkeypatch.setattr(refine._Refiner, "_straight_home", lambda self, at, origin, u: False)
+    off = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
+    assert off.statistics.refine_switched == 0
+    assert _small_moves(off) == 1 and off.pick_and_place_count == 4
+
+
+@pytest.mark.slow
+def test_the_switch_carries_the_object_far_enough_into_a_room_to_get_round_it(monkeypatch):
+    # rooms seed 41: the goal object is pushed west through the one door of the goal's room, a
+    # door exactly as wide as the agent. Box1 stands north of the way in, and the agent cannot
+    # get round the object there: it shuffles it into the goal from the door's side, five moves
+    # of 3.5-38 cm. Carried 8 cm further into the room, the agent gets round it (south, then
+    # west) and one push takes it into the goal region.
+    from segman_ros.core import refine
+    from segman_ros.core.generate import generate
+
+    scene = generate("rooms", 41).scene
+    on = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
+    assert on.statistics.refine_switched == 1
+    assert check_plan(scene, on).ok
+    assert _small_moves(on) == 0 and on.pick_and_place_count == 4
+    last = on.steps[-1]
+    assert last.place_pose.x > last.pick_pose.x and last.place_pose.y < last.pick_pose.y   # pushed south-east
+    monkeypatch.setattr(refine._Refiner, "_push_further", lambda self, at, u, origin: False)
+    off = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
+    assert off.statistics.refine_switched == 0
+    assert _small_moves(off) >= 1 and off.pick_and_place_count == 7

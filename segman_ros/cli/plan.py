@@ -103,7 +103,8 @@ def _summary(plan, report, quality) -> str:
     if "refine" in s.phase_times:
         lines.append(f"  refinement: {s.refine_merged} pick-and-places merged, {s.refine_dropped} dropped, "
                      f"{s.refine_straightened} carries straightened, "
-                     + (f"{s.refine_switched} turn planned from the object's other side, " if s.refine_switched else "")
+                     + (f"{s.refine_switched} side switch (the goal object carried further, the rest planned again), "
+                        if s.refine_switched else "")
                      + (f"{s.refine_split} runs of moves cut evenly, " if s.refine_split else "")
                      + f"{s.refine_rejected} changes turned down, "
                      f"{s.refine_seconds:.2f} s" + (" (stopped before the deadline)" if s.refine_stopped else "")

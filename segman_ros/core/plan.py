@@ -67,7 +67,7 @@ class Statistics:
     refine_merged: int = 0        # pick-and-places merged into the one before (refinement)
     refine_dropped: int = 0       # pick-and-places dropped as not needed (refinement)
     refine_straightened: int = 0  # carries replaced by straight rigid legs (refinement)
-    refine_switched: int = 0      # turns planned again with the agent on the object's other side (refinement)
+    refine_switched: int = 0      # side switches: the goal object carried further, the rest planned again (refinement)
     refine_split: int = 0         # runs of moves of one object with a small one cut into even moves (refinement)
     refine_rejected: int = 0      # refinement candidates the plan checker turned down
     refine_stopped: bool = False  # refinement stopped early, at its deadline reserve

@@ -237,6 +237,7 @@ class _Refiner:
         self._configs = self._configurations(cycles)
         self._optimizers: dict = {}
         self._held: dict = {}
+        self._tight_ctx: Optional[RunContext] = None
 
     # ------------------------------------------------------------------ bookkeeping
     def _time(self) -> None:
@@ -402,13 +403,15 @@ class _Refiner:
             self._held[key] = hit
         return hit[2]
 
-    def _out_of_contact(self, cfg: Scene, start: np.ndarray):
-        """The agent's checker in ``cfg`` and its way out of contact from ``start``: ``[start]``, or
-        ``[start, backed off]`` when it touches something; None when it cannot back off."""
-        chk = agent_checker(cfg, self.ctx)
+    def _out_of_contact(self, cfg: Scene, start: np.ndarray, ctx: Optional[RunContext] = None):
+        """The agent's checker in ``cfg`` (with ``ctx``'s margins, else the refinement's) and its
+        way out of contact from ``start``: ``[start]``, or ``[start, backed off]`` when it
+        touches something; None when it cannot back off."""
+        ctx = ctx or self.ctx
+        chk = agent_checker(cfg, ctx)
         head = [np.asarray(start, dtype=float)]
         if not chk(*head[0]):
-            out = back_off_point(cfg, chk, head[0], self.opts)
+            out = back_off_point(cfg, chk, head[0], ctx.options)
             if out is None:
                 return None
             head.append(out)
@@ -435,6 +438,23 @@ class _Refiner:
             return indices
         pick = np.linspace(0, len(indices) - 1, n).round().astype(int)
         return [indices[i] for i in dict.fromkeys(pick.tolist())]
+
+    def _span_ends(self, object_path: np.ndarray, to_goal: bool) -> tuple[list[np.ndarray], int]:
+        """Where a merged span's carry may end: its place; for the plan's last carry of the goal
+        object also where its path first is ``goal_inset`` inside the goal region and the
+        region's centre. With the index of the path's point where a carry along it may stop."""
+        ends = [object_path[-1]]
+        cut = len(object_path) - 1
+        if to_goal:
+            g = self.scene.goal
+            inset = self._goal_inset()
+            inside = np.flatnonzero((np.abs(object_path[:, 0] - g.x) <= g.size_x / 2 - inset)
+                                    & (np.abs(object_path[:, 1] - g.y) <= g.size_y / 2 - inset))
+            if len(inside):
+                cut = int(inside[0])
+                ends.append(object_path[cut])
+            ends.append(np.array([g.x, g.y]))
+        return ends, cut
 
     def _reconnect(self, cfg: Scene, start: np.ndarray, approach: np.ndarray,
                    search: bool = True) -> Optional[np.ndarray]:
@@ -525,6 +545,10 @@ class _Refiner:
             if (self.merged, self.dropped) == before:
                 break
             spans_only = self.merged == before[0]
+        # A small move the merges left: the side switch once more, from the refined plan.
+        if self.switch_sides(late=True):
+            self.merge_spans()
+            self.drop_moves()
         self.straighten()
 
     def _with_next(self, cycles: list[Cycle], at: int, new: list[Cycle], resume: int,
@@ -603,6 +627,40 @@ class _Refiner:
                         self.merged += j - i
                         log.debug("refinement: steps %d..%d merged into one", i, j)
                         return True
+            if any(_moved(c) < self.tuning.small_move for c in span) and self._merge_pushed(i, j, to_goal):
+                return True
+        return False
+
+    def _merge_pushed(self, i: int, j: int, to_goal: bool) -> bool:
+        """Cycles ``i..j`` (a span of one object with a short move) as one straight carry pushed
+        or pulled along its line, a grasp none of them held: the agent walks to it over a reach
+        map when no straight way does (a short move is often where the plan's grasps could go
+        no further, and another side of the object could)."""
+        cycles = self.cycles
+        first = cycles[i]
+        oid = first.object_id
+        cfg = self._configs[i]
+        object_path = np.vstack([c.carry + c.delta for c in cycles[i:j + 1]])
+        for end in self._span_ends(object_path, to_goal)[0]:
+            for d in self._leg_grasps(cfg, oid, first, end - first.pick)[1:]:
+                self._time()
+                carry = self._rigid(cfg, oid, np.array([first.pick, end]), d)
+                if carry is None or len(carry) < 2:
+                    continue
+                contact = first.pick - d
+                approach = self._approach_to(cfg, oid, contact, first.approach, search=False)
+                if approach is None:
+                    pre = contact + back_off_distance(self.opts) * normal_at(cfg, oid, contact)
+                    walk = self._grid_walk(cfg, first.approach[0], pre, anywhere=True)
+                    if walk is None:
+                        continue
+                    approach = np.vstack([walk, contact[None, :]])
+                new = Cycle(approach, oid, first.relocation, d.copy(), carry, first.yaw, "all")
+                cand = self._with_next(cycles, i, [new], j + 1, search=False)
+                if cand is not None and self._accept(cand, i, i + 1):
+                    self.merged += j - i
+                    log.debug("refinement: steps %d..%d merged into one carry with a new grasp", i, j)
+                    return True
         return False
 
     def _span_paths(self, cfg: Scene, oid: str, delta: np.ndarray, pick: np.ndarray, object_path: np.ndarray,
@@ -611,18 +669,7 @@ class _Refiner:
         own path (when ``along``). The plan's last carry of the goal object may end anywhere in
         the goal region: also where its path first is ``refinement.goal_inset`` inside the
         region, and at the region's centre."""
-        place = object_path[-1]
-        ends = [place]
-        cut = len(object_path) - 1
-        if to_goal:
-            g = self.scene.goal
-            inset = self._goal_inset()
-            inside = np.flatnonzero((np.abs(object_path[:, 0] - g.x) <= g.size_x / 2 - inset)
-                                    & (np.abs(object_path[:, 1] - g.y) <= g.size_y / 2 - inset))
-            if len(inside):
-                cut = int(inside[0])
-                ends.append(object_path[cut])
-            ends.append(np.array([g.x, g.y]))
+        ends, cut = self._span_ends(object_path, to_goal)
         # Both ends of a straight carry must be clear for the agent: one point each, first.
         opt = self._optimizer(cfg, oid)
         paths = [np.array([pick, e]) for e in ends
@@ -1079,10 +1126,12 @@ class _Refiner:
             approach = None if walk is None else np.vstack([walk, contact[None, :]])
         return approach
 
-    def _grid_walk(self, cfg: Scene, start: np.ndarray, goal: np.ndarray) -> Optional[np.ndarray]:
+    def _grid_walk(self, cfg: Scene, start: np.ndarray, goal: np.ndarray,
+                   anywhere: bool = False) -> Optional[np.ndarray]:
         """The agent's way in ``cfg`` from ``start`` (backed off first when it touches something)
-        to ``goal`` over a ``switch_cell`` reach map round both, shortcut; None when there is none.
-        For short walks round a corner that no straight line makes, without random numbers."""
+        to ``goal`` over a ``switch_cell`` reach map round both (``anywhere``: over the start's
+        whole component), shortcut; None when there is none. For short walks round a corner that
+        no straight line makes, without random numbers."""
         out = self._out_of_contact(cfg, start)
         if out is None:
             return None
@@ -1090,9 +1139,12 @@ class _Refiner:
         if not chk(*goal):
             return None
         t = self.tuning
-        lo = np.minimum(head[-1], goal) - t.split_walk_margin
-        hi = np.maximum(head[-1], goal) + t.split_walk_margin
-        reach = rrt.ReachMap(chk, cfg, head[-1], cell=t.switch_cell, window=(lo[0], hi[0], lo[1], hi[1]))
+        if anywhere:
+            reach = rrt.ReachMap(chk, cfg, head[-1], cell=t.switch_cell, near=[goal])
+        else:
+            lo = np.minimum(head[-1], goal) - t.split_walk_margin
+            hi = np.maximum(head[-1], goal) + t.split_walk_margin
+            reach = rrt.ReachMap(chk, cfg, head[-1], cell=t.switch_cell, window=(lo[0], hi[0], lo[1], hi[1]))
         nodes = reach.path(head[-1], goal)
         if nodes is None:
             return None
@@ -1184,56 +1236,92 @@ class _Refiner:
                 return False
         return True
 
-    def switch_sides(self, spot: Optional[np.ndarray] = None) -> None:
+    def switch_sides(self, spot: Optional[np.ndarray] = None, late: bool = False) -> bool:
         """The goal object's last run of moves, when ``switch_small`` of them are small: carry it
         further along the move before them (past where it turns) until the agent can walk to
         where it stands at the plan's end, then plan the rest with phase I from there. Also
         without ``search`` (the contact-tight retry's repaired plans): the walk round is the
         reach map's grid path, and phase I's own Bi-RRT calls are bounded by ``switch_seconds``.
         With a ``spot`` (``switch_early``: the cycles are phase I's trajectory so far) the agent is
-        to walk there instead, and the rest is kept when it does not lift the object again."""
+        to walk there instead, and the rest is kept when it does not lift the object again.
+        ``late`` (after the merges, when ``switch_late`` small moves survived them): the
+        run's earlier long moves (``switch_long``) are carried further too, the latest first (the
+        object may have to go further on before a turn than the move just before the small ones
+        took it: into a room whose one door the agent must get round it from), and each carry
+        first tries to go straight on into the goal region, then to stop where one straight carry
+        takes it there. Whether it switched."""
         t = self.tuning
         goal = self.scene.goal_object
         cycles = self.cycles
         last = len(cycles) - 1
         if t.switch_small <= 0 or last < 1 or cycles[last].object_id != goal:
-            return
+            return False
         first = last
         while first > 0 and cycles[first - 1].object_id == goal:
             first -= 1
         small = [k for k in range(first, last + 1) if _moved(cycles[k]) < t.small_move]
-        needed = t.switch_watch if spot is not None else t.switch_small
-        if len(small) < needed or small[0] == first or "switch" in self.fruitless:
-            return
+        needed = t.switch_watch if spot is not None else t.switch_late if late else t.switch_small
+        self._switch_key = "late switch" if late else "switch"
+        if needed <= 0 or len(small) < needed or small[0] == first or self._switch_key in self.fruitless:
+            return False
         # A switch that finds nothing finds nothing again in the checking pass (it starts from
         # the same cycles): that pass skips it.
-        self.fruitless.add("switch")
-        at = small[0] - 1          # the move carried further
-        prev = cycles[at]
-        # On the way the move was going: from a point ``switch_reach`` back along its path (its
-        # last leg may already turn), along an axis when that is within ``corner_snap``.
-        path = prev.carry + prev.delta
-        back = np.cumsum(np.hypot(*np.diff(path[::-1], axis=0).T))
-        k = int(np.searchsorted(back, t.switch_reach))
+        self.fruitless.add(self._switch_key)
+        ats = [small[0] - 1]       # the moves carried further
+        if late:
+            long_move = max(t.small_move, t.switch_long)
+            ats += [k for k in range(small[0] - 2, first - 1, -1) if _moved(cycles[k]) >= long_move]
+        runs = [0]                 # phase I runs, over all of them
+        for at in ats:
+            # On the way the move was going: from a point ``switch_reach`` back along its path
+            # (its last leg may already turn); late, also the way its last ``switch_step`` went
+            # (out of a door it came through on a bend). Along an axis when that is within
+            # ``corner_snap``.
+            ways = [self._heading(cycles[at], t.switch_reach)]
+            if late:
+                ways.append(self._heading(cycles[at], t.switch_step))
+            tried: list[np.ndarray] = []
+            for u in ways:
+                if u is None or any(float(np.dot(u, v)) > math.cos(math.radians(1.0)) for v in tried):
+                    continue
+                tried.append(u)
+                if self._switch_from(at, u, spot, runs, late):
+                    return True
+                if runs[0] >= t.switch_tries:
+                    return False
+        return False
+
+    def _heading(self, c: Cycle, back: float) -> Optional[np.ndarray]:
+        """The unit way cycle ``c``'s object went over the last ``back`` of its path (snapped to
+        an axis within ``corner_snap``); None when it did not move."""
+        path = c.carry + c.delta
+        run = np.cumsum(np.hypot(*np.diff(path[::-1], axis=0).T))
+        k = int(np.searchsorted(run, back))
         way = path[-1] - path[::-1][min(k + 1, len(path) - 1)]
         if float(np.hypot(*way)) < 1e-9:
-            return
-        u = _snap(way / float(np.hypot(*way)), t.corner_snap)
+            return None
+        return _snap(way / float(np.hypot(*way)), self.tuning.corner_snap)
+
+    def _switch_from(self, at: int, u: np.ndarray, spot: Optional[np.ndarray], runs: list[int],
+                     late: bool = False) -> bool:
+        """The side switch carrying cycle ``at`` further along ``u`` (``switch_sides``); whether it
+        switched. ``runs[0]`` counts the phase I runs."""
+        t = self.tuning
+        goal = self.scene.goal_object
+        cycles = self.cycles
+        prev = cycles[at]
         early = spot is not None
         if spot is None:
-            spot = cycles[last].release   # where the agent stood at the end: past the turn
-        # With the contact-tight retry's margins: the way round the object may be exactly as wide
-        # as the agent, and the plan checker judges what comes of it.
-        m = min(self.opts.contact_margin, self.opts.rrt_clearance, self.opts.collision_margin)
-        tight = RunContext(self.opts.replace(rrt_clearance=m, collision_margin=m), self.ctx.seed, None, None,
-                           self.ctx.cancel, caches=self.ctx.caches)
+            spot = cycles[-1].release   # where the agent stood at the end: past the turn
         n = np.array([-u[1], u[0]])
         # Where the straight-on carries start: the place, or a sidestep from it when the agent
         # stands in a passage exactly as wide as it, off its centre line (straight on it would
         # graze a jamb at once).
         origin = prev.place
         if not self._carry_clear(at, goal, origin, origin + min(t.switch_step, t.switch_reach) * u, prev.delta):
-            origin = self._sidestep(at, prev, u, n)
+            origin = self._sidestep(at, prev, u, n, farthest=late)
+        if late and (self._straight_home(at, origin, u) or self._push_further(at, u, origin)):
+            return True
 
         def window(start: np.ndarray) -> tuple:
             # A neighbourhood of the release and the spot: a way round that leaves it is missed.
@@ -1247,21 +1335,16 @@ class _Refiner:
         def walkable(place: np.ndarray):
             """(configuration, agent checker, way out of contact, reach map) when the agent,
             released with the object there, can walk to the spot; else None."""
-            cfg = self._configs[at].with_object_pose(goal, Pose2D(*map(float, place), prev.yaw))
-            chk = agent_checker(cfg, tight)
-            head = [place - prev.delta]
-            if not chk(*head[0]):
-                out = back_off_point(cfg, chk, head[0], tight.options)
-                if out is None:
-                    return None
-                head.append(out)
+            released = self._released(at, place)
+            if released is None:
+                return None
+            cfg, chk, head = released
             reach = rrt.ReachMap(chk, cfg, head[-1], cell=t.switch_cell, window=window(head[-1]))
             if not chk(*spot) or not reach.reachable([spot])[0]:
                 return None
             return cfg, chk, head, reach
 
         sides = [0.0, -1.0, 1.0]   # straight on, then as far to either side as the carry stays clear
-        runs = 0                   # phase I runs
         step = t.switch_step
         before = 0.0               # the further carry tried last
         furthers = list(np.arange(step, t.switch_reach + 1e-9, step))
@@ -1276,7 +1359,7 @@ class _Refiner:
                     at, goal, origin, origin + x * u, prev.delta))
                 log.debug("side switch: the carry meets something %.3f m further on", hi)
                 if lo - before < 0.001:
-                    return   # no further
+                    return False   # no further
                 further = lo
             for side in list(sides):
                 place = placed(further, side)
@@ -1295,28 +1378,74 @@ class _Refiner:
                         hi, place, way = mid, p_mid, w_mid
                     else:
                         lo = mid
-                runs += 1
-                candidate = self._switched(at, place, *way, spot, origin)
-                log.debug("side switch: from %s (%.3f m further on, side %+.0f): %s pick-and-places, %d before",
-                          np.round(place, 3), hi, side, None if candidate is None else len(candidate),
-                          len(self.cycles))
-                if candidate is None:
-                    better = False
-                elif early:   # the trajectory so far is not a whole plan: the rest must not lift again
-                    better = self._small_run(candidate[at + 1:]) < t.switch_small
-                else:
-                    better = len(candidate) < len(self.cycles)
-                if better and self._accept(candidate, at, len(candidate) - 1, full_last=True):
-                    self.switched += 1
-                    self.fruitless.discard("switch")
-                    log.info("refinement: the goal object carried %.3f m further; %d pick-and-places from the "
-                             "other side", hi, len(candidate) - at - 1)
-                    return
-                if runs >= t.switch_tries:
-                    return
+                # One straight carry home from there first (cheap), then phase I's plan of the rest.
+                for rest in ("push", "phase I") if late else ("phase I",):
+                    if rest == "push":
+                        candidate = self._push_home(at, place, *way, origin)
+                    else:
+                        runs[0] += 1
+                        candidate = self._switched(at, place, *way, spot, origin)
+                    log.debug("side switch: from %s (%.3f m further on, side %+.0f), %s: %s pick-and-places, "
+                              "%d before", np.round(place, 3), hi, side, rest,
+                              None if candidate is None else len(candidate), len(self.cycles))
+                    if candidate is None:
+                        better = False
+                    elif early:   # the trajectory so far is not a whole plan: the rest must not lift again
+                        better = self._small_run(candidate[at + 1:]) < t.switch_small
+                    else:
+                        better = len(candidate) < len(self.cycles)
+                    if better and self._accept(candidate, at, len(candidate) - 1, full_last=True):
+                        self.switched += 1
+                        self.fruitless.discard(self._switch_key)
+                        log.info("refinement: the goal object carried %.3f m further; %d pick-and-places from the "
+                                 "other side", hi, len(candidate) - at - 1)
+                        return True
+                if runs[0] >= t.switch_tries:
+                    return False
             if not sides or last:
-                return
+                return False
             before = further
+        return False
+
+    def _straight_home(self, at: int, origin: np.ndarray, u: np.ndarray) -> bool:
+        """Cycle ``at`` (the goal object's) carried on through ``origin`` straight along ``u`` into
+        the goal region, to the point of that line nearest the region's centre at least
+        ``goal_inset`` inside it, the moves after it dropped; whether the plan checker took it."""
+        prev, g = self.cycles[at], self.scene.goal
+        if g.yaw is not None:
+            return False
+        inset = self._goal_inset()
+        half = np.array([g.size_x / 2 - inset, g.size_y / 2 - inset])
+        centre = np.array([g.x, g.y])
+        # The stretch [enter, leave] of the line origin + x u inside the inset region (slabs).
+        enter, leave = 0.0, math.inf
+        for axis in (0, 1):
+            if abs(u[axis]) < 1e-12:
+                if abs(origin[axis] - centre[axis]) > half[axis]:
+                    return False
+                continue
+            a = (centre[axis] - half[axis] - origin[axis]) / u[axis]
+            b = (centre[axis] + half[axis] - origin[axis]) / u[axis]
+            enter, leave = max(enter, min(a, b)), min(leave, max(a, b))
+        if enter > leave or leave <= 0.0:
+            return False
+        x = float(np.clip(np.dot(centre - origin, u), enter, leave))
+        target = origin + x * u
+        oid = prev.object_id
+        if not self._carry_clear(at, oid, origin, target, prev.delta):
+            return False
+        cfg = self._configs[at]
+        ext = self._straight(cfg, oid, prev.place, origin, prev.delta) if np.any(origin != prev.place) else None
+        on = self._straight(cfg, oid, origin, target, prev.delta)
+        parts = [prev.carry] + ([ext[1:]] if ext is not None else []) + [on[1:]]
+        moved = dataclasses.replace(prev, carry=np.vstack(parts), changed="all")
+        candidate = self.cycles[:at] + [moved]
+        if len(candidate) >= len(self.cycles) or not self._accept(candidate, at, at, full_last=True):
+            return False
+        self.switched += 1
+        self.fruitless.discard(self._switch_key)
+        log.info("refinement: the goal object carried %.3f m straight on into the goal region", x)
+        return True
 
     def _small_run(self, cycles: list[Cycle]) -> int:
         """The most moves shorter than ``small_move`` in a row in ``cycles``."""
@@ -1326,20 +1455,42 @@ class _Refiner:
             most = max(most, run)
         return most
 
-    def _sidestep(self, at: int, prev: Cycle, u: np.ndarray, n: np.ndarray) -> np.ndarray:
+    def _sidestep(self, at: int, prev: Cycle, u: np.ndarray, n: np.ndarray, farthest: bool = False) -> np.ndarray:
         """``prev.place`` moved along ``n`` by the least of up to ``switch_side`` (1 mm apart, either
         side) that the carry there stays clear and from there a carry ``switch_step`` on along
-        ``u`` does too; ``prev.place`` when none does."""
+        ``u`` does too; ``prev.place`` when none does. ``farthest``: the least sidestep from which
+        straight on stays clear the farthest, up to ``switch_reach`` (a gain under 1 mm is none;
+        an agent 3.6 cm off a door's centre line is clear a probe on after 1.4 cm, and meets the
+        jamb 10 cm on), ``prev.place`` when none goes further than it does."""
         t = self.tuning
-        reach = min(t.switch_step, t.switch_reach)
+        oid, delta = prev.object_id, prev.delta
+
+        def ahead(p: np.ndarray) -> float:
+            if self._carry_clear(at, oid, p, p + t.switch_reach * u, delta):
+                return t.switch_reach
+            return _halved(0.0, t.switch_reach, lambda x: self._carry_clear(at, oid, p, p + x * u, delta))[0]
+
+        probe = min(t.switch_step, t.switch_reach)
+        best, far = prev.place, ahead(prev.place) if farthest else 0.0
         for mm in range(1, int(round(t.switch_side * 1000)) + 1):
+            if farthest and far >= t.switch_reach:
+                break
             for sign in (1.0, -1.0):
                 side = prev.place + sign * mm / 1000.0 * n
-                if self._carry_clear(at, prev.object_id, prev.place, side, prev.delta) and \
-                        self._carry_clear(at, prev.object_id, side, side + reach * u, prev.delta):
-                    log.debug("side switch: a sidestep of %+d mm first", sign * mm)
-                    return side
-        return prev.place
+                if not self._carry_clear(at, oid, prev.place, side, delta):
+                    continue
+                if not farthest:
+                    if self._carry_clear(at, oid, side, side + probe * u, delta):
+                        log.debug("side switch: a sidestep of %+d mm first", sign * mm)
+                        return side
+                    continue
+                d = ahead(side)
+                if d > far + 0.001:
+                    best, far = side, d
+        if best is not prev.place:
+            log.debug("side switch: a sidestep of %+.0f mm first (%.3f m clear on)",
+                      1000 * float(np.dot(best - prev.place, n)), far)
+        return best
 
     def _aside(self, at: int, prev: Cycle, origin: np.ndarray, ahead: np.ndarray,
                n: np.ndarray) -> Optional[np.ndarray]:
@@ -1359,7 +1510,6 @@ class _Refiner:
         from where it was placed, when given) and phase I's plan from the agent at ``spot`` after
         it: walked to from the release (``head`` its way out of contact) along ``reach``'s grid,
         shortcut."""
-        prev = self.cycles[at]
         nodes = reach.path(head[-1], spot)
         if nodes is None:
             return None
@@ -1394,14 +1544,106 @@ class _Refiner:
         way = _shortcut(chk, np.vstack([walk, rest[0].approach[1:-1]]), self.opts.motion_step)
         rest[0] = dataclasses.replace(rest[0], approach=np.vstack([np.array(head[:-1]).reshape(-1, 2), way,
                                                                    rest[0].approach[-1:]]))
+        return self.cycles[:at] + [self._carried_on(at, place, origin)] + \
+            [dataclasses.replace(c, changed="all") for c in rest]
+
+    def _carried_on(self, at: int, place: np.ndarray, origin: Optional[np.ndarray]) -> Cycle:
+        """Cycle ``at`` with its carry extended straight to ``place`` (through ``origin``, a
+        sidestep from where it was placed, when given)."""
+        prev = self.cycles[at]
         start_cfg = self._configs[at]
         if origin is None or float(np.hypot(*(origin - prev.place))) == 0.0:
             ext = self._straight(start_cfg, prev.object_id, prev.place, place, prev.delta)
         else:
             ext = np.vstack([self._straight(start_cfg, prev.object_id, prev.place, origin, prev.delta),
                              self._straight(start_cfg, prev.object_id, origin, place, prev.delta)[1:]])
-        moved = dataclasses.replace(prev, carry=np.vstack([prev.carry, ext[1:]]), changed="all")
-        return self.cycles[:at] + [moved] + [dataclasses.replace(c, changed="all") for c in rest]
+        return dataclasses.replace(prev, carry=np.vstack([prev.carry, ext[1:]]), changed="all")
+
+    def _released(self, at: int, place: np.ndarray):
+        """(configuration, agent checker, way out of contact) with cycle ``at``'s object carried on
+        to ``place`` and released there; None when the agent cannot back off it. The checker has
+        the contact-tight retry's margins: the way round the object may be exactly as wide as the
+        agent, and the plan checker judges what comes of it."""
+        prev = self.cycles[at]
+        cfg = self._configs[at].with_object_pose(prev.object_id, Pose2D(*map(float, place), prev.yaw))
+        out = self._out_of_contact(cfg, place - prev.delta, self._tight())
+        return None if out is None else (cfg, *out)
+
+    def _tight(self) -> RunContext:
+        """The refinement's context with the contact-tight retry's margins (made once)."""
+        if self._tight_ctx is None:
+            m = min(self.opts.contact_margin, self.opts.rrt_clearance, self.opts.collision_margin)
+            self._tight_ctx = RunContext(self.opts.replace(rrt_clearance=m, collision_margin=m), self.ctx.seed, None,
+                                         None, self.ctx.cancel, caches=self.ctx.caches)
+        return self._tight_ctx
+
+    def _push_further(self, at: int, u: np.ndarray, origin: np.ndarray) -> bool:
+        """Cycle ``at`` (the goal object's) carried on from ``origin`` along ``u``, ``switch_step``
+        at a time up to ``switch_reach``, to the first place from which one straight carry takes
+        the object into the goal region with the agent able to walk round to its grasp (a room
+        whose one door the agent must get round the object from); whether the plan checker took
+        it, the moves after ``at`` dropped."""
+        t = self.tuning
+        prev = self.cycles[at]
+        for further in np.arange(t.switch_step, t.switch_reach + 1e-9, t.switch_step):
+            self._time()
+            place = origin + further * u
+            if not self._carry_clear(at, prev.object_id, origin, place, prev.delta):
+                return False
+            released = self._released(at, place)
+            if released is None:
+                continue
+            candidate = self._push_home(at, place, *released, None, origin)
+            if candidate is not None and len(candidate) < len(self.cycles) and \
+                    self._accept(candidate, at, len(candidate) - 1, full_last=True):
+                self.switched += 1
+                self.fruitless.discard(self._switch_key)
+                log.info("refinement: the goal object carried %.3f m further, then straight into the goal region",
+                         further)
+                return True
+        return False
+
+    def _push_home(self, at: int, place: np.ndarray, cfg: Scene, chk, head: list, reach,
+                   origin: Optional[np.ndarray]):
+        """The cycles with cycle ``at`` carried on to ``place`` and one straight carry from there
+        into the goal region (to its centre, else to its nearest point ``goal_inset`` inside),
+        pushing or pulling along it, the agent walking round along ``reach``'s grid (``head``
+        its way out of contact, as for ``_switched``; without a map, one round the release and
+        the grasp); None when no such carry is clear or the agent cannot get to it."""
+        prev, g = self.cycles[at], self.scene.goal
+        if g.yaw is not None:
+            return None
+        oid = prev.object_id
+        targets = [np.array([g.x, g.y])]
+        near = self._into_goal(place)
+        if near is not None:
+            targets.append(near)
+        moved = None
+        for target in targets:
+            for delta in self._leg_grasps(cfg, oid, prev, target - place)[1:]:
+                self._time()
+                carry = self._rigid(cfg, oid, np.array([place, target]), delta)
+                if carry is None or len(carry) < 2:
+                    continue
+                contact = place - delta
+                pre = contact + back_off_distance(self.opts) * normal_at(cfg, oid, contact)
+                if not chk(*pre):
+                    continue
+                grid = reach
+                if grid is None:
+                    w = self.tuning.switch_window
+                    lo, hi = np.minimum(head[-1], pre) - w, np.maximum(head[-1], pre) + w
+                    grid = rrt.ReachMap(chk, cfg, head[-1], cell=self.tuning.switch_cell,
+                                        window=(float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])))
+                nodes = grid.path(head[-1], pre)
+                if nodes is None:
+                    continue
+                walk = _shortcut(chk, np.vstack([head[-1:], nodes, pre[None, :]]), self.opts.motion_step)
+                approach = np.vstack([np.array(head[:-1]).reshape(-1, 2), walk, contact[None, :]])
+                moved = moved or self._carried_on(at, place, origin)
+                home = Cycle(approach, oid, prev.relocation, delta.copy(), carry, prev.yaw, "all")
+                return self.cycles[:at] + [moved, home]
+        return None
 
     def straighten(self) -> None:
         for k in range(len(self.cycles)):   # one try per carry: not bounded
