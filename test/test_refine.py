@@ -239,3 +239,27 @@ def test_a_span_with_a_short_move_is_one_carry_with_a_grasp_of_its_own(monkeypat
 
 def _moved(plan) -> list[float]:
     return [float(np.hypot(s.place_pose.x - s.pick_pose.x, s.place_pose.y - s.pick_pose.y)) for s in plan.steps]
+
+
+@pytest.mark.slow
+def test_a_lift_the_next_grasp_does_not_need_is_taken_up_by_a_later_carry(monkeypatch):
+    # grid seed 56: the goal object starts against the bound, and the contact-tight retry's plan
+    # first lifts it 5 mm off the floor from above; the agent then pulls it west from a pocket
+    # exactly as wide as itself between the floor and a block, its grasp 5 mm off the face's
+    # middle. Without the lift the same pull holds the object at the face's middle, and the
+    # next carry (north, up a corridor) takes the 5 mm up on its way: one move fewer, the rest as
+    # planned.
+    from segman_ros.core import refine
+    from segman_ros.core.generate import generate
+
+    scene = generate("grid", 56).scene
+    on = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
+    assert check_plan(scene, on).ok
+    assert min(_moved(on)) >= 0.05 and on.pick_and_place_count == 5
+    start = scene.object("obj").pose
+    first = on.steps[0]
+    assert (first.pick_pose.x, first.pick_pose.y) == (start.x, start.y)
+    assert abs(first.place_pose.y - start.y) < 1e-9   # straight west, not lifted first
+    monkeypatch.setattr(refine._Refiner, "_touches", lambda self, o, shift: False)
+    off = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
+    assert min(_moved(off)) < 0.01 and off.pick_and_place_count == 6

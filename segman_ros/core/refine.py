@@ -951,6 +951,44 @@ class _Refiner:
                     yield cand[:k] + [dataclasses.replace(o, delta=o.delta - e if o.object_id == c.object_id
                                                           else o.delta, changed="all") for o in cand[k:]], \
                         k, len(cand) - 1, True
+        if later == list(range(k + 1, len(cycles))) and self._touches(cycles[k + 1], -e):
+            # The plan's last run of the object, from a lift the next grasp does not need (its
+            # agent pinned between a wall and a block, the grasp sliding along the face): the
+            # object stays and the next move holds it ``e`` nearer to its agent's same path.
+            # Each later move then takes ``e`` up along its carry (evenly by arc length: the plan
+            # goes on as it was from its place), else holds the object ``e`` nearer too (where
+            # that is still a touch), else is the same move ``e`` to one side. The approaches end
+            # at the contacts as moved, along the old ones as far as a straight line allows
+            # (moved whole, they would cross the wall the lift was off).
+            n = cycles[k + 1]
+            cand = cycles[:k] + [dataclasses.replace(n, approach=np.vstack([c.approach, c.carry[1:], n.approach[1:]]),
+                                                     delta=n.delta - e, changed="all")]
+            for i in range(k + 2, len(cycles)):
+                o = cycles[i]
+                cfg = self._configurations(cand)[-1]
+                old = np.vstack([cand[-1].release, o.approach[1:]])
+                unmoved = np.array_equal(cand[-1].release, cycles[i - 1].release)
+                run = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(o.carry, axis=0).T))])
+                left = (1.0 - run / run[-1])[:, None] if run[-1] > 0 else np.ones((len(run), 1))
+                ways = [("taken up", o.delta, o.carry - e * left)]
+                if self._touches(o, -e):
+                    ways.append(("held", o.delta - e, o.carry))
+                ways.append(("moved", o.delta, o.carry - e))
+                new = None
+                for how, delta, carry in ways:
+                    approach = o.approach if how == "held" and unmoved else \
+                        self._approach_to(cfg, o.object_id, carry[0], old, search=False)
+                    if approach is not None:
+                        new = dataclasses.replace(o, approach=approach, delta=delta, carry=carry, changed="all")
+                        break
+                if new is None:
+                    break
+                cand.append(new)
+                if how == "taken up":
+                    yield cand + cycles[i + 1:], k, len(cand) - 1, True
+                    break
+            else:
+                yield cand, k, len(cand) - 1, True
         if later and later[0] > k + 1:
             # The object's next grasp, after moves of other objects, carries it over ``e`` first
             # (a lift off a wall before a relocation): its approach ends at the shifted contact.
@@ -1185,6 +1223,15 @@ class _Refiner:
         if float(opt.agent_field.clearance_batch(walk).min()) < tol:
             return False
         return float(opt.object_field.clearance_batch(geometry.densify(cycle.carry + cycle.delta, step)).min()) >= tol
+
+    def _touches(self, o: Cycle, shift: np.ndarray) -> bool:
+        """Whether cycle ``o``'s agent, where it grasps, still touches its object moved by
+        ``shift`` (within the checker's tolerance)."""
+        body = self.scene.object(o.object_id)
+        at = o.pick + shift
+        boxes = body.world_boxes(Pose2D(float(at[0]), float(at[1]), o.yaw))
+        gap = geometry.discs_clearance(o.carry[:1], self.scene.agent.radius, boxes)[0]
+        return abs(gap) <= self.opts.check_tolerance
 
     def _offset_clear(self, k: int, later: list[int], e: np.ndarray) -> bool:
         """Cheap necessary test of ``_absorbed``'s last candidate: each grasp of ``later`` with
