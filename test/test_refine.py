@@ -215,6 +215,25 @@ def test_a_nudge_into_the_goal_region_goes_into_the_carry_before_it():
     assert scene.goal.contains(end.x, end.y)
 
 
+def test_a_small_last_move_is_looked_at_without_a_later_one():
+    # obj carried to the goal region's edge, then nudged 1 cm on: the last cycle is the small
+    # one, no later move of obj to absorb it into. Every candidate is made (none fails for lack of
+    # a next cycle), and the previous carry takes the nudge.
+    b = TrajectoryBuilder((-0.6, 0.0))
+    b.move([(-0.6, 0.0), (-0.4, 0.0)])
+    _carry(b, "obj", PUSH, (0.55, 0.0))
+    b.move([b.position, (0.3, 0.0)])
+    b.move([b.position, (0.35, 0.0)])
+    _carry(b, "obj", PUSH, (0.56, 0.0))
+    plan = _plan(b)
+    assert check_plan(SCENE, plan).ok and plan.pick_and_place_count == 2
+    from segman_ros.core.refine import _Refiner
+    refiner = _Refiner(RunContext(PlannerOptions(), 0, None), SCENE, plan_cycles(plan, SCENE), strict=True)
+    assert len(list(refiner._absorbed(1))) >= 1
+    refiner.absorb_small_moves()
+    assert len(refiner.cycles) == 1 and np.allclose(refiner.cycles[0].place, [0.56, 0.0])
+
+
 @pytest.mark.slow
 def test_a_span_with_a_short_move_is_one_carry_with_a_grasp_of_its_own(monkeypatch):
     # grid seed 44 (`segman generate grid --seed 44`): the goal object starts against the bound at

@@ -238,6 +238,7 @@ class _Refiner:
         self._optimizers: dict = {}
         self._held: dict = {}
         self._tight_ctx: Optional[RunContext] = None
+        self._switch_key = "switch"    # the fruitless key of the side switch running (switch_sides)
 
     # ------------------------------------------------------------------ bookkeeping
     def _time(self) -> None:
@@ -951,7 +952,7 @@ class _Refiner:
                     yield cand[:k] + [dataclasses.replace(o, delta=o.delta - e if o.object_id == c.object_id
                                                           else o.delta, changed="all") for o in cand[k:]], \
                         k, len(cand) - 1, True
-        if later == list(range(k + 1, len(cycles))) and self._touches(cycles[k + 1], -e):
+        if later and later == list(range(k + 1, len(cycles))) and self._touches(cycles[k + 1], -e):
             # The plan's last run of the object, from a lift the next grasp does not need (its
             # agent pinned between a wall and a block, the grasp sliding along the face): the
             # object stays and the next move holds it ``e`` nearer to its agent's same path.
