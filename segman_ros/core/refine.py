@@ -1482,12 +1482,7 @@ class _Refiner:
         oid = prev.object_id
         if not self._carry_clear(at, oid, origin, target, prev.delta):
             return False
-        cfg = self._configs[at]
-        ext = self._straight(cfg, oid, prev.place, origin, prev.delta) if np.any(origin != prev.place) else None
-        on = self._straight(cfg, oid, origin, target, prev.delta)
-        parts = [prev.carry] + ([ext[1:]] if ext is not None else []) + [on[1:]]
-        moved = dataclasses.replace(prev, carry=np.vstack(parts), changed="all")
-        candidate = self.cycles[:at] + [moved]
+        candidate = self.cycles[:at] + [self._carried_on(at, target, origin)]
         if len(candidate) >= len(self.cycles) or not self._accept(candidate, at, at, full_last=True):
             return False
         self.switched += 1
@@ -1666,7 +1661,6 @@ class _Refiner:
         near = self._into_goal(place)
         if near is not None:
             targets.append(near)
-        moved = None
         for target in targets:
             for delta in self._leg_grasps(cfg, oid, prev, target - place)[1:]:
                 self._time()
@@ -1688,9 +1682,8 @@ class _Refiner:
                     continue
                 walk = _shortcut(chk, np.vstack([head[-1:], nodes, pre[None, :]]), self.opts.motion_step)
                 approach = np.vstack([np.array(head[:-1]).reshape(-1, 2), walk, contact[None, :]])
-                moved = moved or self._carried_on(at, place, origin)
                 home = Cycle(approach, oid, prev.relocation, delta.copy(), carry, prev.yaw, "all")
-                return self.cycles[:at] + [moved, home]
+                return self.cycles[:at] + [self._carried_on(at, place, origin), home]
         return None
 
     def straighten(self) -> None:
