@@ -540,6 +540,7 @@ class _Refiner:
             self.drop_moves()
             self.absorb_small_moves()
             self.split_small_moves()
+            self.merge_pushed_spans()
             if not spans_only:
                 self.merge_corners()
                 self.move_once()
@@ -628,9 +629,20 @@ class _Refiner:
                         self.merged += j - i
                         log.debug("refinement: steps %d..%d merged into one", i, j)
                         return True
-            if any(_moved(c) < self.tuning.small_move for c in span) and self._merge_pushed(i, j, to_goal):
-                return True
         return False
+
+    def merge_pushed_spans(self) -> None:
+        """Spans of one object that still have a short move after the merges, absorbs and splits
+        of the round (``_merge_pushed``): longest first."""
+        def at(i: int) -> bool:
+            for j in range(self._run_end(i), i, -1):
+                to_goal = j == len(self.cycles) - 1 and self.cycles[i].object_id == self.scene.goal_object
+                if any(_moved(c) < self.tuning.small_move for c in self.cycles[i:j + 1]) and \
+                        self._merge_pushed(i, j, to_goal):
+                    return True
+            return False
+
+        self._sweep(at)
 
     def _merge_pushed(self, i: int, j: int, to_goal: bool) -> bool:
         """Cycles ``i..j`` (a span of one object with a short move) as one straight carry pushed
