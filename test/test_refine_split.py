@@ -46,11 +46,14 @@ def test_a_small_pull_is_cut_evenly_with_its_neighbours():
 
 def test_a_generated_small_move_is_cut_evenly():
     # clutter seed 53 (`segman generate clutter --seed 53`): a 2 cm move next to a longer one of
-    # the same box; absorbing fails (neither grasp can take the other's share as it is).
+    # the same box; absorbing fails (neither grasp can take the other's share as it is). Without
+    # the split, the side switch after the merges (switch_late) starts from that small move and
+    # finds a plan of its own: it is left out too, to show what the split alone does.
     from segman_ros.core.generate import generate
 
     scene = generate("clutter", 53).scene
-    off = Planner().plan(scene, PlannerOptions().with_overrides(OFF), seed=0, time_limit=60)
+    off = Planner().plan(scene, PlannerOptions().with_overrides({**OFF, "refinement.switch_late": "0"}), seed=0,
+                         time_limit=60)
     on = Planner().plan(scene, PlannerOptions(), seed=0, time_limit=60)
     assert min(_moves(off)) < 0.05
     assert on.statistics.refine_split == 1
